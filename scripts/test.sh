@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs what the tests need (software Vulkan: Mesa lavapipe) and runs every test.
+# Usage: scripts/test.sh [extra cargo test args]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need=()
+for pkg in mesa-vulkan-drivers libvulkan1 vulkan-tools; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+done
+if [ ${#need[@]} -gt 0 ]; then
+  echo "test.sh: installing ${need[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+if command -v vulkaninfo >/dev/null 2>&1; then
+  vulkaninfo --summary 2>/dev/null | grep -E "deviceName|driverName|apiVersion" | head -6 || true
+fi
+
+# Software Vulkan for the GPU tests; two cores cannot share lavapipe between tests.
+export VK_DRIVER_FILES="${VK_DRIVER_FILES:-/usr/share/vulkan/icd.d/lvp_icd.x86_64.json}"
+export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"
+export LP_NUM_THREADS="${LP_NUM_THREADS:-2}"
+
+cargo test --all-targets "$@"
+cargo test --doc "$@"

@@ -1,0 +1,377 @@
+//! The `unfold` command line: `param`, `info`, `metrics`, and a demo with no arguments.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+
+use crate::distortion;
+use crate::error::{Error, Result};
+use crate::geometry::Frames;
+use crate::mesh::{io, validate::validate, Mesh, Topology};
+use crate::methods::arap::{ArapOptions, DEFAULT_TOL};
+use crate::methods::tutte::{Boundary, TutteWeights};
+use crate::param::{param, Init, Method, ParamOptions, ParamResult, Progress};
+
+/// The demo mesh: Spot's head, cut to a disk (Keenan Crane, public domain; via
+/// boundary-first-flattening, MIT). See assets/LICENSES.md.
+pub const DEMO_MESH: &[u8] = include_bytes!("../assets/bff_spothead.obj");
+
+#[derive(Parser, Debug)]
+#[command(name = "unfold", version, about = "Flatten triangle meshes to the plane (UV parameterization).")]
+#[command(after_help = "With no command, unwraps the bundled demo mesh with ARAP and writes unfold-demo.obj.")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Compute a UV map and write the mesh with UVs (OBJ).
+    Param(ParamArgs),
+    /// Print topology and validation of a mesh.
+    Info {
+        mesh: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print distortion and injectivity metrics of a mesh with UVs (OBJ with vt).
+    Metrics {
+        mesh: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    Arap,
+    /// ASAP is LSCM: the closest-similarity energy is the conformal energy.
+    Asap,
+    Lscm,
+    TutteUniform,
+    TutteCotan,
+    TutteMvc,
+    TutteFloater,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum InitArg {
+    Lscm,
+    TutteUniform,
+    TutteCotan,
+    TutteMvc,
+    TutteFloater,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BoundaryArg {
+    Circle,
+    Square,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ParamArgs {
+    /// Input mesh (.obj or .off).
+    pub input: PathBuf,
+    /// Output OBJ (the input's lines with `vt` added and `f` rewritten).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long, value_enum, default_value_t = MethodArg::Arap)]
+    pub method: MethodArg,
+    /// Boundary curve of Tutte maps.
+    #[arg(long, value_enum, default_value_t = BoundaryArg::Circle)]
+    pub boundary: BoundaryArg,
+    /// Maximum ARAP iterations.
+    #[arg(long, default_value_t = 100)]
+    pub iterations: usize,
+    /// Stop ARAP when the relative energy decrease falls below this; 0 runs every iteration.
+    #[arg(long, default_value_t = DEFAULT_TOL)]
+    pub tol: f64,
+    /// Start map of ARAP.
+    #[arg(long, value_enum, default_value_t = InitArg::Lscm)]
+    pub init: InitArg,
+    /// LSCM pins `i,j` (0-based vertex indices): i at (0,0), j at (d,0).
+    #[arg(long, value_parser = parse_pins)]
+    pub pins: Option<(u32, u32)>,
+    /// Write a JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// No progress bar or summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn parse_pins(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected i,j, got '{s}'"))?;
+    let p = |x: &str| x.trim().parse::<u32>().map_err(|e| format!("bad vertex index '{x}': {e}"));
+    Ok((p(a)?, p(b)?))
+}
+
+fn tutte_of(m: InitArg) -> Option<TutteWeights> {
+    match m {
+        InitArg::Lscm => None,
+        InitArg::TutteUniform => Some(TutteWeights::Uniform),
+        InitArg::TutteCotan => Some(TutteWeights::Cotan),
+        InitArg::TutteMvc => Some(TutteWeights::MeanValue),
+        InitArg::TutteFloater => Some(TutteWeights::Floater),
+    }
+}
+
+impl ParamArgs {
+    pub fn options(&self) -> ParamOptions {
+        let method = match self.method {
+            MethodArg::Arap => Method::Arap,
+            MethodArg::Asap | MethodArg::Lscm => Method::Lscm,
+            MethodArg::TutteUniform => Method::Tutte(TutteWeights::Uniform),
+            MethodArg::TutteCotan => Method::Tutte(TutteWeights::Cotan),
+            MethodArg::TutteMvc => Method::Tutte(TutteWeights::MeanValue),
+            MethodArg::TutteFloater => Method::Tutte(TutteWeights::Floater),
+        };
+        ParamOptions {
+            method,
+            boundary: match self.boundary {
+                BoundaryArg::Circle => Boundary::Circle,
+                BoundaryArg::Square => Boundary::Square,
+            },
+            init: tutte_of(self.init).map(Init::Tutte).unwrap_or(Init::Lscm),
+            arap: ArapOptions { iterations: self.iterations, tol: self.tol, fixed_vertex: None },
+            pins: self.pins,
+        }
+    }
+}
+
+/// Runs the CLI; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        None => demo(),
+        Some(Command::Param(a)) => run_param(&a).map(|_| ()),
+        Some(Command::Info { mesh, json }) => info(&mesh, json),
+        Some(Command::Metrics { mesh, json }) => metrics_cmd(&mesh, json),
+    };
+    match r {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("unfold: error: {e}");
+            1
+        }
+    }
+}
+
+fn method_name(a: &ParamArgs) -> String {
+    a.method.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
+}
+
+/// `unfold param`: returns the result for callers (the demo prints a summary).
+pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metrics)> {
+    if !(a.tol >= 0.0) {
+        return Err(Error::Invalid(format!("--tol must be >= 0, got {}", a.tol)));
+    }
+    let t_load = Instant::now();
+    let mesh = io::load(&a.input)?;
+    let load = t_load.elapsed().as_secs_f64();
+    let opts = a.options();
+    let show_bar = !a.quiet && std::io::stderr().is_terminal() && opts.method == Method::Arap;
+    let bar = show_bar.then(|| {
+        let b = indicatif::ProgressBar::new(opts.arap.iterations as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} ARAP [{bar:30}] {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let mut cb = |p: &Progress| {
+        if let Some(b) = &bar {
+            b.set_position(p.iteration as u64);
+            b.set_message(format!("E={:.6} (component {}/{})", p.energy, p.component + 1, p.components));
+        }
+        true
+    };
+    let res = param(&mesh, &opts, &mut cb)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let topo = Topology::new(&mesh);
+    let frames = Frames::new(&mesh);
+    let m = distortion::metrics(&mesh, &topo, &frames, &res.uv);
+    let t_write = Instant::now();
+    io::write_obj_with_uv(&mesh, &res.uv, &a.output)?;
+    let write = t_write.elapsed().as_secs_f64();
+    if let Some(r) = &a.report {
+        let areas = component_areas(&mesh, &topo, &frames);
+        let report = json!({
+            "input": a.input,
+            "output": a.output,
+            "method": method_name(a),
+            "options": opts,
+            "backend": res.backend,
+            "mesh": {
+                "vertices": mesh.num_vertices(),
+                "faces": mesh.num_faces(),
+                "triangles": mesh.num_triangles(),
+                "components": res.components.len(),
+            },
+            "validation": res.validation,
+            "timings": { "load": load, "prepare": res.timings.prepare, "setup": res.timings.setup, "solve": res.timings.solve, "write": write },
+            "iterations": res.components.iter().map(|c| c.iterations).max().unwrap_or(0),
+            "energies": res.energies(&areas),
+            "components": res.components,
+            "metrics": m,
+        });
+        write_json(r, &report)?;
+    }
+    if !a.quiet {
+        let iters = res.components.iter().map(|c| c.iterations).max().unwrap_or(0);
+        eprintln!(
+            "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}, {} flipped, {:.3} s -> {}",
+            method_name(a),
+            a.input.display(),
+            mesh.num_triangles(),
+            res.components.len(),
+            if res.components.len() == 1 { "" } else { "s" },
+            res.backend,
+            iters,
+            m.arap,
+            m.conformal,
+            m.flipped,
+            res.timings.prepare + res.timings.setup + res.timings.solve,
+            a.output.display()
+        );
+        let clamped: usize = res.components.iter().map(|c| c.clamped_triangles).sum();
+        if clamped > 0 {
+            eprintln!("unfold: note: cotangent weights of {clamped} near-degenerate triangles were clamped");
+        }
+        if res.validation.unreferenced > 0 {
+            eprintln!("unfold: note: {} unreferenced vertices got UV (0, 0)", res.validation.unreferenced);
+        }
+    }
+    Ok((mesh, res, m))
+}
+
+fn component_areas(mesh: &Mesh, topo: &Topology, frames: &Frames) -> Vec<f64> {
+    let mut a = vec![0.0; topo.components.len()];
+    for t in 0..mesh.num_triangles() {
+        a[topo.tri_component[t] as usize] += frames.area[t];
+    }
+    a
+}
+
+/// Writes pretty JSON atomically.
+pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    io::atomic_write(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, v).map_err(|e| Error::io(path, e.into()))?;
+        use std::io::Write;
+        writeln!(w).map_err(|e| Error::io(path, e))
+    })
+}
+
+fn demo() -> Result<()> {
+    let dir = std::env::temp_dir().join(format!("unfold-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let input = dir.join("bff_spothead.obj");
+    std::fs::write(&input, DEMO_MESH).map_err(|e| Error::io(&input, e))?;
+    let args = ParamArgs {
+        input: input.clone(),
+        output: PathBuf::from("unfold-demo.obj"),
+        method: MethodArg::Arap,
+        boundary: BoundaryArg::Circle,
+        iterations: 100,
+        tol: DEFAULT_TOL,
+        init: InitArg::Lscm,
+        pins: None,
+        report: None,
+        quiet: true,
+    };
+    let r = run_param(&args);
+    let _ = std::fs::remove_dir_all(&dir);
+    let (mesh, res, m) = r?;
+    let iters = res.components.iter().map(|c| c.iterations).max().unwrap_or(0);
+    println!("unfold demo: bundled mesh bff_spothead ({} vertices, {} triangles)", mesh.num_vertices(), mesh.num_triangles());
+    println!("  method     ARAP from LSCM, backend {}", res.backend);
+    println!("  iterations {iters}");
+    println!("  energy     {:.6} (ARAP, area-weighted)", m.arap);
+    println!("  flipped    {}", m.flipped);
+    println!("  time       {:.3} s (setup {:.3} s, iterations {:.3} s)", res.timings.prepare + res.timings.setup + res.timings.solve, res.timings.prepare + res.timings.setup, res.timings.solve);
+    println!("  wrote      unfold-demo.obj");
+    Ok(())
+}
+
+fn info(path: &Path, as_json: bool) -> Result<()> {
+    let mesh = io::load(path)?;
+    let topo = Topology::new(&mesh);
+    let verdict = validate(&mesh, &topo);
+    let loops: Vec<usize> = topo.boundary_loops.iter().map(|l| l.len()).collect();
+    let v = json!({
+        "file": path,
+        "format": mesh.format,
+        "vertices": mesh.num_vertices(),
+        "faces": mesh.num_faces(),
+        "triangles": mesh.num_triangles(),
+        "polygons_triangulated": mesh.num_polygons_triangulated(),
+        "unreferenced_vertices": topo.unreferenced.len(),
+        "edges": topo.num_edges,
+        "euler_characteristic": topo.euler(),
+        "components": topo.components,
+        "boundary_loops": loops,
+        "non_manifold_edges": topo.non_manifold_edges.len(),
+        "non_manifold_vertices": topo.non_manifold_vertices.len(),
+        "orientation_flips": topo.orientation_flips.len(),
+        "manifold": topo.is_manifold(),
+        "valid": verdict.is_ok(),
+        "error": verdict.as_ref().err().map(|e| e.to_string()),
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        return Ok(());
+    }
+    println!("{}", path.display());
+    println!("  vertices {}  faces {}  triangles {} ({} polygons triangulated)", mesh.num_vertices(), mesh.num_faces(), mesh.num_triangles(), mesh.num_polygons_triangulated());
+    println!("  edges {}  Euler characteristic {}  unreferenced vertices {}", topo.num_edges, topo.euler(), topo.unreferenced.len());
+    println!("  components {}", topo.components.len());
+    for (i, c) in topo.components.iter().enumerate().take(20) {
+        println!("    #{i}: V {} E {} F {}  chi {}  boundary loops {}  genus {}", c.vertices, c.edges, c.triangles, c.euler, c.boundary_loops.len(), c.genus);
+    }
+    if topo.components.len() > 20 {
+        println!("    ... {} more", topo.components.len() - 20);
+    }
+    println!("  boundary loops {} (lengths {:?}{})", loops.len(), &loops[..loops.len().min(10)], if loops.len() > 10 { ", ..." } else { "" });
+    println!("  non-manifold edges {}  non-manifold vertices {}  orientation flips {}", topo.non_manifold_edges.len(), topo.non_manifold_vertices.len(), topo.orientation_flips.len());
+    match verdict {
+        Ok(_) => println!("  valid: yes"),
+        Err(e) => println!("  valid: no: {e}"),
+    }
+    Ok(())
+}
+
+fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
+    let mesh = io::load(path)?;
+    let uvm = io::load_uv_mesh(&mesh)?;
+    let topo = Topology::new(&uvm.mesh);
+    let frames = Frames::new(&uvm.mesh);
+    let m = distortion::metrics(&uvm.mesh, &topo, &frames, &uvm.uv);
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
+        return Ok(());
+    }
+    let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_else(|| "inf (flipped triangles)".into());
+    println!("{}", path.display());
+    println!("  triangles {}  flipped {}  degenerate {}", m.triangles, m.flipped, m.degenerate);
+    println!("  ARAP                {:.6}", m.arap);
+    println!("  conformal (LSCM)    {:.6e}", m.conformal);
+    println!("  MIPS                {}", opt(m.mips));
+    println!("  AMIPS               {}", opt(m.amips));
+    println!("  symmetric Dirichlet {}", opt(m.symmetric_dirichlet));
+    println!("  area distortion     {:.6}", m.area_distortion);
+    println!("  stretch max s1 {:.6}  min s2 {:.6}", m.max_stretch, m.min_singular);
+    println!("  UV area {:.6}  3D area {:.6}", m.uv_area, m.area_3d);
+    println!(
+        "  local injectivity: {} interior and {} boundary vertices wind wrongly",
+        m.local_injectivity.bad_interior, m.local_injectivity.bad_boundary
+    );
+    println!("  boundary crossings  {}", m.boundary_crossings);
+    Ok(())
+}

@@ -1,0 +1,151 @@
+//! One error type for the crate. Every variant says *where*: file and line, face or vertex.
+
+use std::path::PathBuf;
+
+/// What is wrong with a mesh, with the place it is wrong.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MeshErrorKind {
+    /// A face refers to a vertex index that does not exist.
+    IndexOutOfRange { index: i64, count: usize },
+    /// A vertex coordinate is NaN or infinite.
+    NonFiniteCoordinate,
+    /// The file holds no faces.
+    NoFaces,
+    /// A face lists the same vertex twice.
+    RepeatedVertex,
+    /// An edge is used by three or more faces.
+    NonManifoldEdge { other_vertex: usize, faces: usize },
+    /// A vertex whose faces form more than one fan.
+    NonManifoldVertex { fans: usize },
+    /// Two faces traverse their shared edge in the same direction.
+    InconsistentOrientation { other_face: usize },
+    /// A face with fewer than three corners.
+    TooFewCorners { corners: usize },
+    /// A component without boundary: a cut is needed first.
+    Closed,
+    /// Several boundary loops where the method needs one: a cut is needed first.
+    SeveralBoundaryLoops { loops: usize },
+}
+
+/// A mesh defect and where it is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MeshError {
+    pub kind: MeshErrorKind,
+    /// Input face (polygon) index, 0-based, if the defect has one.
+    pub face: Option<usize>,
+    /// Vertex index, 0-based, if the defect has one.
+    pub vertex: Option<usize>,
+    /// 1-based line of the input file, if known.
+    pub line: Option<usize>,
+    /// The input file, if known.
+    pub path: Option<PathBuf>,
+}
+
+impl MeshError {
+    pub fn new(kind: MeshErrorKind) -> Self {
+        MeshError { kind, face: None, vertex: None, line: None, path: None }
+    }
+    pub fn face(mut self, f: usize) -> Self {
+        self.face = Some(f);
+        self
+    }
+    pub fn vertex(mut self, v: usize) -> Self {
+        self.vertex = Some(v);
+        self
+    }
+    pub fn line(mut self, l: usize) -> Self {
+        self.line = Some(l);
+        self
+    }
+    pub fn path(mut self, p: impl Into<PathBuf>) -> Self {
+        self.path = Some(p.into());
+        self
+    }
+}
+
+impl std::fmt::Display for MeshError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(p) = &self.path {
+            write!(f, "{}", p.display())?;
+            if let Some(l) = self.line {
+                write!(f, ":{l}")?;
+            }
+            write!(f, ": ")?;
+        } else if let Some(l) = self.line {
+            write!(f, "line {l}: ")?;
+        }
+        use MeshErrorKind::*;
+        match &self.kind {
+            IndexOutOfRange { index, count } => {
+                write!(f, "vertex index {index} out of range (the file has {count} vertices)")?
+            }
+            NonFiniteCoordinate => write!(f, "vertex coordinate is NaN or infinite")?,
+            NoFaces => write!(f, "mesh has no faces")?,
+            RepeatedVertex => write!(f, "face repeats a vertex")?,
+            NonManifoldEdge { other_vertex, faces } => write!(
+                f,
+                "non-manifold edge to vertex {other_vertex}: used by {faces} faces (at most 2 allowed)"
+            )?,
+            NonManifoldVertex { fans } => {
+                write!(f, "non-manifold vertex: its faces form {fans} separate fans")?
+            }
+            InconsistentOrientation { other_face } => write!(
+                f,
+                "inconsistent orientation: shares an edge with face {other_face} traversed in the same direction"
+            )?,
+            TooFewCorners { corners } => write!(f, "face has {corners} corners (at least 3 needed)")?,
+            Closed => write!(
+                f,
+                "component is closed (no boundary): it needs a cut to a disk first (`--cut`, a later feature)"
+            )?,
+            SeveralBoundaryLoops { loops } => write!(
+                f,
+                "component has {loops} boundary loops but this method needs exactly one: a cut to a disk is needed first (or use lscm/arap, which accept holes)"
+            )?,
+        }
+        if let Some(face) = self.face {
+            write!(f, " (face {face})")?;
+        }
+        if let Some(v) = self.vertex {
+            write!(f, " (vertex {v})")?;
+        }
+        Ok(())
+    }
+}
+
+/// The crate's error.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be parsed.
+    #[error("{}:{line}: {msg}", path.display())]
+    Parse { path: PathBuf, line: usize, msg: String },
+    /// The mesh has a defect the method cannot take.
+    #[error("{0}")]
+    Mesh(MeshError),
+    /// A linear solve or factorisation failed.
+    #[error("solver: {0}")]
+    Solver(String),
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    /// A bad option or argument.
+    #[error("invalid argument: {0}")]
+    Invalid(String),
+    /// The caller cancelled through the progress callback.
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl From<MeshError> for Error {
+    fn from(e: MeshError) -> Self {
+        Error::Mesh(e)
+    }
+}
+
+impl Error {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io { path: path.into(), source }
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

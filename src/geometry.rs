@@ -1,0 +1,330 @@
+//! Per-triangle geometry: isometric 2D frames, areas, cotangent, mean-value and
+//! shape-preserving weights.
+
+use crate::mesh::{Mesh, Topology};
+
+/// Largest magnitude a cotangent (or half-angle tangent) weight may take, relative to 1.
+///
+/// `cot θ = cos θ / sin θ` exceeds this only for angles below ~1e-6 rad or above π − 1e-6,
+/// i.e. for triangles that are degenerate to working precision.
+pub const WEIGHT_CLAMP: f64 = 1e6;
+
+/// Isometric local 2D frame of every triangle: corner 0 at the origin, corner 1 on the +x axis,
+/// corner 2 in the upper half plane, so the frame keeps lengths, angles and orientation.
+#[derive(Debug, Clone)]
+pub struct Frames {
+    /// `x1 - x0` in the frame: `(|x1 - x0|, 0)`.
+    pub e1: Vec<[f64; 2]>,
+    /// `x2 - x0` in the frame, with `y >= 0`.
+    pub e2: Vec<[f64; 2]>,
+    /// Triangle areas, `|(x1 - x0) × (x2 - x0)| / 2`.
+    pub area: Vec<f64>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+impl Frames {
+    pub fn new(mesh: &Mesh) -> Frames {
+        let n = mesh.triangles.len();
+        let mut f = Frames { e1: Vec::with_capacity(n), e2: Vec::with_capacity(n), area: Vec::with_capacity(n) };
+        for t in &mesh.triangles {
+            let p = t.map(|v| mesh.positions[v as usize]);
+            let a = sub(p[1], p[0]);
+            let b = sub(p[2], p[0]);
+            let la = norm(a);
+            let cr = norm(cross(a, b));
+            if la > 0.0 {
+                f.e1.push([la, 0.0]);
+                f.e2.push([dot(a, b) / la, cr / la]);
+            } else {
+                // Zero-length base edge: the triangle is degenerate; keep the other edge's length.
+                f.e1.push([0.0, 0.0]);
+                f.e2.push([norm(b), 0.0]);
+            }
+            f.area.push(0.5 * cr);
+        }
+        f
+    }
+
+    /// Local 2D coordinates of the three corners of triangle `t`.
+    #[inline]
+    pub fn corners(&self, t: usize) -> [[f64; 2]; 3] {
+        [[0.0, 0.0], self.e1[t], self.e2[t]]
+    }
+
+    pub fn total_area(&self) -> f64 {
+        self.area.iter().sum()
+    }
+}
+
+/// Cotangent weights of every triangle, `w[t][k] = cot θ_k` for the angle at corner `k`
+/// (the weight of the opposite edge `(k+1, k+2)`), made safe for degenerate triangles.
+#[derive(Debug, Clone)]
+pub struct CotanWeights {
+    pub w: Vec<[f64; 3]>,
+    /// Triangles whose weights were changed by clamping.
+    pub clamped: usize,
+}
+
+/// Cotangent of the angle between `a` and `b`, clamped to `±WEIGHT_CLAMP` (sign kept; 0 for
+/// a zero-length side).
+#[inline]
+pub fn cot(a: [f64; 3], b: [f64; 3]) -> (f64, bool) {
+    let d = dot(a, b);
+    let c = norm(cross(a, b));
+    let lim = WEIGHT_CLAMP * c;
+    if d.abs() <= lim {
+        if c > 0.0 { (d / c, false) } else { (0.0, false) }
+    } else if d == 0.0 {
+        (0.0, false)
+    } else {
+        (d.signum() * WEIGHT_CLAMP, true)
+    }
+}
+
+/// Makes the cotan element matrix positive semidefinite by raising the (at most one, after
+/// clamping possibly two) negative weights without changing their sign.
+///
+/// The element `½ Σ_k c_k |u_i - u_j|²` is PSD iff `c0 c1 + c1 c2 + c2 c0 >= 0` and
+/// `c0 + c1 + c2 >= 0` (true cotangents give exactly 1, Pinkall and Polthier 1993).
+pub fn make_psd(c: &mut [f64; 3]) -> bool {
+    let mut changed = false;
+    // Two or three negative weights: only possible after clamping; zero them.
+    let neg = c.iter().filter(|&&x| x < 0.0).count();
+    if neg >= 2 {
+        for x in c.iter_mut() {
+            if *x < 0.0 {
+                *x = 0.0;
+                changed = true;
+            }
+        }
+        return changed;
+    }
+    if neg == 1 {
+        let k = c.iter().position(|&x| x < 0.0).unwrap();
+        let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
+        // A margin of 1e-6 keeps the element strictly definite on non-constant functions.
+        let bound = if a + b > 0.0 { -(1.0 - 1e-6) * (a * b) / (a + b) } else { 0.0 };
+        if c[k] < bound {
+            c[k] = bound;
+            changed = true;
+        }
+    }
+    changed
+}
+
+impl CotanWeights {
+    pub fn new(mesh: &Mesh) -> CotanWeights {
+        let mut clamped = 0;
+        let w = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let p = t.map(|v| mesh.positions[v as usize]);
+                let mut c = [0.0; 3];
+                let mut any = false;
+                for k in 0..3 {
+                    let a = sub(p[(k + 1) % 3], p[k]);
+                    let b = sub(p[(k + 2) % 3], p[k]);
+                    let (x, cl) = cot(a, b);
+                    c[k] = x;
+                    any |= cl;
+                }
+                any |= make_psd(&mut c);
+                if any {
+                    clamped += 1;
+                }
+                c
+            })
+            .collect();
+        CotanWeights { w, clamped }
+    }
+
+    /// Scale of the conformal area term for triangle `t`: `sqrt(c0 c1 + c1 c2 + c2 c0)`, which is
+    /// 1 for unclamped weights; using it keeps the LSCM element PSD after clamping.
+    pub fn area_scale(&self, t: usize) -> f64 {
+        let c = self.w[t];
+        let s = c[0] * c[1] + c[1] * c[2] + c[2] * c[0];
+        if (s - 1.0).abs() < 1e-9 { 1.0 } else { s.max(0.0).sqrt() }
+    }
+}
+
+/// Half-angle tangent `tan(θ/2) = |a×b| / (|a||b| + a·b)`, clamped to `WEIGHT_CLAMP`.
+#[inline]
+fn tan_half(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let c = norm(cross(a, b));
+    let den = norm(a) * norm(b) + dot(a, b);
+    if c <= WEIGHT_CLAMP * den { if den > 0.0 { c / den } else { 0.0 } } else { WEIGHT_CLAMP }
+}
+
+/// Directed weights `(i, j, w_ij)`, one entry per half-edge, duplicates summed by the caller.
+pub type DirectedWeights = Vec<(u32, u32, f64)>;
+
+/// Mean-value weights (Floater 2003): `w_ij = (tan(α_ij/2) + tan(β_ij/2)) / |x_j - x_i|`, with
+/// α, β the angles at `i` of the two triangles beside edge `ij`. Always positive.
+pub fn mean_value_weights(mesh: &Mesh) -> DirectedWeights {
+    let mut out = Vec::with_capacity(mesh.triangles.len() * 6);
+    for t in &mesh.triangles {
+        let p = t.map(|v| mesh.positions[v as usize]);
+        for k in 0..3 {
+            let (j, l) = ((k + 1) % 3, (k + 2) % 3);
+            let a = sub(p[j], p[k]);
+            let b = sub(p[l], p[k]);
+            let th = tan_half(a, b);
+            let inv = |e: [f64; 3]| {
+                let n = norm(e);
+                if n * WEIGHT_CLAMP > 1.0 { 1.0 / n } else { WEIGHT_CLAMP }
+            };
+            out.push((t[k], t[j], th * inv(a)));
+            out.push((t[k], t[l], th * inv(b)));
+        }
+    }
+    out
+}
+
+/// Shape-preserving weights (Floater 1997) for interior vertices.
+///
+/// The one-ring of `i` is laid out by the geodesic polar map (lengths kept, angles scaled to sum
+/// to 2π); for each neighbour `p_l` the ray from `p_l` through the origin leaves the ring through a
+/// segment `(p_r, p_{r+1})`, and the origin's barycentric coordinates in `(p_l, p_r, p_{r+1})`
+/// are averaged over `l`: `λ_ij = (1/d) Σ_l μ_{l,j}`. Weights are positive and sum to 1.
+pub fn floater_weights(mesh: &Mesh, topo: &Topology) -> DirectedWeights {
+    let mut out = Vec::new();
+    let mut ring_pts: Vec<[f64; 2]> = Vec::new();
+    let mut lam: Vec<f64> = Vec::new();
+    for i in 0..mesh.positions.len() {
+        let Some(ring) = topo.interior_ring(i) else { continue };
+        let d = ring.len();
+        if d < 3 {
+            continue;
+        }
+        let xi = mesh.positions[i];
+        // Angles between consecutive spokes.
+        let spokes: Vec<[f64; 3]> = ring.iter().map(|&j| sub(mesh.positions[j as usize], xi)).collect();
+        let mut ang = Vec::with_capacity(d);
+        for l in 0..d {
+            let a = spokes[l];
+            let b = spokes[(l + 1) % d];
+            ang.push(norm(cross(a, b)).atan2(dot(a, b)));
+        }
+        let total: f64 = ang.iter().sum();
+        ring_pts.clear();
+        let mut phi: f64 = 0.0;
+        for l in 0..d {
+            let r = norm(spokes[l]);
+            ring_pts.push([r * phi.cos(), r * phi.sin()]);
+            let step = if total > 0.0 { ang[l] * std::f64::consts::TAU / total } else { std::f64::consts::TAU / d as f64 };
+            phi += step;
+        }
+        lam.clear();
+        lam.resize(d, 0.0);
+        let mut ok = true;
+        for l in 0..d {
+            let pl = ring_pts[l];
+            // Find segment (r, r+1), r != l, r+1 != l, crossed by the ray from p_l through 0.
+            let mut found = false;
+            for s in 1..d - 1 {
+                let r = (l + s) % d;
+                let r1 = (r + 1) % d;
+                let (a, b) = (ring_pts[r], ring_pts[r1]);
+                // Barycentric coordinates of the origin in (pl, a, b).
+                let det = (a[0] - pl[0]) * (b[1] - pl[1]) - (b[0] - pl[0]) * (a[1] - pl[1]);
+                if det.abs() < 1e-300 {
+                    continue;
+                }
+                // Barycentric coordinates of the origin in (pl, a, b).
+                let wr = ((-pl[0]) * (b[1] - pl[1]) - (b[0] - pl[0]) * (-pl[1])) / det;
+                let wr1 = ((a[0] - pl[0]) * (-pl[1]) - (-pl[0]) * (a[1] - pl[1])) / det;
+                let w0 = 1.0 - wr - wr1;
+                let eps = -1e-12;
+                if w0 >= eps && wr >= eps && wr1 >= eps {
+                    lam[l] += w0.max(0.0);
+                    lam[r] += wr.max(0.0);
+                    lam[r1] += wr1.max(0.0);
+                    found = true;
+                    break;
+                }
+            }
+            if !found {
+                ok = false;
+                break;
+            }
+        }
+        let s: f64 = lam.iter().sum();
+        if !ok || !(s > 0.0) || !s.is_finite() {
+            // Degenerate ring: fall back to uniform weights (still positive).
+            for &j in &ring {
+                out.push((i as u32, j, 1.0 / d as f64));
+            }
+            continue;
+        }
+        for (l, &j) in ring.iter().enumerate() {
+            out.push((i as u32, j, lam[l] / s));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri(p: [[f64; 3]; 3]) -> Mesh {
+        Mesh::from_triangles(p.to_vec(), vec![[0, 1, 2]]).unwrap()
+    }
+
+    #[test]
+    fn frame_is_isometric() {
+        let m = tri([[1.0, 2.0, 3.0], [4.0, 6.0, 3.0], [1.0, 2.0, 8.0]]);
+        let f = Frames::new(&m);
+        assert!((f.e1[0][0] - 5.0).abs() < 1e-12);
+        let l2 = (f.e2[0][0].powi(2) + f.e2[0][1].powi(2)).sqrt();
+        assert!((l2 - 5.0).abs() < 1e-12);
+        assert!((f.area[0] - 12.5).abs() < 1e-12);
+        // angle at corner 0 is 90 degrees
+        assert!(f.e2[0][0].abs() < 1e-12);
+    }
+
+    #[test]
+    fn cotangents_of_right_isoceles() {
+        let m = tri([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+        let w = CotanWeights::new(&m);
+        assert!(w.w[0][0].abs() < 1e-15);
+        assert!((w.w[0][1] - 1.0).abs() < 1e-15);
+        assert!((w.w[0][2] - 1.0).abs() < 1e-15);
+        assert_eq!(w.clamped, 0);
+        assert_eq!(w.area_scale(0), 1.0);
+    }
+
+    #[test]
+    fn degenerate_triangles_stay_finite_and_psd() {
+        for p in [
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 1e-12, 0.0]],
+        ] {
+            let m = tri(p);
+            let w = CotanWeights::new(&m);
+            let c = w.w[0];
+            assert!(c.iter().all(|x| x.is_finite()), "{c:?}");
+            assert!(c[0] * c[1] + c[1] * c[2] + c[2] * c[0] >= -1e-6 * c.iter().map(|x| x * x).sum::<f64>());
+            assert!(c.iter().sum::<f64>() >= 0.0);
+            assert!(w.area_scale(0).is_finite());
+            for (_, _, x) in mean_value_weights(&m) {
+                assert!(x.is_finite() && x >= 0.0);
+            }
+        }
+    }
+}

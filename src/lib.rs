@@ -1,0 +1,17 @@
+//! unfold: triangle-mesh parameterization (UV unwrapping).
+//!
+//! Data flow: `mesh::io` → [`Mesh`] → [`Topology`] → `mesh::validate` → `methods::*` (using
+//! `solve` and a [`backend`]) → UVs → [`distortion`] metrics → `mesh::io` writer.
+
+pub mod backend;
+pub mod cli;
+pub mod distortion;
+pub mod error;
+pub mod geometry;
+pub mod mesh;
+pub mod methods;
+pub mod param;
+pub mod solve;
+
+pub use error::{Error, MeshError, MeshErrorKind, Result};
+pub use mesh::{Mesh, Topology};

@@ -1,0 +1,9 @@
+//! Mesh types, file I/O, topology and validation.
+
+pub mod io;
+pub mod topology;
+pub mod types;
+pub mod validate;
+
+pub use topology::Topology;
+pub use types::{Format, Mesh};

@@ -1,0 +1,306 @@
+//! One-shot parameterization: validate, split into connected components, run the chosen
+//! method on each, lay the components out side by side.
+
+use std::time::Instant;
+
+use crate::error::{Error, MeshErrorKind, Result};
+use crate::mesh::validate::{validate, Validation};
+use crate::mesh::{Mesh, Topology};
+use crate::methods::arap::{Arap, ArapOptions, Stop};
+use crate::methods::lscm::lscm;
+use crate::methods::tutte::{tutte, Boundary, TutteWeights};
+use crate::methods::Prepared;
+
+/// A parameterization method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// As-rigid-as-possible, local/global (Liu et al. 2008).
+    Arap,
+    /// Least squares conformal maps (Lévy et al. 2002); ASAP is the same energy.
+    Lscm,
+    /// A Tutte embedding with the given weights.
+    Tutte(TutteWeights),
+}
+
+/// The start map of ARAP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Init {
+    Lscm,
+    Tutte(TutteWeights),
+}
+
+/// Options of [`param`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ParamOptions {
+    pub method: Method,
+    /// Boundary curve of Tutte maps (also of a Tutte start of ARAP).
+    pub boundary: Boundary,
+    pub init: Init,
+    pub arap: ArapOptions,
+    /// LSCM pins (global vertex indices); `None` picks the boundary diameter.
+    pub pins: Option<(u32, u32)>,
+}
+
+impl Default for ParamOptions {
+    fn default() -> Self {
+        ParamOptions {
+            method: Method::Arap,
+            boundary: Boundary::Circle,
+            init: Init::Lscm,
+            arap: ArapOptions::default(),
+            pins: None,
+        }
+    }
+}
+
+/// Progress of an iterative method, given to the callback.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    pub component: usize,
+    pub components: usize,
+    pub iteration: usize,
+    pub max_iterations: usize,
+    pub energy: f64,
+}
+
+/// Per-component outcome.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ComponentResult {
+    pub vertices: usize,
+    pub triangles: usize,
+    pub boundary_loops: usize,
+    /// ARAP iterations run (0 for direct methods).
+    pub iterations: usize,
+    /// ARAP energy after each iteration, starting with the start map's.
+    pub energies: Vec<f64>,
+    pub stop: Option<Stop>,
+    /// LSCM pins used (global vertex indices), for LSCM and an LSCM start.
+    pub pins: Option<(u32, u32)>,
+    /// Cotangent weights clamped in this component.
+    pub clamped_triangles: usize,
+}
+
+/// Wall-clock seconds per phase.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct Timings {
+    /// Topology, validation, frames and weights.
+    pub prepare: f64,
+    /// Start map and factorisation.
+    pub setup: f64,
+    /// Iterations (or the direct solve).
+    pub solve: f64,
+}
+
+/// The result of [`param`].
+#[derive(Debug, Clone)]
+pub struct ParamResult {
+    /// One UV per input vertex; unreferenced vertices get (0, 0).
+    pub uv: Vec<[f64; 2]>,
+    pub components: Vec<ComponentResult>,
+    pub validation: Validation,
+    pub timings: Timings,
+    /// Name of the backend that ran.
+    pub backend: String,
+}
+
+impl ParamResult {
+    /// Area-weighted ARAP energy over components after each iteration (components that stopped
+    /// early keep their last value).
+    pub fn energies(&self, areas: &[f64]) -> Vec<f64> {
+        let n = self.components.iter().map(|c| c.energies.len()).max().unwrap_or(0);
+        let total: f64 = areas.iter().sum();
+        (0..n)
+            .map(|k| {
+                self.components
+                    .iter()
+                    .zip(areas)
+                    .map(|(c, a)| c.energies.get(k).or(c.energies.last()).copied().unwrap_or(0.0) * a)
+                    .sum::<f64>()
+                    / if total > 0.0 { total } else { 1.0 }
+            })
+            .collect()
+    }
+}
+
+/// A component as a mesh of its own, with the map back to input vertex indices.
+pub struct Submesh {
+    pub mesh: Mesh,
+    /// Input vertex of each submesh vertex.
+    pub xref: Vec<u32>,
+}
+
+/// Splits the mesh's triangles by component (as numbered in `topo`).
+pub fn split_components(mesh: &Mesh, topo: &Topology) -> Result<Vec<Submesh>> {
+    let nc = topo.components.len();
+    let mut local = vec![u32::MAX; mesh.num_vertices()];
+    let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); nc];
+    let mut faces: Vec<Vec<u32>> = vec![Vec::new(); nc];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let c = topo.tri_component[t] as usize;
+        tris[c].push(*tri);
+        faces[c].push(mesh.tri_face[t]);
+    }
+    let mut out = Vec::with_capacity(nc);
+    for c in 0..nc {
+        let mut xref = Vec::new();
+        let mut positions = Vec::new();
+        let tri: Vec<[u32; 3]> = tris[c]
+            .iter()
+            .map(|t| {
+                t.map(|v| {
+                    if local[v as usize] == u32::MAX {
+                        local[v as usize] = xref.len() as u32;
+                        xref.push(v);
+                        positions.push(mesh.positions[v as usize]);
+                    }
+                    local[v as usize]
+                })
+            })
+            .collect();
+        for &v in &xref {
+            local[v as usize] = u32::MAX;
+        }
+        let mut m = Mesh::from_triangles(positions, tri)?;
+        m.source = mesh.source.clone();
+        // Keep error locations in terms of the input faces and lines.
+        m.face_line = faces[c].iter().map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0)).collect();
+        m.vertex_line = xref.iter().map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0)).collect();
+        out.push(Submesh { mesh: m, xref });
+    }
+    Ok(out)
+}
+
+/// Unwraps every component of `mesh` with `opts`; `progress` may cancel by returning `false`.
+pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progress) -> bool) -> Result<ParamResult> {
+    let t0 = Instant::now();
+    let topo = Topology::new(mesh);
+    let validation = validate(mesh, &topo)?;
+    // Method requirements, checked on the input so errors name input faces.
+    for (ci, comp) in topo.components.iter().enumerate() {
+        let first = topo.tri_component.iter().position(|&c| c as usize == ci).unwrap_or(0);
+        if comp.boundary_loops.is_empty() {
+            return Err(mesh.error_at_triangle(MeshErrorKind::Closed, first).into());
+        }
+        let needs_disk = matches!(opts.method, Method::Tutte(_)) || (opts.method == Method::Arap && matches!(opts.init, Init::Tutte(_)));
+        if needs_disk && comp.boundary_loops.len() > 1 {
+            return Err(mesh
+                .error_at_triangle(MeshErrorKind::SeveralBoundaryLoops { loops: comp.boundary_loops.len() }, first)
+                .into());
+        }
+    }
+    let subs = split_components(mesh, &topo)?;
+    let mut timings = Timings { prepare: t0.elapsed().as_secs_f64(), ..Default::default() };
+    let mut uv = vec![[0.0; 2]; mesh.num_vertices()];
+    let mut results = Vec::with_capacity(subs.len());
+    let mut placed: Vec<Vec<[f64; 2]>> = Vec::with_capacity(subs.len());
+    let nsub = subs.len();
+    let mut backend = String::from("cpu");
+    for (ci, sub) in subs.into_iter().enumerate() {
+        let xref = sub.xref;
+        let t1 = Instant::now();
+        let p = Prepared::new(sub.mesh);
+        let local_pins = match opts.pins {
+            Some((a, b)) => {
+                let la = xref.iter().position(|&v| v == a);
+                let lb = xref.iter().position(|&v| v == b);
+                match (la, lb) {
+                    (Some(la), Some(lb)) => Some((la as u32, lb as u32)),
+                    (None, None) => None,
+                    _ => {
+                        return Err(Error::Invalid(format!("pins {a} and {b} lie in different components")));
+                    }
+                }
+            }
+            None => None,
+        };
+        let mut res = ComponentResult {
+            vertices: p.mesh.num_vertices(),
+            triangles: p.mesh.num_triangles(),
+            boundary_loops: p.topo.boundary_loops.len(),
+            iterations: 0,
+            energies: vec![],
+            stop: None,
+            pins: None,
+            clamped_triangles: p.cot.clamped,
+        };
+        let local_uv = match opts.method {
+            Method::Tutte(w) => {
+                let u = tutte(&p, w, opts.boundary)?;
+                timings.setup += t1.elapsed().as_secs_f64();
+                u
+            }
+            Method::Lscm => {
+                let l = lscm(&p, local_pins)?;
+                res.pins = Some((xref[l.pins.0 as usize], xref[l.pins.1 as usize]));
+                timings.solve += t1.elapsed().as_secs_f64();
+                l.uv
+            }
+            Method::Arap => {
+                let start = match opts.init {
+                    Init::Lscm => {
+                        let l = lscm(&p, local_pins)?;
+                        res.pins = Some((xref[l.pins.0 as usize], xref[l.pins.1 as usize]));
+                        l.uv
+                    }
+                    Init::Tutte(w) => tutte(&p, w, opts.boundary)?,
+                };
+                let mut arap_opts = opts.arap;
+                if let Some(f) = arap_opts.fixed_vertex {
+                    arap_opts.fixed_vertex = xref.iter().position(|&v| v == f).map(|x| x as u32);
+                }
+                let mut arap = Arap::new(&p, &start, arap_opts)?;
+                backend = arap.backend_name();
+                timings.setup += t1.elapsed().as_secs_f64();
+                let t2 = Instant::now();
+                let max = opts.arap.iterations;
+                let stop = arap.solve(max, |s, e| {
+                    progress(&Progress { component: ci, components: nsub, iteration: s.iteration, max_iterations: max, energy: e })
+                })?;
+                timings.solve += t2.elapsed().as_secs_f64();
+                if stop == Stop::Cancelled {
+                    return Err(Error::Cancelled);
+                }
+                res.iterations = arap.iterations();
+                res.energies = arap.energies().to_vec();
+                res.stop = Some(arap.stop_reason());
+                arap.uv()?
+            }
+        };
+        placed.push(local_uv);
+        results.push((res, xref));
+    }
+    // Lay components side by side (a single component keeps its coordinates).
+    let gap_frac = 0.05;
+    let mut cursor = 0.0;
+    let multi = placed.len() > 1;
+    let max_h = placed
+        .iter()
+        .map(|u| {
+            let (lo, hi) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[1]), h.max(x[1])));
+            hi - lo
+        })
+        .fold(0.0, f64::max);
+    for (u, (_, xref)) in placed.iter().zip(&results) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for x in u {
+            for k in 0..2 {
+                lo[k] = lo[k].min(x[k]);
+                hi[k] = hi[k].max(x[k]);
+            }
+        }
+        let shift = if multi { [cursor - lo[0], -lo[1]] } else { [0.0, 0.0] };
+        for (l, &g) in xref.iter().enumerate() {
+            uv[g as usize] = [u[l][0] + shift[0], u[l][1] + shift[1]];
+        }
+        cursor += (hi[0] - lo[0]) + gap_frac * max_h.max(hi[0] - lo[0]);
+    }
+    Ok(ParamResult {
+        uv,
+        components: results.into_iter().map(|(r, _)| r).collect(),
+        validation,
+        timings,
+        backend,
+    })
+}

@@ -1,0 +1,163 @@
+//! Sparse Cholesky (`A = L Lᵀ`, faer's supernodal/simplicial with AMD ordering) and sparse LU,
+//! factored once and reused: the symbolic analysis is kept so refactoring with new values of the
+//! same pattern is numeric only.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMat, SparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+use crate::error::{Error, Result};
+
+/// A sparse symmetric positive definite factorisation, reusable for many right-hand sides.
+pub struct Cholesky {
+    symbolic: SymbolicCholesky<usize>,
+    values: Vec<f64>,
+    n: usize,
+}
+
+impl Cholesky {
+    /// Symbolic analysis and numeric factorisation of the lower triangle of `a`.
+    pub fn new(a: SparseColMatRef<'_, usize, f64>) -> Result<Cholesky> {
+        let symbolic = factorize_symbolic_cholesky(
+            a.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| Error::Solver(format!("symbolic Cholesky failed: {e:?}")))?;
+        let mut c = Cholesky { values: vec![0.0; symbolic.len_val()], n: a.nrows(), symbolic };
+        c.refactor(a)?;
+        Ok(c)
+    }
+
+    /// Numeric factorisation of a matrix with the pattern given to [`Cholesky::new`].
+    pub fn refactor(&mut self, a: SparseColMatRef<'_, usize, f64>) -> Result<()> {
+        let par = Par::Seq;
+        let req = self.symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let mut buf = MemBuffer::try_new(req).map_err(|_| Error::Solver("out of memory in Cholesky".into()))?;
+        self.symbolic
+            .factorize_numeric_llt(
+                &mut self.values,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .map_err(|e| Error::Solver(format!("Cholesky factorisation failed (matrix not positive definite): {e:?}")))?;
+        Ok(())
+    }
+
+    /// Factors `a`; if it is only semidefinite (components of degenerate triangles), retries
+    /// with `ε I` added, `ε = 1e-12 max_i a_ii`, and returns the `ε` used.
+    pub fn new_regularized(a: &mut SparseColMat<usize, f64>) -> Result<(Cholesky, f64)> {
+        match Cholesky::new(a.as_ref()) {
+            Ok(c) => Ok((c, 0.0)),
+            Err(first) => {
+                let n = a.ncols();
+                let mut dmax = 0.0f64;
+                for j in 0..n {
+                    let rows = a.as_ref().symbolic().row_idx_of_col_raw(j);
+                    let vals = a.as_ref().val_of_col(j);
+                    for (r, v) in rows.iter().zip(vals) {
+                        if *r == j {
+                            dmax = dmax.max(v.abs());
+                        }
+                    }
+                }
+                let eps = 1e-12 * if dmax > 0.0 { dmax } else { 1.0 };
+                let mut has_diag = vec![false; n];
+                for j in 0..n {
+                    let rows: Vec<usize> = a.as_ref().symbolic().row_idx_of_col_raw(j).to_vec();
+                    let vals = a.val_of_col_mut(j);
+                    for (r, v) in rows.iter().zip(vals.iter_mut()) {
+                        if *r == j {
+                            *v += eps;
+                            has_diag[j] = true;
+                        }
+                    }
+                }
+                if has_diag.iter().any(|d| !d) {
+                    return Err(first);
+                }
+                Ok((Cholesky::new(a.as_ref())?, eps))
+            }
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Solves `A X = B` in place for all columns of `rhs`.
+    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        let par = Par::Seq;
+        let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+        let mut buf = MemBuffer::new(req);
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
+    }
+
+    /// Nonzeros of the factor.
+    pub fn factor_nnz(&self) -> usize {
+        self.values.len()
+    }
+}
+
+/// A sparse LU factorisation for non-symmetric systems (mean-value and shape-preserving Tutte).
+pub struct SparseLu {
+    lu: faer::sparse::linalg::solvers::Lu<usize, f64>,
+}
+
+impl SparseLu {
+    pub fn new(a: &SparseColMat<usize, f64>) -> Result<SparseLu> {
+        let lu = a.sp_lu().map_err(|e| Error::Solver(format!("sparse LU failed: {e:?}")))?;
+        Ok(SparseLu { lu })
+    }
+    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        use faer::linalg::solvers::Solve;
+        self.lu.solve_in_place(rhs);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solve::Triplets;
+
+    #[test]
+    fn solves_a_1d_laplacian() {
+        let n = 50;
+        let mut t = Triplets::new(true);
+        for i in 0..n {
+            t.push(i, i, 2.0);
+            if i + 1 < n {
+                t.push(i + 1, i, -1.0);
+                t.push(i, i + 1, -1.0);
+            }
+        }
+        let a = t.build(n).unwrap();
+        let c = Cholesky::new(a.as_ref()).unwrap();
+        // A x = e_0 has x_i = (n - i) / (n + 1).
+        let mut b = faer::Mat::<f64>::zeros(n, 1);
+        b[(0, 0)] = 1.0;
+        c.solve_in_place(b.as_mut());
+        for i in 0..n {
+            let exact = (n - i) as f64 / (n + 1) as f64;
+            assert!((b[(i, 0)] - exact).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn rejects_indefinite() {
+        let mut t = Triplets::new(true);
+        t.push(0, 0, 1.0);
+        t.push(1, 1, -1.0);
+        let a = t.build(2).unwrap();
+        assert!(Cholesky::new(a.as_ref()).is_err());
+    }
+}

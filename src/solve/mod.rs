@@ -1,0 +1,10 @@
+//! Sparse linear algebra: assembly with pinned unknowns eliminated, sparse Cholesky and LU.
+//!
+//! Everything runs sequentially inside faer (`Par::Seq`), so results are bit-identical
+//! whatever the number of threads.
+
+pub mod assemble;
+pub mod cholesky;
+
+pub use assemble::{Layout, Triplets};
+pub use cholesky::{Cholesky, SparseLu};
