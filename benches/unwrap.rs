@@ -100,7 +100,7 @@ fn main() {
     std::fs::create_dir_all(&uvdir).ok();
     println!("threads: ours {threads} (rayon), libigl: its Python binding (single-threaded); best of {repeat}");
     println!();
-    println!("| mesh | faces | factor ms | 1 it ms | 100 it s | setup+100 it s | libigl s | ratio | E ours | E libigl | dE % | flips ours/igl | E from LSCM | LSCM ms | LSCM dev | dEc rel |");
+    println!("| mesh | faces | factor ms | 1 it ms | 100 it s | setup+100 it s | libigl s | ratio | E ours | E libigl | dE % | flips ours/igl | E from LSCM | LSCM ms | LSCM dev | Ec (ours-igl)/igl |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut all = Vec::new();
     for (path, faces) in disk_meshes(&dir) {
@@ -166,15 +166,16 @@ fn main() {
                     let mo = metrics(&p.mesh, &p.topo, &frames, &ours.uv);
                     let iec = v["lscm"]["conformal_energy"].as_f64().unwrap_or(f64::NAN);
                     let dev = read_uv(&uvdir.join(format!("{name}.lscm.txt"))).map(|r| similarity_deviation(&ours.uv, &r)).unwrap_or(f64::NAN);
-                    let dec = (mo.conformal - iec).abs() / iec.abs().max(1e-300);
+                    // Signed: negative means our conformal energy is lower (closer to the minimum).
+                    let dec = (mo.conformal - iec) / iec.abs().max(1e-300);
                     igl_cols = (
                         format!("{it:.3}"),
                         format!("{:.2}", t_total / it),
                         format!("{ie:.6}"),
-                        format!("{:+.3}", 100.0 * (m.arap - ie) / ie),
+                        format!("{:+.1e}", 100.0 * (m.arap - ie) / ie),
                         format!("{}/{iflip}", m.flipped),
                         format!("{dev:.1e}"),
-                        format!("{dec:.1e}"),
+                        format!("{dec:+.1e}"),
                     );
                     row["libigl"] = v;
                     row["lscm_same_pins_deviation"] = dev.into();

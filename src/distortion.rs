@@ -142,7 +142,8 @@ fn rot_f32(angle: f32) -> [[f32; 2]; 2] {
 /// For accuracy `s2` is taken as `det m / s1` with `det m` from Kahan's FMA determinant (high
 /// relative accuracy even for nearly singular `m`, and exactly the sign of `det m`) rather than
 /// from the cancelling `Q − R`; the matrix is first scaled by a power of two so that
-/// `1 <= max|m_ij| < 2` (no overflow or harmful underflow anywhere in the range of `f64`).
+/// `1 <= max|m_ij| < 2` (no overflow or harmful underflow anywhere in the range of `f64`; the
+/// sign of `s2` is exact unless `|det m| < ~1e-300·s1²`, where the determinant underflows).
 /// `m = 0` gives `U = V = I`, `s = 0`. Non-finite input gives `U = V = I` and `s = NaN`.
 pub fn signed_svd2(m: [[f64; 2]; 2]) -> Svd2 {
     let [[a, b], [c, d]] = m;
@@ -182,7 +183,7 @@ pub fn closest_rotation(m: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     let e = 0.5 * a + 0.5 * d;
     let h = 0.5 * c - 0.5 * b;
     let mx = e.abs().max(h.abs());
-    if !(mx > 0.0) || !mx.is_finite() || !(e.is_finite() && h.is_finite()) {
+    if !(e.is_finite() && h.is_finite()) || mx == 0.0 {
         return IDENTITY;
     }
     let (e, h) = (e / mx, h / mx);
@@ -228,7 +229,7 @@ pub fn closest_rotation_f32(m: [[f32; 2]; 2]) -> [[f32; 2]; 2] {
     let e = 0.5 * a + 0.5 * d;
     let h = 0.5 * c - 0.5 * b;
     let mx = e.abs().max(h.abs());
-    if !(mx > 0.0) || !mx.is_finite() || !(e.is_finite() && h.is_finite()) {
+    if !(e.is_finite() && h.is_finite()) || mx == 0.0 {
         return IDENTITY_F32;
     }
     let (e, h) = (e / mx, h / mx);
@@ -253,7 +254,7 @@ pub fn jacobian(frames: &Frames, t: usize, uv: [[f64; 2]; 3]) -> Option<[[f64; 2
     let e3 = [e2[0] - e1[0], e2[1] - e1[1]];
     let sq = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
     let l2 = sq(e1).max(sq(e2)).max(sq(e3));
-    if !det.is_finite() || !(0.5 * det.abs() > 1e-300 * l2) {
+    if !det.is_finite() || 0.5 * det.abs() <= 1e-300 * l2 {
         return None;
     }
     // [e1, e2]⁻¹ = [[e2y, −e2x], [−e1y, e1x]] / det
@@ -463,7 +464,7 @@ impl Acc {
             self.ad += w * j.ln().abs();
             self.ad_area += w;
         }
-        if r.flipped || !(s2 > 0.0) {
+        if r.flipped || s2.is_nan() || s2 <= 0.0 {
             self.barrier_ok = false;
         } else {
             let ratio = s1 / s2 + s2 / s1;
@@ -782,7 +783,8 @@ fn filter_frame(segs: &[Seg]) -> Vec<FilterSeg> {
         }
     }
     let r = x.hypot(y);
-    if !(r > 0.25 * w) || !r.is_finite() || !(8.0 * m).is_finite() {
+    let anisotropic = r > 0.25 * w && r.is_finite() && (8.0 * m).is_finite();
+    if !anisotropic {
         return segs.iter().map(|s| FilterSeg::new(s.a, s.b, 0.0)).collect();
     }
     let (sn, cs) = (0.5 * y.atan2(x)).sin_cos();
@@ -812,7 +814,9 @@ fn build_leaves(segs: &[FilterSeg]) -> Vec<Vec<u32>> {
     let budget = 24 * n + 4096;
     let mut coverage = n;
     let mut leaves = Vec::new();
-    let mut stack: Vec<(Vec<u32>, [f64; 2], [f64; 2], u32)> = vec![((0..n as u32).collect(), lo, hi, 0)];
+    // (segment ids, box, depth)
+    type Node = (Vec<u32>, [f64; 2], [f64; 2], u32);
+    let mut stack: Vec<Node> = vec![((0..n as u32).collect(), lo, hi, 0)];
     let mut mids: Vec<f64> = Vec::new();
     while let Some((ids, lo, hi, depth)) = stack.pop() {
         let m = ids.len();
@@ -821,9 +825,11 @@ fn build_leaves(segs: &[FilterSeg]) -> Vec<Vec<u32>> {
             continue;
         }
         // Try a median split on each axis; keep the one that leaves the least pair work.
-        let mut best: Option<(f64, Vec<u32>, Vec<u32>, [f64; 2], [f64; 2])> = None;
+        // (pair work, left ids, right ids, left box's hi, right box's lo)
+        type Split = (f64, Vec<u32>, Vec<u32>, [f64; 2], [f64; 2]);
+        let mut best: Option<Split> = None;
         for axis in 0..2 {
-            if !(hi[axis] > lo[axis]) {
+            if hi[axis] <= lo[axis] {
                 continue;
             }
             mids.clear();
@@ -1646,7 +1652,7 @@ mod tests {
         let mut total = 0usize;
         let mut checked_pairs = 0usize;
         for case in 0..3000 {
-            let n = 20 + rng.below(if case % 10 == 0 { 600 } else { 250 });
+            let n = 100 + rng.below(if case % 10 == 0 { 700 } else { 400 });
             let (edges, uv) = soup(&mut rng, n, case);
             let fast = boundary_crossings(&edges, &uv);
             let slow = brute_force(&edges, &uv);
@@ -1726,6 +1732,11 @@ mod tests {
         let n0 = boundary_crossings(&edges, &uv);
         let dt_mesh = t0.elapsed();
         assert_eq!(n0, 0);
+        let frames = Frames::new(&mesh);
+        let t0 = Instant::now();
+        let m = metrics(&mesh, &topo, &frames, &uv);
+        eprintln!("metrics on {} triangles: {:.1} ms", mesh.num_triangles(), t0.elapsed().as_secs_f64() * 1e3);
+        assert!(m.arap < 1e-20 && m.flipped == 0 && m.boundary_crossings == 0);
         // Fold a corner of the boundary over the opposite side: crossings appear.
         uv[0] = [k as f64 * 0.5, k as f64 + 1.0];
         assert!(boundary_crossings(&edges, &uv) >= 2);

@@ -25,6 +25,8 @@ pub enum MeshErrorKind {
     Closed,
     /// Several boundary loops where the method needs one: a cut is needed first.
     SeveralBoundaryLoops { loops: usize },
+    /// A component of genus > 0 (handles): no planar map without a cut.
+    HigherGenus { genus: usize },
 }
 
 /// A mesh defect and where it is.
@@ -97,6 +99,10 @@ impl std::fmt::Display for MeshError {
             Closed => write!(
                 f,
                 "component is closed (no boundary): it needs a cut to a disk first (`--cut`, a later feature)"
+            )?,
+            HigherGenus { genus } => write!(
+                f,
+                "component has genus {genus} (handles): it needs a cut to a disk first (`--cut`, a later feature)"
             )?,
             SeveralBoundaryLoops { loops } => write!(
                 f,

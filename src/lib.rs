@@ -15,3 +15,8 @@ pub mod solve;
 
 pub use error::{Error, MeshError, MeshErrorKind, Result};
 pub use mesh::{Mesh, Topology};
+
+/// The README's examples, compiled as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -183,6 +183,9 @@ pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progres
         if comp.boundary_loops.is_empty() {
             return Err(mesh.error_at_triangle(MeshErrorKind::Closed, first).into());
         }
+        if comp.genus >= 0.5 {
+            return Err(mesh.error_at_triangle(MeshErrorKind::HigherGenus { genus: comp.genus.round() as usize }, first).into());
+        }
         let needs_disk = matches!(opts.method, Method::Tutte(_)) || (opts.method == Method::Arap && matches!(opts.init, Init::Tutte(_)));
         if needs_disk && comp.boundary_loops.len() > 1 {
             return Err(mesh

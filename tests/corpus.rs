@@ -194,3 +194,31 @@ fn several_components_are_laid_out_apart() {
     }
     assert!(boxes[0][1] < boxes[1][0] || boxes[1][1] < boxes[0][0], "{boxes:?}");
 }
+
+#[test]
+fn closed_and_higher_genus_meshes_say_a_cut_is_needed() {
+    let Some(dir) = common::shared_meshes() else { return };
+    for row in common::manifest(&dir).into_iter().filter(|r| matches!(r.category, 'B' | 'C') && r.faces <= 60_000) {
+        let m = io::load(&dir.join(&row.file)).unwrap();
+        let topo = Topology::new(&m);
+        let r = param(&m, &ParamOptions { method: Method::Lscm, ..Default::default() }, &mut |_| true);
+        let genus = topo.components.iter().map(|c| c.genus).fold(0.0, f64::max);
+        match r {
+            Ok(res) => {
+                // Only genus-0 meshes with boundary (holes) are unwrapped as they are.
+                assert!(row.boundary_loops > 0 && genus == 0.0, "{}: unexpected result", row.file);
+                assert!(res.uv.iter().flatten().all(|x| x.is_finite()));
+            }
+            Err(Error::Mesh(e)) => {
+                let ok = match e.kind {
+                    MeshErrorKind::Closed => row.boundary_loops == 0 || topo.components.iter().any(|c| c.boundary_loops.is_empty()),
+                    MeshErrorKind::HigherGenus { genus: g } => g as f64 == genus && genus > 0.0,
+                    _ => false,
+                };
+                assert!(ok, "{}: {e}", row.file);
+                assert!(e.to_string().contains("cut"), "{}: {e}", row.file);
+            }
+            Err(e) => panic!("{}: {e}", row.file),
+        }
+    }
+}

@@ -15,11 +15,13 @@ use crate::solve::{Cholesky, Layout, Triplets};
 /// `Σ_t A_t |J_t − R_t|²_F / Σ_t A_t` for unclamped weights (Liu et al. 2008).
 pub struct CpuArap {
     tris: Vec<[u32; 3]>,
-    /// Local 2D corner positions of each triangle.
-    corners: Vec<[[f64; 2]; 3]>,
+    /// Edge opposite each corner in the local frame, `Δx_k = x_{k+2} − x_{k+1}`.
+    dx: Vec<[[f64; 2]; 3]>,
     /// Cotangent weight of the edge opposite each corner.
     w: Vec<[f64; 3]>,
     rot: Vec<[[f64; 2]; 2]>,
+    /// `q_k = c_k R_t Δx_k`, the rotated weighted edges the right-hand side gathers.
+    q: Vec<[[f64; 2]; 3]>,
     tri_energy: Vec<f64>,
     uv: Vec<[f64; 2]>,
     layout: Layout,
@@ -30,6 +32,9 @@ pub struct CpuArap {
     pinned_rhs: Vec<[f64; 2]>,
     chol: Cholesky,
     rhs: Mat<f64>,
+    /// Vertex of each free row.
+    free_vertex: Vec<u32>,
+    scratch: Vec<[f64; 2]>,
     inv_area: f64,
 }
 
@@ -40,7 +45,7 @@ pub struct CpuArap {
 pub fn fit_rotation(s: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     let x = s[0][0] + s[1][1];
     let y = s[1][0] - s[0][1];
-    let r = x.hypot(y);
+    let r = (x * x + y * y).sqrt();
     if !(r > 0.0) || !r.is_finite() {
         return [[1.0, 0.0], [0.0, 1.0]];
     }
@@ -57,7 +62,15 @@ impl CpuArap {
             return Err(Error::Invalid(format!("start map has {} UVs for {n} vertices", start.len())));
         }
         let tris = p.mesh.triangles.clone();
-        let corners: Vec<[[f64; 2]; 3]> = (0..tris.len()).map(|t| p.frames.corners(t)).collect();
+        let dx: Vec<[[f64; 2]; 3]> = (0..tris.len())
+            .map(|t| {
+                let c = p.frames.corners(t);
+                [0, 1, 2].map(|k| {
+                    let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
+                    [b[0] - a[0], b[1] - a[1]]
+                })
+            })
+            .collect();
         let w = p.cot.w.clone();
         let layout = Layout::new(n, [fixed as usize]);
         let mut trip = Triplets::new(true);
@@ -104,12 +117,15 @@ impl CpuArap {
         let area = p.total_area();
         Ok(CpuArap {
             rot: vec![[[1.0, 0.0], [0.0, 1.0]]; tris.len()],
+            q: vec![[[0.0; 2]; 3]; tris.len()],
             tri_energy: vec![0.0; tris.len()],
             tris,
-            corners,
+            dx,
             w,
             uv: start.to_vec(),
             rhs: Mat::zeros(layout.free, 2),
+            free_vertex: (0..n as u32).filter(|&v| layout.get(v as usize).is_some()).collect(),
+            scratch: Vec::new(),
             layout,
             vt_off,
             vt_idx,
@@ -119,36 +135,42 @@ impl CpuArap {
         })
     }
 
+    /// Nonzeros of the Cholesky factor.
+    pub fn factor_nnz(&self) -> usize {
+        self.chol.factor_nnz()
+    }
+
     /// Current per-triangle rotations.
     pub fn rotations(&self) -> &[[[f64; 2]; 2]] {
         &self.rot
     }
 
-    fn fit(&self, t: usize) -> ([[f64; 2]; 2], f64) {
-        let tri = self.tris[t];
-        let p = &self.corners[t];
+    /// Rotation fit of triangle `t` (maximising `tr(Rᵀ S)`, `S = Σ_k c_k Δu_k Δx_kᵀ`), its
+    /// energy `Σ_k (c_k/2)|Δu_k − R Δx_k|²`, and the gathered edges `q_k = c_k R Δx_k`.
+    #[inline]
+    fn fit(tri: [u32; 3], dx: &[[f64; 2]; 3], w: &[f64; 3], uv: &[[f64; 2]]) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
+        let u = tri.map(|v| uv[v as usize]);
+        let du = [0, 1, 2].map(|k| {
+            let (a, b) = (u[(k + 1) % 3], u[(k + 2) % 3]);
+            [b[0] - a[0], b[1] - a[1]]
+        });
         let mut s = [[0.0; 2]; 2];
-        let mut du = [[0.0; 2]; 3];
-        let mut dx = [[0.0; 2]; 3];
         for k in 0..3 {
-            let (i, j) = (tri[(k + 1) % 3] as usize, tri[(k + 2) % 3] as usize);
-            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
-            du[k] = [self.uv[j][0] - self.uv[i][0], self.uv[j][1] - self.uv[i][1]];
-            dx[k] = [p[b][0] - p[a][0], p[b][1] - p[a][1]];
-            let c = self.w[t][k];
-            for r in 0..2 {
-                for q in 0..2 {
-                    s[r][q] += c * du[k][r] * dx[k][q];
-                }
-            }
+            let c = w[k];
+            s[0][0] += c * du[k][0] * dx[k][0];
+            s[0][1] += c * du[k][0] * dx[k][1];
+            s[1][0] += c * du[k][1] * dx[k][0];
+            s[1][1] += c * du[k][1] * dx[k][1];
         }
         let rot = fit_rotation(s);
         let mut e = 0.0;
+        let mut q = [[0.0; 2]; 3];
         for k in 0..3 {
             let rx = [rot[0][0] * dx[k][0] + rot[0][1] * dx[k][1], rot[1][0] * dx[k][0] + rot[1][1] * dx[k][1]];
-            e += 0.5 * self.w[t][k] * ((du[k][0] - rx[0]).powi(2) + (du[k][1] - rx[1]).powi(2));
+            e += 0.5 * w[k] * ((du[k][0] - rx[0]).powi(2) + (du[k][1] - rx[1]).powi(2));
+            q[k] = [w[k] * rx[0], w[k] * rx[1]];
         }
-        (rot, e)
+        (rot, e, q)
     }
 
     fn sum_energy(&self) -> f64 {
@@ -159,44 +181,43 @@ impl CpuArap {
 
 impl LocalGlobal for CpuArap {
     fn local_step(&mut self) -> Result<f64> {
-        let this = &*self;
-        let fitted: Vec<([[f64; 2]; 2], f64)> = (0..this.tris.len()).into_par_iter().with_min_len(1024).map(|t| this.fit(t)).collect();
-        for (t, (r, e)) in fitted.into_iter().enumerate() {
-            self.rot[t] = r;
-            self.tri_energy[t] = e;
-        }
+        let (tris, dx, w, uv) = (&self.tris, &self.dx, &self.w, &self.uv);
+        self.rot
+            .par_iter_mut()
+            .zip(self.tri_energy.par_iter_mut())
+            .zip(self.q.par_iter_mut())
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(t, ((r, e), q))| {
+                (*r, *e, *q) = Self::fit(tris[t], &dx[t], &w[t], uv);
+            });
         Ok(self.sum_energy())
     }
 
     fn global_step(&mut self) -> Result<SolveInfo> {
-        // Right-hand side as a per-vertex gather: b_i = Σ_{corners of i} c R_t (x_i − x_j).
-        let this = &*self;
-        let n = this.uv.len();
-        let rows: Vec<(usize, [f64; 2])> = (0..n)
-            .into_par_iter()
-            .with_min_len(1024)
-            .filter_map(|i| {
-                let r = this.layout.get(i)?;
-                let mut b = this.pinned_rhs[r];
-                for &c in &this.vt_idx[this.vt_off[i] as usize..this.vt_off[i + 1] as usize] {
-                    let (t, k) = (c as usize / 3, c as usize % 3);
-                    let p = &this.corners[t];
-                    let rot = &this.rot[t];
-                    for (o, wk) in [((k + 1) % 3, (k + 2) % 3), ((k + 2) % 3, (k + 1) % 3)] {
-                        // Edge (i, o) is opposite corner wk.
-                        let c = this.w[t][wk];
-                        let d = [p[k][0] - p[o][0], p[k][1] - p[o][1]];
-                        b[0] += c * (rot[0][0] * d[0] + rot[0][1] * d[1]);
-                        b[1] += c * (rot[1][0] * d[0] + rot[1][1] * d[1]);
-                    }
-                }
-                Some((r, b))
-            })
-            .collect();
-        for (r, b) in rows {
+        // Right-hand side as a per-vertex gather (no scatter, no atomics): for corner k of
+        // triangle t at vertex i, b_i += q_{k+1} − q_{k+2} (the rotated edges i→·).
+        let (layout, vt_off, vt_idx, q, pinned) = (&self.layout, &self.vt_off, &self.vt_idx, &self.q, &self.pinned_rhs);
+        let n = self.uv.len();
+        let mut col = std::mem::take(&mut self.scratch);
+        col.resize(layout.free, [0.0; 2]);
+        col.par_iter_mut().enumerate().with_min_len(2048).for_each(|(r, out)| {
+            let i = self.free_vertex[r] as usize;
+            let mut b = pinned[r];
+            for &c in &vt_idx[vt_off[i] as usize..vt_off[i + 1] as usize] {
+                let (t, k) = (c as usize / 3, c as usize % 3);
+                let (a, d) = (q[t][(k + 1) % 3], q[t][(k + 2) % 3]);
+                b[0] += a[0] - d[0];
+                b[1] += a[1] - d[1];
+            }
+            *out = b;
+        });
+        let _ = layout;
+        for (r, b) in col.iter().enumerate() {
             self.rhs[(r, 0)] = b[0];
             self.rhs[(r, 1)] = b[1];
         }
+        self.scratch = col;
         self.chol.solve_in_place(self.rhs.as_mut());
         for i in 0..n {
             if let Some(r) = self.layout.get(i) {
@@ -211,7 +232,11 @@ impl LocalGlobal for CpuArap {
 
     fn energy(&mut self) -> Result<f64> {
         let this = &*self;
-        let e: Vec<f64> = (0..this.tris.len()).into_par_iter().with_min_len(1024).map(|t| this.fit(t).1).collect();
+        let e: Vec<f64> = (0..this.tris.len())
+            .into_par_iter()
+            .with_min_len(2048)
+            .map(|t| Self::fit(this.tris[t], &this.dx[t], &this.w[t], &this.uv).1)
+            .collect();
         Ok(e.iter().sum::<f64>() * self.inv_area)
     }
 

@@ -94,7 +94,8 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
     let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
         Error::Solver(format!("LSCM system is not positive definite ({e}); is the component connected?"))
     })?;
-    chol.solve_in_place(rhs.as_mut());
+    // Two refinement steps: LSCM systems of long, winding boundaries are ill-conditioned.
+    chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
     let mut uv = vec![[0.0; 2]; n];
     for i in 0..n {
         for o in 0..2 {

@@ -8,6 +8,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMat, SparseColMatRef};
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{Error, Result};
@@ -102,9 +103,79 @@ impl Cholesky {
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
     }
 
+    /// Solves `A X = B` and then refines `steps` times: `r = B − A X` accumulated in
+    /// double-double arithmetic (error-free products and sums, Ogita, Rump and Oishi 2005), then
+    /// `X += A⁻¹ r` — mixed-precision iterative refinement (Wilkinson 1963), which brings the
+    /// forward error of ill-conditioned systems (long winding boundaries, near-flat meshes) down
+    /// to rounding level as long as `cond(A) · 2⁻⁵³ ≪ 1`. `a` is the lower triangle the factor
+    /// was built from.
+    pub fn solve_refined(&self, a: SparseColMatRef<'_, usize, f64>, mut rhs: MatMut<'_, f64>, steps: usize) {
+        let b = rhs.to_owned();
+        self.solve_in_place(rhs.rb_mut());
+        for _ in 0..steps {
+            let mut r = b.clone();
+            sym_lower_residual_dd(a, rhs.rb(), r.as_mut());
+            self.solve_in_place(r.as_mut());
+            for j in 0..rhs.ncols() {
+                for i in 0..rhs.nrows() {
+                    rhs[(i, j)] += r[(i, j)];
+                }
+            }
+        }
+    }
+
     /// Nonzeros of the factor.
     pub fn factor_nnz(&self) -> usize {
         self.values.len()
+    }
+}
+
+/// `r −= A x` for a symmetric `A` stored as its lower triangle.
+pub fn sym_lower_matvec_sub(a: SparseColMatRef<'_, usize, f64>, x: faer::MatRef<'_, f64>, mut r: MatMut<'_, f64>) {
+    for j in 0..a.ncols() {
+        let rows = a.symbolic().row_idx_of_col_raw(j);
+        let vals = a.val_of_col(j);
+        for (&i, &v) in rows.iter().zip(vals) {
+            for c in 0..x.ncols() {
+                r[(i, c)] -= v * x[(j, c)];
+                if i != j {
+                    r[(j, c)] -= v * x[(i, c)];
+                }
+            }
+        }
+    }
+}
+
+/// `r ← r − A x` for a symmetric `A` stored as its lower triangle, accumulated in
+/// double-double (TwoProduct by FMA, TwoSum) and rounded once at the end.
+pub fn sym_lower_residual_dd(a: SparseColMatRef<'_, usize, f64>, x: faer::MatRef<'_, f64>, mut r: MatMut<'_, f64>) {
+    #[inline]
+    fn add(hi: &mut f64, lo: &mut f64, p: f64, e: f64) {
+        // (hi, lo) += (p, e) with an error-free TwoSum on the leading parts.
+        let s = *hi + p;
+        let bb = s - *hi;
+        let err = (*hi - (s - bb)) + (p - bb);
+        *hi = s;
+        *lo += err + e;
+    }
+    for c in 0..x.ncols() {
+        let mut hi: Vec<f64> = (0..r.nrows()).map(|i| r[(i, c)]).collect();
+        let mut lo = vec![0.0; r.nrows()];
+        for j in 0..a.ncols() {
+            let rows = a.symbolic().row_idx_of_col_raw(j);
+            let vals = a.val_of_col(j);
+            for (&i, &v) in rows.iter().zip(vals) {
+                let p = -v * x[(j, c)];
+                add(&mut hi[i], &mut lo[i], p, (-v).mul_add(x[(j, c)], -p));
+                if i != j {
+                    let p = -v * x[(i, c)];
+                    add(&mut hi[j], &mut lo[j], p, (-v).mul_add(x[(i, c)], -p));
+                }
+            }
+        }
+        for i in 0..r.nrows() {
+            r[(i, c)] = hi[i] + lo[i];
+        }
     }
 }
 
