@@ -3,6 +3,10 @@
 //! Data flow: `mesh::io` → [`Mesh`] → [`Topology`] → `mesh::validate` → `methods::*` (using
 //! `solve` and a [`backend`]) → UVs → [`distortion`] metrics → `mesh::io` writer.
 
+// `!(x > 0.0)` is deliberate: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![allow(clippy::needless_range_loop)]
+
 pub mod backend;
 pub mod cli;
 pub mod distortion;

@@ -50,7 +50,7 @@ fn param_streams_the_input_and_adds_uvs() {
     assert!(r["metrics"]["flipped"].as_u64().unwrap() == 0);
     // A planar square: ARAP energy at rounding level.
     assert!(r["metrics"]["arap"].as_f64().unwrap() < 1e-20);
-    assert!(r["energies"].as_array().unwrap().len() >= 1);
+    assert!(!r["energies"].as_array().unwrap().is_empty());
     // metrics reads the UVs back.
     let m = unfold().arg("metrics").arg(&out).arg("--json").assert().success();
     let v: serde_json::Value = serde_json::from_slice(&m.get_output().stdout).unwrap();

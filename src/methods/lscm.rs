@@ -54,7 +54,7 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
     // Unknowns: u_i at 2i, v_i at 2i + 1.
     let pinned_val = |k: usize| -> f64 {
         let v = k / 2;
-        if v == b as usize && k % 2 == 0 { d } else { 0.0 }
+        if v == b as usize && k.is_multiple_of(2) { d } else { 0.0 }
     };
     let layout = Layout::new(2 * n, [2 * a as usize, 2 * a as usize + 1, 2 * b as usize, 2 * b as usize + 1]);
     let mut trip = Triplets::new(true);

@@ -54,19 +54,19 @@ pub fn diameter_pair(points: &[[f64; 3]], ids: &[u32]) -> Option<(u32, u32, f64)
     let slack = 1e-12 * (rmax + 1e-300);
     for a in 0..order.len() {
         let (ra, ia) = order[a];
-        if let Some((_, _, d)) = best {
-            if ra + rmax < d - slack {
-                break;
-            }
+        if let Some((_, _, d)) = best
+            && ra + rmax < d - slack
+        {
+            break;
         }
         for &(rb, ib) in order.iter() {
             if ib == ia {
                 continue;
             }
-            if let Some((_, _, d)) = best {
-                if ra + rb < d - slack {
-                    break;
-                }
+            if let Some((_, _, d)) = best
+                && ra + rb < d - slack
+            {
+                break;
             }
             let d = dist3(points[ia as usize], points[ib as usize]);
             let (lo, hi) = if ia < ib { (ia, ib) } else { (ib, ia) };
