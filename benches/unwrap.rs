@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use unfold::align::{align, bbox_diagonal, Fit};
 use unfold::distortion::metrics;
 use unfold::geometry::Frames;
 use unfold::methods::arap::{Arap, ArapOptions};
@@ -44,33 +45,7 @@ fn disk_meshes(dir: &Path) -> Vec<(PathBuf, usize)> {
 
 /// Max distance after the best similarity from `a` onto `b`, over b's bounding-box diagonal.
 fn similarity_deviation(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let n = a.len() as f64;
-    let ca = a.iter().fold([0.0, 0.0], |s, x| [s[0] + x[0] / n, s[1] + x[1] / n]);
-    let cb = b.iter().fold([0.0, 0.0], |s, x| [s[0] + x[0] / n, s[1] + x[1] / n]);
-    let (mut re, mut im, mut nn) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        let (ax, ay, bx, by) = (x[0] - ca[0], x[1] - ca[1], y[0] - cb[0], y[1] - cb[1]);
-        re += ax * bx + ay * by;
-        im += ax * by - ay * bx;
-        nn += ax * ax + ay * ay;
-    }
-    let (zr, zi) = (re / nn, im / nn);
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for y in b {
-        for k in 0..2 {
-            lo[k] = lo[k].min(y[k]);
-            hi[k] = hi[k].max(y[k]);
-        }
-    }
-    let diag = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| {
-            let (ax, ay) = (x[0] - ca[0], x[1] - ca[1]);
-            (cb[0] + zr * ax - zi * ay - y[0]).hypot(cb[1] + zi * ax + zr * ay - y[1])
-        })
-        .fold(0.0, f64::max)
-        / diag
+    align(a, b, Fit::Similarity).max_deviation / bbox_diagonal(b)
 }
 
 fn read_uv(path: &Path) -> Option<Vec<[f64; 2]>> {

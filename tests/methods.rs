@@ -5,6 +5,7 @@ use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;
 use unfold::methods::tutte::{tutte, Boundary, TutteWeights};
 use unfold::methods::Prepared;
+use unfold::align::{align, Fit};
 use unfold::Mesh;
 
 /// A planar triangulated disk of radius 1: `rings` concentric rings of `6k` vertices, the outer
@@ -65,34 +66,9 @@ fn embed(p: &[[f64; 2]]) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// Best similarity (or rigid motion) from `a` to `b` in least squares; returns max residual.
+/// Max residual after the best similarity (or rigid motion) from `a` onto `b`.
 fn align_residual(a: &[[f64; 2]], b: &[[f64; 2]], rigid: bool) -> f64 {
-    let n = a.len() as f64;
-    let ca = a.iter().fold([0.0, 0.0], |s, x| [s[0] + x[0] / n, s[1] + x[1] / n]);
-    let cb = b.iter().fold([0.0, 0.0], |s, x| [s[0] + x[0] / n, s[1] + x[1] / n]);
-    // Complex least squares: b - cb ≈ z (a - ca), z = Σ conj(a') b' / Σ |a'|².
-    let (mut re, mut im, mut nn) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        let (ax, ay, bx, by) = (x[0] - ca[0], x[1] - ca[1], y[0] - cb[0], y[1] - cb[1]);
-        re += ax * bx + ay * by;
-        im += ax * by - ay * bx;
-        nn += ax * ax + ay * ay;
-    }
-    let (mut zr, mut zi) = (re / nn, im / nn);
-    if rigid {
-        let m = zr.hypot(zi);
-        zr /= m;
-        zi /= m;
-    }
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| {
-            let (ax, ay) = (x[0] - ca[0], x[1] - ca[1]);
-            let px = cb[0] + zr * ax - zi * ay;
-            let py = cb[1] + zi * ax + zr * ay;
-            (px - y[0]).hypot(py - y[1])
-        })
-        .fold(0.0, f64::max)
+    align(a, b, if rigid { Fit::Rigid } else { Fit::Similarity }).max_deviation
 }
 
 #[test]

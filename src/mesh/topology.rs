@@ -89,21 +89,30 @@ impl Topology {
         };
         order.sort_unstable_by_key(|&h| (key(h as usize), h));
 
+        // Runs of `order` that share one undirected edge.
+        let mut groups: Vec<std::ops::Range<usize>> = Vec::new();
+        {
+            let mut i = 0;
+            while i < order.len() {
+                let k0 = key(order[i] as usize);
+                let mut j = i + 1;
+                while j < order.len() && key(order[j] as usize) == k0 {
+                    j += 1;
+                }
+                groups.push(i..j);
+                i = j;
+            }
+        }
+
         let mut twin = vec![NONE; 3 * nt];
         let mut non_manifold_edges = Vec::new();
         let mut orientation_flips = Vec::new();
         let mut num_edges = 0;
         // Corner union-find for fans: corner id = half-edge id (corner k of t ↔ half-edge 3t+k).
         let mut fans = Dsu::new(3 * nt);
-        let mut i = 0;
-        while i < order.len() {
-            let k0 = key(order[i] as usize);
-            let mut j = i + 1;
-            while j < order.len() && key(order[j] as usize) == k0 {
-                j += 1;
-            }
+        for g in &groups {
             num_edges += 1;
-            let group = &order[i..j];
+            let group = &order[g.clone()];
             let degenerate = he_from(group[0] as usize) == he_to(group[0] as usize);
             if degenerate {
                 // An edge from a vertex to itself (a face repeating a vertex): validation reports it.
@@ -129,7 +138,6 @@ impl Topology {
                 let h = group[0] as usize;
                 non_manifold_edges.push((he_from(h).min(he_to(h)), he_from(h).max(he_to(h)), group.len(), (h / 3) as u32));
             }
-            i = j;
         }
 
         // Fans per vertex.
@@ -154,20 +162,9 @@ impl Topology {
         let mut on_boundary = vec![false; nv];
         let is_boundary_he = |h: usize, twin: &[u32]| twin[h] == NONE && he_from(h) != he_to(h);
         let mut non_manifold_he = vec![false; 3 * nt];
-        {
-            let mut i = 0;
-            while i < order.len() {
-                let k0 = key(order[i] as usize);
-                let mut j = i + 1;
-                while j < order.len() && key(order[j] as usize) == k0 {
-                    j += 1;
-                }
-                if j - i != 2 {
-                    for &h in &order[i..j] {
-                        non_manifold_he[h as usize] = j - i > 2;
-                    }
-                }
-                i = j;
+        for g in groups.iter().filter(|g| g.len() > 2) {
+            for &h in &order[g.clone()] {
+                non_manifold_he[h as usize] = true;
             }
         }
         for h in 0..3 * nt {
@@ -191,19 +188,10 @@ impl Topology {
             }
         }
         let mut flip_he = vec![false; 3 * nt];
-        {
-            let mut i = 0;
-            while i < order.len() {
-                let k0 = key(order[i] as usize);
-                let mut j = i + 1;
-                while j < order.len() && key(order[j] as usize) == k0 {
-                    j += 1;
-                }
-                if j - i == 2 && twin[order[i] as usize] == NONE {
-                    flip_he[order[i] as usize] = true;
-                    flip_he[order[i + 1] as usize] = true;
-                }
-                i = j;
+        for g in groups.iter().filter(|g| g.len() == 2) {
+            if twin[order[g.start] as usize] == NONE {
+                flip_he[order[g.start] as usize] = true;
+                flip_he[order[g.start + 1] as usize] = true;
             }
         }
         for v in bnd_out.iter_mut() {
@@ -265,18 +253,9 @@ impl Topology {
         for &c in &tri_component {
             components[c as usize].triangles += 1;
         }
-        {
-            let mut i = 0;
-            while i < order.len() {
-                let k0 = key(order[i] as usize);
-                let mut j = i + 1;
-                while j < order.len() && key(order[j] as usize) == k0 {
-                    j += 1;
-                }
-                let c = tri_component[order[i] as usize / 3];
-                components[c as usize].edges += 1;
-                i = j;
-            }
+        for g in &groups {
+            let c = tri_component[order[g.start] as usize / 3];
+            components[c as usize].edges += 1;
         }
         for (l, lp) in boundary_loops.iter().enumerate() {
             let c = comp_of_root[&vd.find(lp[0])];
