@@ -4,7 +4,8 @@
 //! `cargo bench --bench unwrap [-- MESH_SUBSTRING ...]`; env `UNFOLD_BENCH_THREADS` (default 1,
 //! libigl's binding is single-threaded), `UNFOLD_BENCH_REPEAT` (default 3, best of),
 //! `UNFOLD_BENCH_NO_LIBIGL=1` to skip the comparison. Prints a markdown table for BENCHMARKS.md
-//! and writes `target/bench-unwrap.json`.
+//! and writes `target/bench-unwrap.json`. Under `cargo test` (no `--bench`) it only smoke-tests
+//! the smallest disk, without libigl.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -60,10 +61,16 @@ fn read_uv(path: &Path) -> Option<Vec<[f64; 2]>> {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    // `cargo bench` passes --bench; under `cargo test` this is a smoke run on the smallest disk.
+    let bench = std::env::args().any(|a| a == "--bench");
+    let mut args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    if !bench {
+        args = vec!["gc_cat_head".into()];
+    }
     let threads: usize = std::env::var("UNFOLD_BENCH_THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
-    let repeat: usize = std::env::var("UNFOLD_BENCH_REPEAT").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
-    let with_igl = std::env::var("UNFOLD_BENCH_NO_LIBIGL").as_deref() != Ok("1");
+    let repeat: usize =
+        if bench { std::env::var("UNFOLD_BENCH_REPEAT").ok().and_then(|s| s.parse().ok()).unwrap_or(3) } else { 1 };
+    let with_igl = bench && std::env::var("UNFOLD_BENCH_NO_LIBIGL").as_deref() != Ok("1");
     rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = root.join("../shared/meshes");

@@ -245,6 +245,9 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         if clamped > 0 {
             eprintln!("unfold: note: cotangent weights of {clamped} near-degenerate triangles were clamped");
         }
+        if res.validation.polygons_triangulated > 0 {
+            eprintln!("unfold: note: {} polygons were triangulated (the output keeps them as polygons)", res.validation.polygons_triangulated);
+        }
         if res.validation.unreferenced > 0 {
             eprintln!("unfold: note: {} unreferenced vertices got UV (0, 0)", res.validation.unreferenced);
         }

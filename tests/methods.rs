@@ -168,3 +168,25 @@ fn degenerate_triangles_give_finite_maps() {
         assert!(a.uv().unwrap().iter().flatten().all(|x| x.is_finite()));
     }
 }
+
+#[test]
+fn the_caller_drives_cancels_and_warm_starts_arap() {
+    use unfold::methods::arap::Stop;
+    let (p2, t) = disk(6, 0.6, 5);
+    let mesh = Mesh::from_triangles(embed(&p2), t).unwrap();
+    let p = Prepared::new(mesh);
+    let start: Vec<[f64; 2]> = p2.iter().map(|q| [q[0] + 0.3 * q[1] * q[1], q[1]]).collect();
+    let opts = ArapOptions { iterations: 50, tol: 0.0, fixed_vertex: None };
+    let mut a = Arap::new(&p, &start, opts).unwrap();
+    let stop = a.solve(50, |s, _| s.iteration < 3).unwrap();
+    assert_eq!(stop, Stop::Cancelled);
+    assert_eq!(a.iterations(), 3);
+    assert!(a.step().unwrap().is_none(), "a cancelled solver stays stopped");
+    // Warm start: 3 + 7 iterations from the saved map equal 10 in one go.
+    let mut b = Arap::new(&p, &a.uv().unwrap(), opts).unwrap();
+    b.solve(7, |_, _| true).unwrap();
+    let mut c = Arap::new(&p, &start, opts).unwrap();
+    c.solve(10, |_, _| true).unwrap();
+    assert_eq!(c.iterations(), 10);
+    assert!((b.energy() - c.energy()).abs() <= 1e-12 * c.energy(), "{} vs {}", b.energy(), c.energy());
+}
