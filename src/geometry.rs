@@ -21,17 +21,11 @@ pub struct Frames {
     pub area: Vec<f64>,
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
+use glam::DVec3;
+
+#[inline]
+fn sub(a: [f64; 3], b: [f64; 3]) -> DVec3 {
+    DVec3::from_array(a) - DVec3::from_array(b)
 }
 
 impl Frames {
@@ -42,15 +36,15 @@ impl Frames {
             let p = t.map(|v| mesh.positions[v as usize]);
             let a = sub(p[1], p[0]);
             let b = sub(p[2], p[0]);
-            let la = norm(a);
-            let cr = norm(cross(a, b));
+            let la = a.length();
+            let cr = a.cross(b).length();
             if la > 0.0 {
                 f.e1.push([la, 0.0]);
-                f.e2.push([dot(a, b) / la, cr / la]);
+                f.e2.push([a.dot(b) / la, cr / la]);
             } else {
                 // Zero-length base edge: the triangle is degenerate; keep the other edge's length.
                 f.e1.push([0.0, 0.0]);
-                f.e2.push([norm(b), 0.0]);
+                f.e2.push([b.length(), 0.0]);
             }
             f.area.push(0.5 * cr);
         }
@@ -80,9 +74,9 @@ pub struct CotanWeights {
 /// Cotangent of the angle between `a` and `b`, clamped to `±WEIGHT_CLAMP` (sign kept; 0 for
 /// a zero-length side).
 #[inline]
-pub fn cot(a: [f64; 3], b: [f64; 3]) -> (f64, bool) {
-    let d = dot(a, b);
-    let c = norm(cross(a, b));
+pub fn cot(a: DVec3, b: DVec3) -> (f64, bool) {
+    let d = a.dot(b);
+    let c = a.cross(b).length();
     let lim = WEIGHT_CLAMP * c;
     if d.abs() <= lim {
         if c > 0.0 { (d / c, false) } else { (0.0, false) }
@@ -162,9 +156,9 @@ impl CotanWeights {
 
 /// Half-angle tangent `tan(θ/2) = |a×b| / (|a||b| + a·b)`, clamped to `WEIGHT_CLAMP`.
 #[inline]
-fn tan_half(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let c = norm(cross(a, b));
-    let den = norm(a) * norm(b) + dot(a, b);
+fn tan_half(a: DVec3, b: DVec3) -> f64 {
+    let c = a.cross(b).length();
+    let den = a.length() * b.length() + a.dot(b);
     if c <= WEIGHT_CLAMP * den { if den > 0.0 { c / den } else { 0.0 } } else { WEIGHT_CLAMP }
 }
 
@@ -182,8 +176,8 @@ pub fn mean_value_weights(mesh: &Mesh) -> DirectedWeights {
             let a = sub(p[j], p[k]);
             let b = sub(p[l], p[k]);
             let th = tan_half(a, b);
-            let inv = |e: [f64; 3]| {
-                let n = norm(e);
+            let inv = |e: DVec3| {
+                let n = e.length();
                 if n * WEIGHT_CLAMP > 1.0 { 1.0 / n } else { WEIGHT_CLAMP }
             };
             out.push((t[k], t[j], th * inv(a)));
@@ -211,18 +205,18 @@ pub fn floater_weights(mesh: &Mesh, topo: &Topology) -> DirectedWeights {
         }
         let xi = mesh.positions[i];
         // Angles between consecutive spokes.
-        let spokes: Vec<[f64; 3]> = ring.iter().map(|&j| sub(mesh.positions[j as usize], xi)).collect();
+        let spokes: Vec<DVec3> = ring.iter().map(|&j| sub(mesh.positions[j as usize], xi)).collect();
         let mut ang = Vec::with_capacity(d);
         for l in 0..d {
             let a = spokes[l];
             let b = spokes[(l + 1) % d];
-            ang.push(norm(cross(a, b)).atan2(dot(a, b)));
+            ang.push(a.cross(b).length().atan2(a.dot(b)));
         }
         let total: f64 = ang.iter().sum();
         ring_pts.clear();
         let mut phi: f64 = 0.0;
         for l in 0..d {
-            let r = norm(spokes[l]);
+            let r = spokes[l].length();
             ring_pts.push([r * phi.cos(), r * phi.sin()]);
             let step = if total > 0.0 { ang[l] * std::f64::consts::TAU / total } else { std::f64::consts::TAU / d as f64 };
             phi += step;

@@ -54,11 +54,8 @@ pub fn validate(mesh: &Mesh, topo: &Topology) -> Result<Validation> {
         .triangles
         .iter()
         .filter(|t| {
-            let p = t.map(|v| mesh.positions[v as usize]);
-            let a = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]];
-            let b = [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]];
-            let c = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-            c == [0.0; 3]
+            let p = t.map(|v| glam::DVec3::from_array(mesh.positions[v as usize]));
+            (p[1] - p[0]).cross(p[2] - p[0]) == glam::DVec3::ZERO
         })
         .count();
     Ok(Validation {

@@ -29,7 +29,7 @@ impl Prepared {
 }
 
 fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    glam::DVec3::from_array(a).distance(glam::DVec3::from_array(b))
 }
 
 /// The exact diameter of a point set: the pair `(i, j)`, `i < j`, farthest apart (ties to the

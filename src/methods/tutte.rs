@@ -47,7 +47,7 @@ pub fn boundary_positions(p: &Prepared, bl: &[u32], curve: Boundary) -> Vec<[f64
     for i in 0..n {
         let a = p.mesh.positions[bl[i] as usize];
         let b = p.mesh.positions[bl[(i + 1) % n] as usize];
-        let l = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        let l = glam::DVec3::from_array(a).distance(glam::DVec3::from_array(b));
         cum.push(cum[i] + l);
     }
     let total = cum[n];
