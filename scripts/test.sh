@@ -22,6 +22,11 @@ fi
 export VK_DRIVER_FILES="${VK_DRIVER_FILES:-/usr/share/vulkan/icd.d/lvp_icd.x86_64.json}"
 export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"
 export LP_NUM_THREADS="${LP_NUM_THREADS:-2}"
+# Mesa's loader warns without one; a private directory keeps stderr readable.
+if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
+  export XDG_RUNTIME_DIR="$(mktemp -d)"
+  chmod 700 "$XDG_RUNTIME_DIR"
+fi
 
 cargo test --all-targets "$@"
 cargo test --doc "$@"

@@ -119,6 +119,29 @@ impl std::fmt::Display for MeshError {
     }
 }
 
+/// A GPU failure.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter matched (none at all, or only software ones where they are not allowed).
+    #[error("no GPU adapter: {0}")]
+    NoAdapter(String),
+    /// The device could not be created.
+    #[error("GPU device request failed: {0}")]
+    Device(String),
+    /// An allocation failed.
+    #[error("GPU out of memory: {0}")]
+    OutOfMemory(String),
+    /// The device was lost (driver reset, removal, or a fatal error).
+    #[error("GPU device lost: {0}")]
+    DeviceLost(String),
+    /// A poll did not finish within the timeout.
+    #[error("GPU timed out after {seconds} s waiting for {what}")]
+    Timeout { seconds: u64, what: String },
+    /// A validation or other error reported by wgpu.
+    #[error("GPU error: {0}")]
+    Other(String),
+}
+
 /// The crate's error.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -137,6 +160,9 @@ pub enum Error {
     /// A bad option or argument.
     #[error("invalid argument: {0}")]
     Invalid(String),
+    /// The GPU backend failed.
+    #[error("{0}")]
+    Gpu(#[from] GpuError),
     /// The caller cancelled through the progress callback.
     #[error("cancelled")]
     Cancelled,

@@ -13,12 +13,13 @@ pub mod cli;
 pub mod distortion;
 pub mod error;
 pub mod geometry;
+pub mod gpu;
 pub mod mesh;
 pub mod methods;
 pub mod param;
 pub mod solve;
 
-pub use error::{Error, MeshError, MeshErrorKind, Result};
+pub use error::{Error, GpuError, MeshError, MeshErrorKind, Result};
 pub use mesh::{Mesh, Topology};
 
 /// The README's examples, compiled as doc tests.

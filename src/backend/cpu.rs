@@ -53,6 +53,20 @@ pub fn fit_rotation(s: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
     [[c, -sn], [sn, c]]
 }
 
+/// The edge opposite each corner of every triangle in its isometric frame,
+/// `Δx_k = x_{k+2} − x_{k+1}`.
+pub fn opposite_edges(frames: &crate::geometry::Frames) -> Vec<[[f64; 2]; 3]> {
+    (0..frames.area.len())
+        .map(|t| {
+            let c = frames.corners(t);
+            [0, 1, 2].map(|k| {
+                let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
+                [b[0] - a[0], b[1] - a[1]]
+            })
+        })
+        .collect()
+}
+
 impl CpuArap {
     /// Precomputes the Laplacian, factors it, and takes `start` as the current UVs. Vertex
     /// `fixed` keeps its start position (it removes the translation).
@@ -62,15 +76,7 @@ impl CpuArap {
             return Err(Error::Invalid(format!("start map has {} UVs for {n} vertices", start.len())));
         }
         let tris = p.mesh.triangles.clone();
-        let dx: Vec<[[f64; 2]; 3]> = (0..tris.len())
-            .map(|t| {
-                let c = p.frames.corners(t);
-                [0, 1, 2].map(|k| {
-                    let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
-                    [b[0] - a[0], b[1] - a[1]]
-                })
-            })
-            .collect();
+        let dx = opposite_edges(&p.frames);
         let w = p.cot.w.clone();
         let layout = Layout::new(n, [fixed as usize]);
         let mut trip = Triplets::new(true);
@@ -143,6 +149,11 @@ impl CpuArap {
     /// Current per-triangle rotations.
     pub fn rotations(&self) -> &[[[f64; 2]; 2]] {
         &self.rot
+    }
+
+    /// The f64 reference of one triangle's local step (for GPU comparisons).
+    pub fn fit_reference(tri: [u32; 3], dx: &[[f64; 2]; 3], w: &[f64; 3], uv: &[[f64; 2]]) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
+        Self::fit(tri, dx, w, uv)
     }
 
     /// Rotation fit of triangle `t` (maximising `tr(Rᵀ S)`, `S = Σ_k c_k Δu_k Δx_kᵀ`), its

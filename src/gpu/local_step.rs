@@ -1,0 +1,208 @@
+//! Host side of `shaders/local_step.wgsl`: the ARAP local step (rotation fit, energy, rotated
+//! edges for the right-hand side), and its f32 CPU mirror.
+
+use super::buffers;
+use super::GpuContext;
+use crate::error::Result;
+
+pub const SHADER: &str = include_str!("../../shaders/local_step.wgsl");
+const WG: u32 = 64;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    n_tri: u32,
+    row_stride: u32,
+    _pad: [u32; 2],
+}
+
+/// Per-triangle inputs in the layout the kernel reads.
+#[derive(Debug, Clone)]
+pub struct LocalInputs {
+    /// Flat corner indices, 3 per triangle.
+    pub tris: Vec<u32>,
+    /// Edge opposite each corner in the triangle's frame, `x_{k+2} − x_{k+1}`, 3 per triangle.
+    pub dx: Vec<[f32; 2]>,
+    /// Cotangent weight of that edge, 3 per triangle.
+    pub w: Vec<f32>,
+}
+
+impl LocalInputs {
+    /// The inputs of a prepared mesh, rounded to f32.
+    pub fn from_prepared(p: &crate::methods::Prepared) -> LocalInputs {
+        let dx = crate::backend::cpu::opposite_edges(&p.frames);
+        LocalInputs {
+            tris: p.mesh.triangles.iter().flatten().copied().collect(),
+            dx: dx.iter().flatten().map(|e| [e[0] as f32, e[1] as f32]).collect(),
+            w: p.cot.w.iter().flatten().map(|&c| c as f32).collect(),
+        }
+    }
+}
+
+/// What the local step produces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocalOutputs {
+    /// `(cos θ, sin θ)` of each triangle's rotation.
+    pub rot: Vec<[f32; 2]>,
+    /// `Σ_k c_k/2 |Δu_k − R Δx_k|²` per triangle.
+    pub energy: Vec<f32>,
+    /// `q_k = c_k R Δx_k`, 3 per triangle.
+    pub q: Vec<[f32; 2]>,
+}
+
+/// The CPU mirror of the kernel: the same loop in f32, in the same order.
+pub fn mirror(inp: &LocalInputs, uv: &[[f32; 2]]) -> LocalOutputs {
+    let n = inp.tris.len() / 3;
+    let mut out = LocalOutputs { rot: vec![[0.0; 2]; n], energy: vec![0.0; n], q: vec![[0.0; 2]; 3 * n] };
+    for t in 0..n {
+        let b = 3 * t;
+        let u = [uv[inp.tris[b] as usize], uv[inp.tris[b + 1] as usize], uv[inp.tris[b + 2] as usize]];
+        let mut du = [[0.0f32; 2]; 3];
+        let (mut s00, mut s01, mut s10, mut s11) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+        for k in 0..3 {
+            let (a, c2) = (u[(k + 1) % 3], u[(k + 2) % 3]);
+            let d = [c2[0] - a[0], c2[1] - a[1]];
+            du[k] = d;
+            let e = inp.dx[b + k];
+            let c = inp.w[b + k];
+            s00 += c * d[0] * e[0];
+            s01 += c * d[0] * e[1];
+            s10 += c * d[1] * e[0];
+            s11 += c * d[1] * e[1];
+        }
+        let x = s00 + s11;
+        let y = s10 - s01;
+        let r = (x * x + y * y).sqrt();
+        let (cs, sn) = if r > 0.0 && r.is_finite() { (x / r, y / r) } else { (1.0, 0.0) };
+        out.rot[t] = [cs, sn];
+        let mut en = 0.0f32;
+        for k in 0..3 {
+            let e = inp.dx[b + k];
+            let c = inp.w[b + k];
+            let rx = [cs * e[0] - sn * e[1], sn * e[0] + cs * e[1]];
+            let m = [du[k][0] - rx[0], du[k][1] - rx[1]];
+            en += 0.5 * c * (m[0] * m[0] + m[1] * m[1]);
+            out.q[b + k] = [c * rx[0], c * rx[1]];
+        }
+        out.energy[t] = en;
+    }
+    out
+}
+
+/// The compiled kernel.
+pub struct LocalStep {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+impl LocalStep {
+    pub fn new(ctx: &GpuContext) -> Result<LocalStep> {
+        ctx.checked("local_step pipeline", || {
+            let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("local_step.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+            });
+            let ro = wgpu::BufferBindingType::Storage { read_only: true };
+            let rw = wgpu::BufferBindingType::Storage { read_only: false };
+            let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("local_step"),
+                entries: &[
+                    entry(0, wgpu::BufferBindingType::Uniform),
+                    entry(1, ro),
+                    entry(2, ro),
+                    entry(3, ro),
+                    entry(4, ro),
+                    entry(5, rw),
+                    entry(6, rw),
+                    entry(7, rw),
+                ],
+            });
+            let pl = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("local_step"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("local_step"),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            LocalStep { pipeline, layout }
+        })
+    }
+
+    /// Device buffers for one mesh: inputs uploaded, outputs allocated.
+    pub fn bind(&self, ctx: &GpuContext, inp: &LocalInputs, uv: &wgpu::Buffer) -> Result<LocalBinding> {
+        let n = (inp.tris.len() / 3) as u32;
+        let (gx, gy) = buffers::dispatch_size(ctx, n, WG);
+        let params = buffers::uniform(ctx, "local_step params", &Params { n_tri: n, row_stride: gx * WG, _pad: [0; 2] })?;
+        let tris = buffers::storage(ctx, "tris", &inp.tris)?;
+        let dx = buffers::storage(ctx, "dx", &inp.dx)?;
+        let w = buffers::storage(ctx, "w", &inp.w)?;
+        let rot = buffers::storage_zeroed::<[f32; 2]>(ctx, "rot", n as usize)?;
+        let energy = buffers::storage_zeroed::<f32>(ctx, "tri energy", n as usize)?;
+        let q = buffers::storage_zeroed::<[f32; 2]>(ctx, "q", 3 * n as usize)?;
+        let group = ctx.checked("local_step bind group", || {
+            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("local_step"),
+                layout: &self.layout,
+                entries: &[&params, &tris, &dx, &w, uv, &rot, &energy, &q]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+                    .collect::<Vec<_>>(),
+            })
+        })?;
+        Ok(LocalBinding { group, n, groups: (gx, gy), rot, energy, q, _keep: [params, tris, dx, w] })
+    }
+
+    /// Records one local step into `pass`.
+    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, b: &LocalBinding) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &b.group, &[]);
+        pass.dispatch_workgroups(b.groups.0, b.groups.1, 1);
+    }
+}
+
+/// A mesh bound to the local-step kernel.
+pub struct LocalBinding {
+    group: wgpu::BindGroup,
+    pub n: u32,
+    groups: (u32, u32),
+    pub rot: wgpu::Buffer,
+    pub energy: wgpu::Buffer,
+    pub q: wgpu::Buffer,
+    _keep: [wgpu::Buffer; 4],
+}
+
+/// Runs the kernel once on `uv` and reads everything back (for tests and `unfold compare`).
+pub fn run(ctx: &GpuContext, inp: &LocalInputs, uv: &[[f32; 2]]) -> Result<LocalOutputs> {
+    let k = LocalStep::new(ctx)?;
+    let uvb = buffers::storage(ctx, "uv", uv)?;
+    let b = k.bind(ctx, inp, &uvb)?;
+    let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("local_step") });
+    {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("local_step"), timestamp_writes: None });
+        k.encode(&mut pass, &b);
+    }
+    ctx.checked("local_step submit", || ctx.queue.submit([enc.finish()]))?;
+    ctx.wait("local_step")?;
+    let n = b.n as usize;
+    Ok(LocalOutputs {
+        rot: buffers::read(ctx, &b.rot, n)?,
+        energy: buffers::read(ctx, &b.energy, n)?,
+        q: buffers::read(ctx, &b.q, 3 * n)?,
+    })
+}
