@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use unfold::align::{align, bbox_diagonal, Fit};
+use unfold::align::{Fit, align, bbox_diagonal};
 use unfold::distortion::metrics;
 use unfold::geometry::Frames;
+use unfold::methods::Prepared;
 use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;
-use unfold::methods::tutte::{tutte, Boundary, TutteWeights};
-use unfold::methods::Prepared;
+use unfold::methods::tutte::{Boundary, TutteWeights, tutte};
 use unfold::solve::Cholesky;
 
 fn best<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, T) {
@@ -63,26 +63,51 @@ fn read_uv(path: &Path) -> Option<Vec<[f64; 2]>> {
 fn main() {
     // `cargo bench` passes --bench; under `cargo test` this is a smoke run on the smallest disk.
     let bench = std::env::args().any(|a| a == "--bench");
-    let mut args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let mut args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     if !bench {
         args = vec!["gc_cat_head".into()];
     }
-    let threads: usize = std::env::var("UNFOLD_BENCH_THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
-    let repeat: usize =
-        if bench { std::env::var("UNFOLD_BENCH_REPEAT").ok().and_then(|s| s.parse().ok()).unwrap_or(3) } else { 1 };
+    let threads: usize = std::env::var("UNFOLD_BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let repeat: usize = if bench {
+        std::env::var("UNFOLD_BENCH_REPEAT")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(3)
+    } else {
+        1
+    };
     let with_igl = bench && std::env::var("UNFOLD_BENCH_NO_LIBIGL").as_deref() != Ok("1");
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .ok();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = root.join("../shared/meshes");
     if !dir.is_dir() {
         eprintln!("bench: {} not found", dir.display());
-        std::process::exit(if std::env::var("UNFOLD_REQUIRE_SHARED").as_deref() == Ok("1") { 1 } else { 0 });
+        std::process::exit(
+            if std::env::var("UNFOLD_REQUIRE_SHARED").as_deref() == Ok("1") {
+                1
+            } else {
+                0
+            },
+        );
     }
     let uvdir = root.join("target/bench-uv");
     std::fs::create_dir_all(&uvdir).ok();
-    println!("threads: ours {threads} (rayon), libigl: its Python binding (single-threaded); best of {repeat}");
+    println!(
+        "threads: ours {threads} (rayon), libigl: its Python binding (single-threaded); best of {repeat}"
+    );
     println!();
-    println!("| mesh | faces | factor ms | 1 it ms | 100 it s | setup+100 it s | libigl s | ratio | E ours | E libigl | dE % | flips ours/igl | E from LSCM | LSCM ms | LSCM dev | Ec (ours-igl)/igl |");
+    println!(
+        "| mesh | faces | factor ms | 1 it ms | 100 it s | setup+100 it s | libigl s | ratio | E ours | E libigl | dE % | flips ours/igl | E from LSCM | LSCM ms | LSCM dev | Ec (ours-igl)/igl |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut all = Vec::new();
     for (path, faces) in disk_meshes(&dir) {
@@ -93,7 +118,11 @@ fn main() {
         let mesh = unfold::mesh::io::load(&path).expect("load");
         let p = Prepared::new(mesh.clone());
         let frames = Frames::new(&mesh);
-        let opts = ArapOptions { iterations: 100, tol: 0.0, fixed_vertex: None };
+        let opts = ArapOptions {
+            iterations: 100,
+            tol: 0.0,
+            fixed_vertex: None,
+        };
         // Factorisation of the ARAP Laplacian alone (assembly + symbolic + numeric).
         let (t_factor, _) = best(repeat, || {
             let start = vec![[0.0; 2]; p.mesh.num_vertices()];
@@ -127,27 +156,49 @@ fn main() {
             "arap_from_lscm_energy": m_lscm.arap, "arap_from_lscm_flipped": m_lscm.flipped,
             "lscm_s": t_lscm,
         });
-        let mut igl_cols = ("-".to_string(), "-".to_string(), "-".to_string(), "-".to_string(), "-".to_string(), "-".to_string(), "-".to_string());
+        let mut igl_cols = (
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+            "-".to_string(),
+        );
         if with_igl {
             let out = Command::new("python3")
                 .arg(root.join("benches/libigl_ref.py"))
                 .arg(&path)
-                .args(["--iterations", "100", "--repeat", &repeat.to_string(), "--threads", &threads.to_string(), "--uv-out"])
+                .args([
+                    "--iterations",
+                    "100",
+                    "--repeat",
+                    &repeat.to_string(),
+                    "--threads",
+                    &threads.to_string(),
+                    "--uv-out",
+                ])
                 .arg(&uvdir)
                 .output();
             match out {
                 Ok(o) if o.status.success() => {
-                    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
+                    let v: serde_json::Value =
+                        serde_json::from_slice(&o.stdout).unwrap_or_default();
                     let ie = v["arap"]["energy"].as_f64().unwrap_or(f64::NAN);
                     let it = v["arap"]["time"]["total"].as_f64().unwrap_or(f64::NAN);
                     let iflip = v["arap"]["flipped"].as_u64().unwrap_or(0);
                     // LSCM with libigl's pins, compared after similarity alignment.
                     let pins = &v["lscm"]["pins"];
-                    let (pa, pb) = (pins[0].as_u64().unwrap_or(0) as u32, pins[1].as_u64().unwrap_or(0) as u32);
+                    let (pa, pb) = (
+                        pins[0].as_u64().unwrap_or(0) as u32,
+                        pins[1].as_u64().unwrap_or(0) as u32,
+                    );
                     let ours = lscm(&p, Some((pa, pb))).unwrap();
                     let mo = metrics(&p.mesh, &p.topo, &frames, &ours.uv);
                     let iec = v["lscm"]["conformal_energy"].as_f64().unwrap_or(f64::NAN);
-                    let dev = read_uv(&uvdir.join(format!("{name}.lscm.txt"))).map(|r| similarity_deviation(&ours.uv, &r)).unwrap_or(f64::NAN);
+                    let dev = read_uv(&uvdir.join(format!("{name}.lscm.txt")))
+                        .map(|r| similarity_deviation(&ours.uv, &r))
+                        .unwrap_or(f64::NAN);
                     // Signed: negative means our conformal energy is lower (closer to the minimum).
                     let dec = (mo.conformal - iec) / iec.abs().max(1e-300);
                     igl_cols = (
@@ -163,7 +214,10 @@ fn main() {
                     row["lscm_same_pins_deviation"] = dev.into();
                     row["lscm_same_pins_conformal_rel_diff"] = dec.into();
                 }
-                Ok(o) => eprintln!("libigl_ref.py failed on {name}: {}", String::from_utf8_lossy(&o.stderr)),
+                Ok(o) => eprintln!(
+                    "libigl_ref.py failed on {name}: {}",
+                    String::from_utf8_lossy(&o.stderr)
+                ),
                 Err(e) => eprintln!("cannot run python3: {e}"),
             }
         }
@@ -178,7 +232,11 @@ fn main() {
             m.arap,
             igl_cols.2,
             igl_cols.3,
-            if with_igl { igl_cols.4.clone() } else { format!("{}/-", m.flipped) },
+            if with_igl {
+                igl_cols.4.clone()
+            } else {
+                format!("{}/-", m.flipped)
+            },
             m_lscm.arap,
             t_lscm * 1e3,
             igl_cols.5,

@@ -25,7 +25,10 @@ impl Alignment {
     #[inline]
     pub fn apply(&self, x: [f64; 2]) -> [f64; 2] {
         let [zr, zi] = self.z;
-        [zr * x[0] - zi * x[1] + self.t[0], zi * x[0] + zr * x[1] + self.t[1]]
+        [
+            zr * x[0] - zi * x[1] + self.t[0],
+            zi * x[0] + zr * x[1] + self.t[1],
+        ]
     }
 }
 
@@ -45,13 +48,29 @@ pub fn align(a: &[[f64; 2]], b: &[[f64; 2]], fit: Fit) -> Alignment {
         im += ax * by - ay * bx;
         nn += ax * ax + ay * ay;
     }
-    let mut z = if nn > 0.0 { [re / nn, im / nn] } else { [1.0, 0.0] };
+    let mut z = if nn > 0.0 {
+        [re / nn, im / nn]
+    } else {
+        [1.0, 0.0]
+    };
     if fit == Fit::Rigid {
         let m = z[0].hypot(z[1]);
-        z = if m > 0.0 { [z[0] / m, z[1] / m] } else { [1.0, 0.0] };
+        z = if m > 0.0 {
+            [z[0] / m, z[1] / m]
+        } else {
+            [1.0, 0.0]
+        };
     }
-    let t = [cb[0] - (z[0] * ca[0] - z[1] * ca[1]), cb[1] - (z[1] * ca[0] + z[0] * ca[1])];
-    let mut al = Alignment { z, t, max_deviation: 0.0, rms_deviation: 0.0 };
+    let t = [
+        cb[0] - (z[0] * ca[0] - z[1] * ca[1]),
+        cb[1] - (z[1] * ca[0] + z[0] * ca[1]),
+    ];
+    let mut al = Alignment {
+        z,
+        t,
+        max_deviation: 0.0,
+        rms_deviation: 0.0,
+    };
     let mut ss = 0.0;
     for (x, y) in a.iter().zip(b) {
         let p = al.apply(*x);
@@ -72,7 +91,11 @@ pub fn bbox_diagonal(p: &[[f64; 2]]) -> f64 {
             hi[k] = hi[k].max(x[k]);
         }
     }
-    if p.is_empty() { 0.0 } else { (hi[0] - lo[0]).hypot(hi[1] - lo[1]) }
+    if p.is_empty() {
+        0.0
+    } else {
+        (hi[0] - lo[0]).hypot(hi[1] - lo[1])
+    }
 }
 
 #[cfg(test)]
@@ -81,11 +104,18 @@ mod tests {
 
     #[test]
     fn recovers_a_known_similarity() {
-        let a: Vec<[f64; 2]> = (0..50).map(|i| [(i as f64 * 0.37).sin(), (i as f64 * 0.11).cos() * 2.0]).collect();
+        let a: Vec<[f64; 2]> = (0..50)
+            .map(|i| [(i as f64 * 0.37).sin(), (i as f64 * 0.11).cos() * 2.0])
+            .collect();
         let (s, th, t) = (1.7f64, 0.4f64, [3.0, -2.0]);
         let b: Vec<[f64; 2]> = a
             .iter()
-            .map(|x| [s * (th.cos() * x[0] - th.sin() * x[1]) + t[0], s * (th.sin() * x[0] + th.cos() * x[1]) + t[1]])
+            .map(|x| {
+                [
+                    s * (th.cos() * x[0] - th.sin() * x[1]) + t[0],
+                    s * (th.sin() * x[0] + th.cos() * x[1]) + t[1],
+                ]
+            })
             .collect();
         let al = align(&a, &b, Fit::Similarity);
         assert!(al.max_deviation < 1e-12);

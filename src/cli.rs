@@ -10,18 +10,24 @@ use serde_json::json;
 use crate::distortion;
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
-use crate::mesh::{io, validate::validate, Mesh, Topology};
+use crate::mesh::{Mesh, Topology, io, validate::validate};
 use crate::methods::arap::{ArapOptions, DEFAULT_TOL};
 use crate::methods::tutte::{Boundary, TutteWeights};
-use crate::param::{param, Init, Method, ParamOptions, ParamResult, Progress};
+use crate::param::{Init, Method, ParamOptions, ParamResult, Progress, param};
 
 /// The demo mesh: Spot's head, cut to a disk (Keenan Crane, public domain; via
 /// boundary-first-flattening, MIT). See assets/LICENSES.md.
 pub const DEMO_MESH: &[u8] = include_bytes!("../assets/bff_spothead.obj");
 
 #[derive(Parser, Debug)]
-#[command(name = "unfold", version, about = "Flatten triangle meshes to the plane (UV parameterization).")]
-#[command(after_help = "With no command, unwraps the bundled demo mesh with ARAP and writes unfold-demo.obj.")]
+#[command(
+    name = "unfold",
+    version,
+    about = "Flatten triangle meshes to the plane (UV parameterization)."
+)]
+#[command(
+    after_help = "With no command, unwraps the bundled demo mesh with ARAP and writes unfold-demo.obj."
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -106,8 +112,14 @@ pub struct ParamArgs {
 }
 
 fn parse_pins(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected i,j, got '{s}'"))?;
-    let p = |x: &str| x.trim().parse::<u32>().map_err(|e| format!("bad vertex index '{x}': {e}"));
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected i,j, got '{s}'"))?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("bad vertex index '{x}': {e}"))
+    };
     Ok((p(a)?, p(b)?))
 }
 
@@ -138,7 +150,11 @@ impl ParamArgs {
                 BoundaryArg::Square => Boundary::Square,
             },
             init: tutte_of(self.init).map(Init::Tutte).unwrap_or(Init::Lscm),
-            arap: ArapOptions { iterations: self.iterations, tol: self.tol, fixed_vertex: None },
+            arap: ArapOptions {
+                iterations: self.iterations,
+                tol: self.tol,
+                fixed_vertex: None,
+            },
             pins: self.pins,
         }
     }
@@ -163,7 +179,10 @@ pub fn main() -> i32 {
 }
 
 fn method_name(a: &ParamArgs) -> String {
-    a.method.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
+    a.method
+        .to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_default()
 }
 
 /// `unfold param`: returns the result for callers (the demo prints a summary).
@@ -187,7 +206,12 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let mut cb = |p: &Progress| {
         if let Some(b) = &bar {
             b.set_position(p.iteration as u64);
-            b.set_message(format!("E={:.6} (component {}/{})", p.energy, p.component + 1, p.components));
+            b.set_message(format!(
+                "E={:.6} (component {}/{})",
+                p.energy,
+                p.component + 1,
+                p.components
+            ));
         }
         true
     };
@@ -225,7 +249,12 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         write_json(r, &report)?;
     }
     if !a.quiet {
-        let iters = res.components.iter().map(|c| c.iterations).max().unwrap_or(0);
+        let iters = res
+            .components
+            .iter()
+            .map(|c| c.iterations)
+            .max()
+            .unwrap_or(0);
         eprintln!(
             "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}, {} flipped, {:.3} s -> {}",
             method_name(a),
@@ -243,13 +272,21 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         );
         let clamped: usize = res.components.iter().map(|c| c.clamped_triangles).sum();
         if clamped > 0 {
-            eprintln!("unfold: note: cotangent weights of {clamped} near-degenerate triangles were clamped");
+            eprintln!(
+                "unfold: note: cotangent weights of {clamped} near-degenerate triangles were clamped"
+            );
         }
         if res.validation.polygons_triangulated > 0 {
-            eprintln!("unfold: note: {} polygons were triangulated (the output keeps them as polygons)", res.validation.polygons_triangulated);
+            eprintln!(
+                "unfold: note: {} polygons were triangulated (the output keeps them as polygons)",
+                res.validation.polygons_triangulated
+            );
         }
         if res.validation.unreferenced > 0 {
-            eprintln!("unfold: note: {} unreferenced vertices got UV (0, 0)", res.validation.unreferenced);
+            eprintln!(
+                "unfold: note: {} unreferenced vertices got UV (0, 0)",
+                res.validation.unreferenced
+            );
         }
     }
     Ok((mesh, res, m))
@@ -292,13 +329,27 @@ fn demo() -> Result<()> {
     let r = run_param(&args);
     let _ = std::fs::remove_dir_all(&dir);
     let (mesh, res, m) = r?;
-    let iters = res.components.iter().map(|c| c.iterations).max().unwrap_or(0);
-    println!("unfold demo: bundled mesh bff_spothead ({} vertices, {} triangles)", mesh.num_vertices(), mesh.num_triangles());
+    let iters = res
+        .components
+        .iter()
+        .map(|c| c.iterations)
+        .max()
+        .unwrap_or(0);
+    println!(
+        "unfold demo: bundled mesh bff_spothead ({} vertices, {} triangles)",
+        mesh.num_vertices(),
+        mesh.num_triangles()
+    );
     println!("  method     ARAP from LSCM, backend {}", res.backend);
     println!("  iterations {iters}");
     println!("  energy     {:.6} (ARAP, area-weighted)", m.arap);
     println!("  flipped    {}", m.flipped);
-    println!("  time       {:.3} s (setup {:.3} s, iterations {:.3} s)", res.timings.prepare + res.timings.setup + res.timings.solve, res.timings.prepare + res.timings.setup, res.timings.solve);
+    println!(
+        "  time       {:.3} s (setup {:.3} s, iterations {:.3} s)",
+        res.timings.prepare + res.timings.setup + res.timings.solve,
+        res.timings.prepare + res.timings.setup,
+        res.timings.solve
+    );
     println!("  wrote      unfold-demo.obj");
     Ok(())
 }
@@ -332,17 +383,46 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         return Ok(());
     }
     println!("{}", path.display());
-    println!("  vertices {}  faces {}  triangles {} ({} polygons triangulated)", mesh.num_vertices(), mesh.num_faces(), mesh.num_triangles(), mesh.num_polygons_triangulated());
-    println!("  edges {}  Euler characteristic {}  unreferenced vertices {}", topo.num_edges, topo.euler(), topo.unreferenced.len());
+    println!(
+        "  vertices {}  faces {}  triangles {} ({} polygons triangulated)",
+        mesh.num_vertices(),
+        mesh.num_faces(),
+        mesh.num_triangles(),
+        mesh.num_polygons_triangulated()
+    );
+    println!(
+        "  edges {}  Euler characteristic {}  unreferenced vertices {}",
+        topo.num_edges,
+        topo.euler(),
+        topo.unreferenced.len()
+    );
     println!("  components {}", topo.components.len());
     for (i, c) in topo.components.iter().enumerate().take(20) {
-        println!("    #{i}: V {} E {} F {}  chi {}  boundary loops {}  genus {}", c.vertices, c.edges, c.triangles, c.euler, c.boundary_loops.len(), c.genus);
+        println!(
+            "    #{i}: V {} E {} F {}  chi {}  boundary loops {}  genus {}",
+            c.vertices,
+            c.edges,
+            c.triangles,
+            c.euler,
+            c.boundary_loops.len(),
+            c.genus
+        );
     }
     if topo.components.len() > 20 {
         println!("    ... {} more", topo.components.len() - 20);
     }
-    println!("  boundary loops {} (lengths {:?}{})", loops.len(), &loops[..loops.len().min(10)], if loops.len() > 10 { ", ..." } else { "" });
-    println!("  non-manifold edges {}  non-manifold vertices {}  orientation flips {}", topo.non_manifold_edges.len(), topo.non_manifold_vertices.len(), topo.orientation_flips.len());
+    println!(
+        "  boundary loops {} (lengths {:?}{})",
+        loops.len(),
+        &loops[..loops.len().min(10)],
+        if loops.len() > 10 { ", ..." } else { "" }
+    );
+    println!(
+        "  non-manifold edges {}  non-manifold vertices {}  orientation flips {}",
+        topo.non_manifold_edges.len(),
+        topo.non_manifold_vertices.len(),
+        topo.orientation_flips.len()
+    );
     match verdict {
         Ok(_) => println!("  valid: yes"),
         Err(e) => println!("  valid: no: {e}"),
@@ -360,16 +440,25 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
         return Ok(());
     }
-    let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_else(|| "inf (flipped triangles)".into());
+    let opt = |x: Option<f64>| {
+        x.map(|v| format!("{v:.6}"))
+            .unwrap_or_else(|| "inf (flipped triangles)".into())
+    };
     println!("{}", path.display());
-    println!("  triangles {}  flipped {}  degenerate {}", m.triangles, m.flipped, m.degenerate);
+    println!(
+        "  triangles {}  flipped {}  degenerate {}",
+        m.triangles, m.flipped, m.degenerate
+    );
     println!("  ARAP                {:.6}", m.arap);
     println!("  conformal (LSCM)    {:.6e}", m.conformal);
     println!("  MIPS                {}", opt(m.mips));
     println!("  AMIPS               {}", opt(m.amips));
     println!("  symmetric Dirichlet {}", opt(m.symmetric_dirichlet));
     println!("  area distortion     {:.6}", m.area_distortion);
-    println!("  stretch max s1 {:.6}  min s2 {:.6}", m.max_stretch, m.min_singular);
+    println!(
+        "  stretch max s1 {:.6}  min s2 {:.6}",
+        m.max_stretch, m.min_singular
+    );
     println!("  UV area {:.6}  3D area {:.6}", m.uv_area, m.area_3d);
     println!(
         "  local injectivity: {} interior and {} boundary vertices wind wrongly",

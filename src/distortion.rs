@@ -67,7 +67,11 @@ fn pow2(k: i32) -> f64 {
 #[inline]
 fn exponent(x: f64) -> i32 {
     let e = ((x.to_bits() >> 52) & 0x7ff) as i32;
-    if e == 0 { (((x * pow2(64)).to_bits() >> 52) & 0x7ff) as i32 - 1023 - 64 } else { e - 1023 }
+    if e == 0 {
+        (((x * pow2(64)).to_bits() >> 52) & 0x7ff) as i32 - 1023 - 64
+    } else {
+        e - 1023
+    }
 }
 
 /// `x · 2^k` for `|k| <= 2044`, in two exact steps (exact unless the result is subnormal).
@@ -87,7 +91,11 @@ fn pow2_f32(k: i32) -> f32 {
 #[inline]
 fn exponent_f32(x: f32) -> i32 {
     let e = ((x.to_bits() >> 23) & 0xff) as i32;
-    if e == 0 { (((x * pow2_f32(32)).to_bits() >> 23) & 0xff) as i32 - 127 - 32 } else { e - 127 }
+    if e == 0 {
+        (((x * pow2_f32(32)).to_bits() >> 23) & 0xff) as i32 - 127 - 32
+    } else {
+        e - 127
+    }
 }
 
 /// `x · 2^k` (WGSL: `ldexp(x, k)`).
@@ -148,11 +156,19 @@ fn rot_f32(angle: f32) -> [[f32; 2]; 2] {
 pub fn signed_svd2(m: [[f64; 2]; 2]) -> Svd2 {
     let [[a, b], [c, d]] = m;
     if !(a.is_finite() && b.is_finite() && c.is_finite() && d.is_finite()) {
-        return Svd2 { u: IDENTITY, s: [f64::NAN; 2], v: IDENTITY };
+        return Svd2 {
+            u: IDENTITY,
+            s: [f64::NAN; 2],
+            v: IDENTITY,
+        };
     }
     let mx = a.abs().max(b.abs()).max(c.abs()).max(d.abs());
     if mx == 0.0 {
-        return Svd2 { u: IDENTITY, s: [0.0, 0.0], v: IDENTITY };
+        return Svd2 {
+            u: IDENTITY,
+            s: [0.0, 0.0],
+            v: IDENTITY,
+        };
     }
     let k = exponent(mx);
     let (a, b, c, d) = (ldexp(a, -k), ldexp(b, -k), ldexp(c, -k), ldexp(d, -k));
@@ -169,7 +185,11 @@ pub fn signed_svd2(m: [[f64; 2]; 2]) -> Svd2 {
     let beta = g.atan2(f);
     let phi = 0.5 * (alpha + beta);
     let theta = 0.5 * (alpha - beta);
-    Svd2 { u: rot(phi), s: [ldexp(s1, k), ldexp(s2, k)], v: rot(-theta) }
+    Svd2 {
+        u: rot(phi),
+        s: [ldexp(s1, k), ldexp(s2, k)],
+        v: rot(-theta),
+    }
 }
 
 /// The rotation closest to `m` in the Frobenius norm, `U Vᵀ` of [`signed_svd2`]: the rotation
@@ -200,14 +220,27 @@ pub fn closest_rotation(m: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
 pub fn signed_svd2_f32(m: [[f32; 2]; 2]) -> Svd2F32 {
     let [[a, b], [c, d]] = m;
     if !(a.is_finite() && b.is_finite() && c.is_finite() && d.is_finite()) {
-        return Svd2F32 { u: IDENTITY_F32, s: [f32::NAN; 2], v: IDENTITY_F32 };
+        return Svd2F32 {
+            u: IDENTITY_F32,
+            s: [f32::NAN; 2],
+            v: IDENTITY_F32,
+        };
     }
     let mx = a.abs().max(b.abs()).max(c.abs()).max(d.abs());
     if mx == 0.0 {
-        return Svd2F32 { u: IDENTITY_F32, s: [0.0, 0.0], v: IDENTITY_F32 };
+        return Svd2F32 {
+            u: IDENTITY_F32,
+            s: [0.0, 0.0],
+            v: IDENTITY_F32,
+        };
     }
     let k = exponent_f32(mx);
-    let (a, b, c, d) = (ldexp_f32(a, -k), ldexp_f32(b, -k), ldexp_f32(c, -k), ldexp_f32(d, -k));
+    let (a, b, c, d) = (
+        ldexp_f32(a, -k),
+        ldexp_f32(b, -k),
+        ldexp_f32(c, -k),
+        ldexp_f32(d, -k),
+    );
     let e = 0.5 * (a + d);
     let f = 0.5 * (a - d);
     let g = 0.5 * (c + b);
@@ -220,7 +253,11 @@ pub fn signed_svd2_f32(m: [[f32; 2]; 2]) -> Svd2F32 {
     let beta = g.atan2(f);
     let phi = 0.5 * (alpha + beta);
     let theta = 0.5 * (alpha - beta);
-    Svd2F32 { u: rot_f32(phi), s: [ldexp_f32(s1, k), ldexp_f32(s2, k)], v: rot_f32(-theta) }
+    Svd2F32 {
+        u: rot_f32(phi),
+        s: [ldexp_f32(s1, k), ldexp_f32(s2, k)],
+        v: rot_f32(-theta),
+    }
 }
 
 /// `f32` mirror of [`closest_rotation`] (same formula as the shader).
@@ -262,8 +299,14 @@ pub fn jacobian(frames: &Frames, t: usize, uv: [[f64; 2]; 3]) -> Option<[[f64; 2
     let d1 = [uv[1][0] - uv[0][0], uv[1][1] - uv[0][1]];
     let d2 = [uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]];
     Some([
-        [d1[0] * inv[0][0] + d2[0] * inv[1][0], d1[0] * inv[0][1] + d2[0] * inv[1][1]],
-        [d1[1] * inv[0][0] + d2[1] * inv[1][0], d1[1] * inv[0][1] + d2[1] * inv[1][1]],
+        [
+            d1[0] * inv[0][0] + d2[0] * inv[1][0],
+            d1[0] * inv[0][1] + d2[0] * inv[1][1],
+        ],
+        [
+            d1[1] * inv[0][0] + d2[1] * inv[1][0],
+            d1[1] * inv[0][1] + d2[1] * inv[1][1],
+        ],
     ])
 }
 
@@ -331,7 +374,13 @@ fn eval_triangle(mesh: &Mesh, frames: &Frames, uv: &[[f64; 2]], t: usize) -> Tri
             (s, false)
         }
     };
-    TriEval { s, flipped, degenerate, uv_area: 0.5 * o, area_3d }
+    TriEval {
+        s,
+        flipped,
+        degenerate,
+        uv_area: 0.5 * o,
+        area_3d,
+    }
 }
 
 /// Signed singular values, flips and degeneracy of every triangle of `mesh` under `uv`.
@@ -354,7 +403,11 @@ pub fn triangle_distortion(mesh: &Mesh, frames: &Frames, uv: &[[f64; 2]]) -> Tri
                 d[k] = r.degenerate;
             }
         });
-    TriangleDistortion { s, flipped, degenerate }
+    TriangleDistortion {
+        s,
+        flipped,
+        degenerate,
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -529,12 +582,24 @@ pub fn metrics(mesh: &Mesh, topo: &Topology, frames: &Frames, uv: &[[f64; 2]]) -
     Metrics {
         arap: mean(acc.arap),
         conformal: mean(acc.conformal),
-        area_distortion: if acc.ad_area > 0.0 { acc.ad / acc.ad_area } else { 0.0 },
+        area_distortion: if acc.ad_area > 0.0 {
+            acc.ad / acc.ad_area
+        } else {
+            0.0
+        },
         mips: barrier(acc.mips),
         amips: barrier(acc.amips),
         symmetric_dirichlet: barrier(acc.symdir),
-        max_stretch: if acc.nondegenerate > 0 { acc.max_s1 } else { 0.0 },
-        min_singular: if acc.nondegenerate > 0 { acc.min_s2 } else { 0.0 },
+        max_stretch: if acc.nondegenerate > 0 {
+            acc.max_s1
+        } else {
+            0.0
+        },
+        min_singular: if acc.nondegenerate > 0 {
+            acc.min_s2
+        } else {
+            0.0
+        },
         flipped: acc.flipped,
         degenerate: acc.degenerate,
         triangles: nt,
@@ -610,7 +675,11 @@ pub fn local_injectivity(topo: &Topology, uv: &[[f64; 2]]) -> LocalInjectivity {
             }
         }
     }
-    let mut li = LocalInjectivity { bad_interior: 0, bad_boundary: 0, first_bad_vertex: None };
+    let mut li = LocalInjectivity {
+        bad_interior: 0,
+        bad_boundary: 0,
+        first_bad_vertex: None,
+    };
     for v in 0..nv {
         if !used[v] {
             continue;
@@ -665,14 +734,24 @@ struct Seg {
 
 impl Seg {
     fn new(a: [f64; 2], b: [f64; 2], ia: u32, ib: u32) -> Seg {
-        Seg { a, b, lo: [a[0].min(b[0]), a[1].min(b[1])], hi: [a[0].max(b[0]), a[1].max(b[1])], ia, ib }
+        Seg {
+            a,
+            b,
+            lo: [a[0].min(b[0]), a[1].min(b[1])],
+            hi: [a[0].max(b[0]), a[1].max(b[1])],
+            ia,
+            ib,
+        }
     }
 }
 
 /// Do `u` and `v` (collinear) point the same way? Exact: compares component signs.
 #[inline]
 fn same_direction(u: [f64; 2], v: [f64; 2]) -> bool {
-    (u[0] > 0.0 && v[0] > 0.0) || (u[0] < 0.0 && v[0] < 0.0) || (u[1] > 0.0 && v[1] > 0.0) || (u[1] < 0.0 && v[1] < 0.0)
+    (u[0] > 0.0 && v[0] > 0.0)
+        || (u[0] < 0.0 && v[0] < 0.0)
+        || (u[1] > 0.0 && v[1] > 0.0)
+        || (u[1] < 0.0 && v[1] < 0.0)
 }
 
 /// Do the closed segments touch, not counting a shared endpoint vertex (same index) when that
@@ -695,7 +774,8 @@ fn segments_touch(s: &Seg, t: &Seg) -> bool {
         None
     };
     if let Some((p, a, b)) = shared {
-        return orient(p, a, b) == 0.0 && same_direction([a[0] - p[0], a[1] - p[1]], [b[0] - p[0], b[1] - p[1]]);
+        return orient(p, a, b) == 0.0
+            && same_direction([a[0] - p[0], a[1] - p[1]], [b[0] - p[0], b[1] - p[1]]);
     }
     let o1 = orient(s.a, s.b, t.a);
     let o2 = orient(s.a, s.b, t.b);
@@ -746,7 +826,12 @@ fn seg_touches_box(s: &FilterSeg, lo: [f64; 2], hi: [f64; 2]) -> bool {
     let d = [s.b[0] - s.a[0], s.b[1] - s.a[1]];
     let grow = s.delta * (d[0].abs() + d[1].abs()); // >= delta·|d|
     let (mut pos, mut neg) = (false, false);
-    for c in [[lo[0], lo[1]], [hi[0], lo[1]], [lo[0], hi[1]], [hi[0], hi[1]]] {
+    for c in [
+        [lo[0], lo[1]],
+        [hi[0], lo[1]],
+        [lo[0], hi[1]],
+        [hi[0], hi[1]],
+    ] {
         let t1 = d[0] * (c[1] - s.a[1]);
         let t2 = d[1] * (c[0] - s.a[0]);
         let v = t1 - t2;
@@ -790,7 +875,9 @@ fn filter_frame(segs: &[Seg]) -> Vec<FilterSeg> {
     let (sn, cs) = (0.5 * y.atan2(x)).sin_cos();
     let delta = 8.0 * f64::EPSILON * m;
     let rot = |p: [f64; 2]| [cs * p[0] + sn * p[1], cs * p[1] - sn * p[0]];
-    segs.iter().map(|s| FilterSeg::new(rot(s.a), rot(s.b), delta)).collect()
+    segs.iter()
+        .map(|s| FilterSeg::new(rot(s.a), rot(s.b), delta))
+        .collect()
 }
 
 /// Segments per leaf below which a node is not split.
@@ -848,8 +935,16 @@ fn build_leaves(segs: &[FilterSeg]) -> Vec<Vec<u32>> {
             let (mut hi_l, mut lo_r) = (hi, lo);
             hi_l[axis] = cut;
             lo_r[axis] = cut;
-            let left: Vec<u32> = ids.iter().copied().filter(|&i| seg_touches_box(&segs[i as usize], lo, hi_l)).collect();
-            let right: Vec<u32> = ids.iter().copied().filter(|&i| seg_touches_box(&segs[i as usize], lo_r, hi)).collect();
+            let left: Vec<u32> = ids
+                .iter()
+                .copied()
+                .filter(|&i| seg_touches_box(&segs[i as usize], lo, hi_l))
+                .collect();
+            let right: Vec<u32> = ids
+                .iter()
+                .copied()
+                .filter(|&i| seg_touches_box(&segs[i as usize], lo_r, hi))
+                .collect();
             let cost = (left.len() as f64).powi(2) + (right.len() as f64).powi(2);
             if best.as_ref().is_none_or(|b| cost < b.0) {
                 best = Some((cost, left, right, hi_l, lo_r));
@@ -943,9 +1038,14 @@ pub fn boundary_crossings(boundary_edges: &[[u32; 2]], uv: &[[f64; 2]]) -> usize
         .map(|(li, ids)| {
             let leaf = li as u32;
             if ids.len() > 256 {
-                (0..ids.len()).into_par_iter().map(|r| count_row(leaf, ids, r)).sum::<usize>()
+                (0..ids.len())
+                    .into_par_iter()
+                    .map(|r| count_row(leaf, ids, r))
+                    .sum::<usize>()
             } else {
-                (0..ids.len()).map(|r| count_row(leaf, ids, r)).sum::<usize>()
+                (0..ids.len())
+                    .map(|r| count_row(leaf, ids, r))
+                    .sum::<usize>()
             }
         })
         .sum()
@@ -995,7 +1095,10 @@ mod tests {
         (a[0][0].powi(2) + a[0][1].powi(2) + a[1][0].powi(2) + a[1][1].powi(2)).sqrt()
     }
     fn diff(a: M2, b: M2) -> M2 {
-        [[a[0][0] - b[0][0], a[0][1] - b[0][1]], [a[1][0] - b[1][0], a[1][1] - b[1][1]]]
+        [
+            [a[0][0] - b[0][0], a[0][1] - b[0][1]],
+            [a[1][0] - b[1][0], a[1][1] - b[1][1]],
+        ]
     }
     fn reconstruct(d: &Svd2) -> M2 {
         mul(mul(d.u, [[d.s[0], 0.0], [0.0, d.s[1]]]), transpose(d.v))
@@ -1013,7 +1116,10 @@ mod tests {
     }
     fn assert_rotation(r: M2, tol: f64, what: &str) {
         let rtr = mul(transpose(r), r);
-        assert!(frob(diff(rtr, IDENTITY)) <= tol, "{what}: not orthonormal {r:?}");
+        assert!(
+            frob(diff(rtr, IDENTITY)) <= tol,
+            "{what}: not orthonormal {r:?}"
+        );
         let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
         assert!((det - 1.0).abs() <= tol, "{what}: det {det}");
     }
@@ -1026,13 +1132,19 @@ mod tests {
             2 => {
                 // reflection: Rot · diag(x, −y) · Rot
                 let (x, y) = (rng.f(), rng.f());
-                mul(mul(rot(PI * rng.s()), [[x.max(y), 0.0], [0.0, -x.min(y)]]), rot(PI * rng.s()))
+                mul(
+                    mul(rot(PI * rng.s()), [[x.max(y), 0.0], [0.0, -x.min(y)]]),
+                    rot(PI * rng.s()),
+                )
             }
             3 | 4 => {
                 // rank 1 plus 1e-12 noise
                 let (u, v) = ([rng.s(), rng.s()], [rng.s(), rng.s()]);
                 let n = 1e-12;
-                [[u[0] * v[0] + n * rng.s(), u[0] * v[1] + n * rng.s()], [u[1] * v[0] + n * rng.s(), u[1] * v[1] + n * rng.s()]]
+                [
+                    [u[0] * v[0] + n * rng.s(), u[0] * v[1] + n * rng.s()],
+                    [u[1] * v[0] + n * rng.s(), u[1] * v[1] + n * rng.s()],
+                ]
             }
             5 => {
                 // exactly rank 1
@@ -1044,7 +1156,10 @@ mod tests {
                 let r = rot(PI * rng.s());
                 let k = if rng.below(2) == 0 { 1.0 } else { rng.f() };
                 let n = if rng.below(2) == 0 { 0.0 } else { 1e-10 };
-                [[k * r[0][0] + n * rng.s(), k * r[0][1]], [k * r[1][0], k * r[1][1] + n * rng.s()]]
+                [
+                    [k * r[0][0] + n * rng.s(), k * r[0][1]],
+                    [k * r[1][0], k * r[1][1] + n * rng.s()],
+                ]
             }
             _ => {
                 // sparse entries: zeros, ±1, identity, diag
@@ -1052,7 +1167,11 @@ mod tests {
                 [[pick(rng), pick(rng)], [pick(rng), pick(rng)]]
             }
         };
-        if i % 8 == 7 && rng.below(2) == 0 { m } else { m.map(|r| r.map(|x| x * scale)) }
+        if i % 8 == 7 && rng.below(2) == 0 {
+            m
+        } else {
+            m.map(|r| r.map(|x| x * scale))
+        }
     }
 
     fn faer_svd(m: M2) -> (M2, [f64; 2], M2) {
@@ -1076,10 +1195,20 @@ mod tests {
             let tiny = 1e-300;
             let e0 = (d.s[0] - sf[0]).abs() / (s1 + tiny);
             let e1 = (d.s[1].abs() - sf[1]).abs() / (s1 + tiny);
-            assert!(e0 <= 1e-12 && e1 <= 1e-12, "{m:?}: {:?} vs faer {sf:?}", d.s);
+            assert!(
+                e0 <= 1e-12 && e1 <= 1e-12,
+                "{m:?}: {:?} vs faer {sf:?}",
+                d.s
+            );
             assert!(d.s[0] >= d.s[1].abs(), "{m:?}: {:?}", d.s);
             let ds = det_sign(m);
-            let ss = if d.s[1] > 0.0 { 1.0 } else if d.s[1] < 0.0 { -1.0 } else { 0.0 };
+            let ss = if d.s[1] > 0.0 {
+                1.0
+            } else if d.s[1] < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
             assert_eq!(ss, ds, "{m:?}: s {:?}", d.s);
             assert_rotation(d.u, 1e-12, "U");
             assert_rotation(d.v, 1e-12, "V");
@@ -1088,13 +1217,23 @@ mod tests {
             assert!(rec <= 1e-12, "{m:?}: reconstruction error {rec}");
             worst = [worst[0].max(e0), worst[1].max(e1), worst[2].max(rec)];
         }
-        eprintln!("signed_svd2 vs faer: max rel. err s1 {:.2e}, |s2| {:.2e}, reconstruction {:.2e}", worst[0], worst[1], worst[2]);
+        eprintln!(
+            "signed_svd2 vs faer: max rel. err s1 {:.2e}, |s2| {:.2e}, reconstruction {:.2e}",
+            worst[0], worst[1], worst[2]
+        );
     }
 
     #[test]
     fn signed_svd_special_cases() {
         let z = signed_svd2([[0.0, 0.0], [0.0, 0.0]]);
-        assert_eq!(z, Svd2 { u: IDENTITY, s: [0.0, 0.0], v: IDENTITY });
+        assert_eq!(
+            z,
+            Svd2 {
+                u: IDENTITY,
+                s: [0.0, 0.0],
+                v: IDENTITY
+            }
+        );
         let z = signed_svd2([[-0.0, 0.0], [0.0, -0.0]]);
         assert_eq!(z.s, [0.0, 0.0]);
         assert_eq!(closest_rotation([[0.0; 2]; 2]), IDENTITY);
@@ -1117,8 +1256,16 @@ mod tests {
             assert!(d.s.iter().all(|x| x.is_finite()));
             let unit = signed_svd2([[2.0, 1.0], [-0.5, 1.5]]);
             if sc >= 1e-300 {
-                assert!((d.s[0] / sc - unit.s[0]).abs() <= 1e-14 * unit.s[0], "{sc}: {:?}", d.s);
-                assert!((d.s[1] / sc - unit.s[1]).abs() <= 1e-14 * unit.s[0], "{sc}: {:?}", d.s);
+                assert!(
+                    (d.s[0] / sc - unit.s[0]).abs() <= 1e-14 * unit.s[0],
+                    "{sc}: {:?}",
+                    d.s
+                );
+                assert!(
+                    (d.s[1] / sc - unit.s[1]).abs() <= 1e-14 * unit.s[0],
+                    "{sc}: {:?}",
+                    d.s
+                );
             }
             assert_rotation(closest_rotation(m), 1e-15, "closest");
         }
@@ -1155,7 +1302,9 @@ mod tests {
             let polar = mul(uf, transpose(vf));
             let dpol = polar[0][0] * polar[1][1] - polar[0][1] * polar[1][0];
             let kabsch = mul(mul(uf, [[1.0, 0.0], [0.0, dpol.signum()]]), transpose(vf));
-            if det_sign(m) > 0.0 && det2(m[0][0], m[0][1], m[1][0], m[1][1]) > 1e-9 * frob(m).powi(2) {
+            if det_sign(m) > 0.0
+                && det2(m[0][0], m[0][1], m[1][0], m[1][1]) > 1e-9 * frob(m).powi(2)
+            {
                 assert!(dpol > 0.0 && frob(diff(polar, kabsch)) < 1e-15);
             }
             // Conditioning: the angle atan2(H, E) moves by ~ε‖m‖/Q.
@@ -1165,7 +1314,9 @@ mod tests {
                 assert!(err <= 1e-13, "{m:?}: {r:?} vs polar {kabsch:?}");
             }
         }
-        eprintln!("closest_rotation vs faer's sign-corrected polar factor: max error·Q/‖m‖ {worst:.2e}");
+        eprintln!(
+            "closest_rotation vs faer's sign-corrected polar factor: max error·Q/‖m‖ {worst:.2e}"
+        );
         // No rotation on a fine grid of angles is closer.
         let mut rng = Rng(3);
         for i in 0..3000 {
@@ -1178,7 +1329,10 @@ mod tests {
             for k in 0..3600 {
                 let th = TAU * k as f64 / 3600.0;
                 let dist = frob(diff(rot(th), m));
-                assert!(dist >= best - 1e-12 * (1.0 + nm), "{m:?}: angle {th} closer ({dist} < {best})");
+                assert!(
+                    dist >= best - 1e-12 * (1.0 + nm),
+                    "{m:?}: angle {th} closer ({dist} < {best})"
+                );
             }
         }
     }
@@ -1203,13 +1357,26 @@ mod tests {
             let f = signed_svd2_f32(m32);
             let s1 = d.s[0];
             let nm = frob(m);
-            let es = (0..2).map(|k| (f.s[k] as f64 - d.s[k]).abs()).fold(0.0, f64::max) / (s1 + 1e-300);
+            let es = (0..2)
+                .map(|k| (f.s[k] as f64 - d.s[k]).abs())
+                .fold(0.0, f64::max)
+                / (s1 + 1e-300);
             assert!(es <= 16.0 * u, "{m:?}: f32 {:?} vs f64 {:?}", f.s, d.s);
             // Exact sign of the (f32) determinant.
-            let ss = if f.s[1] > 0.0 { 1.0 } else if f.s[1] < 0.0 { -1.0 } else { 0.0 };
+            let ss = if f.s[1] > 0.0 {
+                1.0
+            } else if f.s[1] < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
             assert_eq!(ss, det_sign(m), "{m:?}: {:?}", f.s);
             let f64of = |a: [[f32; 2]; 2]| a.map(|r| r.map(|x| x as f64));
-            let df = Svd2 { u: f64of(f.u), s: [f.s[0] as f64, f.s[1] as f64], v: f64of(f.v) };
+            let df = Svd2 {
+                u: f64of(f.u),
+                s: [f.s[0] as f64, f.s[1] as f64],
+                v: f64of(f.v),
+            };
             let rec = frob(diff(reconstruct(&df), m)) / (nm + 1e-300);
             assert!(rec <= 2e-6, "{m:?}: f32 reconstruction {rec}");
             let r64 = closest_rotation(m);
@@ -1218,13 +1385,20 @@ mod tests {
             let h = 0.5 * m[1][0] - 0.5 * m[0][1];
             let q = e.hypot(h);
             if q > 0.0 {
-                let ang = (r32[1][0] * r64[0][0] - r32[0][0] * r64[1][0]).atan2(r32[0][0] * r64[0][0] + r32[1][0] * r64[1][0]);
+                let ang = (r32[1][0] * r64[0][0] - r32[0][0] * r64[1][0])
+                    .atan2(r32[0][0] * r64[0][0] + r32[1][0] * r64[1][0]);
                 let bound = 8.0 * u * nm / q + 4.0 * u;
-                assert!(ang.abs() <= bound, "{m:?}: rotation angle differs by {ang} > {bound}");
+                assert!(
+                    ang.abs() <= bound,
+                    "{m:?}: rotation angle differs by {ang} > {bound}"
+                );
             }
             worst = [worst[0].max(es / u), worst[1].max(rec / u), worst[2]];
         }
-        eprintln!("f32 mirror: max |Δs|/s1 = {:.1}u, reconstruction {:.1}u (u = 2^-24)", worst[0], worst[1]);
+        eprintln!(
+            "f32 mirror: max |Δs|/s1 = {:.1}u, reconstruction {:.1}u (u = 2^-24)",
+            worst[0], worst[1]
+        );
     }
 
     // ---- meshes ------------------------------------------------------------------------------
@@ -1235,7 +1409,11 @@ mod tests {
         for j in 0..=k {
             for i in 0..=k {
                 let inner = i > 0 && j > 0 && i < k && j < k;
-                let (dx, dy) = if inner { (jitter * rng.s(), jitter * rng.s()) } else { (0.0, 0.0) };
+                let (dx, dy) = if inner {
+                    (jitter * rng.s(), jitter * rng.s())
+                } else {
+                    (0.0, 0.0)
+                };
                 p.push([i as f64 + dx, j as f64 + dy, 0.0]);
             }
         }
@@ -1267,16 +1445,35 @@ mod tests {
             let fr = Frames::new(&mesh);
             let c = fr.corners(0);
             let j = jacobian(&fr, 0, c).unwrap();
-            assert!(frob(diff(j, IDENTITY)) < 1e-12, "frame corners map by the identity: {j:?}");
+            assert!(
+                frob(diff(j, IDENTITY)) < 1e-12,
+                "frame corners map by the identity: {j:?}"
+            );
             let a = [[rng.s(), rng.s()], [rng.s(), rng.s()]];
             let tr = [rng.s(), rng.s()];
-            let uv = c.map(|x| [a[0][0] * x[0] + a[0][1] * x[1] + tr[0], a[1][0] * x[0] + a[1][1] * x[1] + tr[1]]);
+            let uv = c.map(|x| {
+                [
+                    a[0][0] * x[0] + a[0][1] * x[1] + tr[0],
+                    a[1][0] * x[0] + a[1][1] * x[1] + tr[1],
+                ]
+            });
             let j = jacobian(&fr, 0, uv).unwrap();
             let area = fr.area[0];
-            let l2 = (fr.e1[0][0]).powi(2).max(fr.e2[0][0].powi(2) + fr.e2[0][1].powi(2));
-            assert!(frob(diff(j, a)) <= 1e-13 * l2 / area * (1.0 + frob(a)), "{j:?} vs {a:?}");
+            let l2 = (fr.e1[0][0])
+                .powi(2)
+                .max(fr.e2[0][0].powi(2) + fr.e2[0][1].powi(2));
+            assert!(
+                frob(diff(j, a)) <= 1e-13 * l2 / area * (1.0 + frob(a)),
+                "{j:?} vs {a:?}"
+            );
         }
-        let fr = Frames::new(&Mesh::from_triangles(vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], vec![[0, 1, 2]]).unwrap());
+        let fr = Frames::new(
+            &Mesh::from_triangles(
+                vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+                vec![[0, 1, 2]],
+            )
+            .unwrap(),
+        );
         assert_eq!(jacobian(&fr, 0, [[0.0; 2]; 3]), None);
         assert_eq!(jacobian(&fr, 7, [[0.0; 2]; 3]), None);
     }
@@ -1288,24 +1485,48 @@ mod tests {
         let uv = xy(&mesh);
         let tol = 1e-12;
         let m = all_metrics(&mesh, &uv);
-        assert!(m.arap.abs() < tol && m.conformal.abs() < tol && m.area_distortion.abs() < tol, "{m:?}");
+        assert!(
+            m.arap.abs() < tol && m.conformal.abs() < tol && m.area_distortion.abs() < tol,
+            "{m:?}"
+        );
         assert!((m.mips.unwrap() - 2.0).abs() < tol);
         assert!((m.symmetric_dirichlet.unwrap() - 4.0).abs() < tol);
-        assert!((m.amips.unwrap() - E).abs() < tol, "amips at identity = e^(1/2·1 + 1/2·1) = e");
+        assert!(
+            (m.amips.unwrap() - E).abs() < tol,
+            "amips at identity = e^(1/2·1 + 1/2·1) = e"
+        );
         assert!((m.max_stretch - 1.0).abs() < tol && (m.min_singular - 1.0).abs() < tol);
         assert_eq!((m.flipped, m.degenerate, m.triangles), (0, 0, 72));
         assert!((m.uv_area - 36.0).abs() < 1e-12 && (m.area_3d - 36.0).abs() < 1e-12);
-        assert_eq!(m.local_injectivity, LocalInjectivity { bad_interior: 0, bad_boundary: 0, first_bad_vertex: None });
+        assert_eq!(
+            m.local_injectivity,
+            LocalInjectivity {
+                bad_interior: 0,
+                bad_boundary: 0,
+                first_bad_vertex: None
+            }
+        );
         assert_eq!(m.boundary_crossings, 0);
         // Rotated and translated: still an isometry.
         let r = rot(0.7);
-        let uvr: Vec<[f64; 2]> = uv.iter().map(|p| [r[0][0] * p[0] + r[0][1] * p[1] + 3.0, r[1][0] * p[0] + r[1][1] * p[1] - 1.0]).collect();
+        let uvr: Vec<[f64; 2]> = uv
+            .iter()
+            .map(|p| {
+                [
+                    r[0][0] * p[0] + r[0][1] * p[1] + 3.0,
+                    r[1][0] * p[0] + r[1][1] * p[1] - 1.0,
+                ]
+            })
+            .collect();
         let m = all_metrics(&mesh, &uvr);
         assert!(m.arap.abs() < tol && (m.symmetric_dirichlet.unwrap() - 4.0).abs() < tol);
 
         let uv2: Vec<[f64; 2]> = uv.iter().map(|p| [2.0 * p[0], 2.0 * p[1]]).collect();
         let m = all_metrics(&mesh, &uv2);
-        assert!((m.arap - 2.0).abs() < tol && m.conformal.abs() < tol, "{m:?}");
+        assert!(
+            (m.arap - 2.0).abs() < tol && m.conformal.abs() < tol,
+            "{m:?}"
+        );
         assert!((m.area_distortion - 4f64.ln()).abs() < tol);
         assert!((m.mips.unwrap() - 2.0).abs() < tol);
         assert!((m.symmetric_dirichlet.unwrap() - (8.0 + 0.5)).abs() < tol);
@@ -1316,7 +1537,10 @@ mod tests {
         // Anisotropic stretch diag(3, 1): conformal = (3 − 1)²/2 = 2, arap = 4.
         let uv3: Vec<[f64; 2]> = uv.iter().map(|p| [3.0 * p[0], p[1]]).collect();
         let m = all_metrics(&mesh, &uv3);
-        assert!((m.conformal - 2.0).abs() < tol && (m.arap - 4.0).abs() < tol, "{m:?}");
+        assert!(
+            (m.conformal - 2.0).abs() < tol && (m.arap - 4.0).abs() < tol,
+            "{m:?}"
+        );
         assert!((m.mips.unwrap() - (3.0 + 1.0 / 3.0)).abs() < tol);
 
         let mirror: Vec<[f64; 2]> = uv.iter().map(|p| [p[0], -p[1]]).collect();
@@ -1333,7 +1557,11 @@ mod tests {
         assert_eq!(m.local_injectivity.first_bad_vertex, Some(0));
         assert_eq!(m.boundary_crossings, 0);
         let d = triangle_distortion(&mesh, &Frames::new(&mesh), &mirror);
-        assert!(d.flipped.iter().all(|&f| f) && d.s.iter().all(|s| s[1] < 0.0) && !d.degenerate.iter().any(|&x| x));
+        assert!(
+            d.flipped.iter().all(|&f| f)
+                && d.s.iter().all(|s| s[1] < 0.0)
+                && !d.degenerate.iter().any(|&x| x)
+        );
 
         // One flipped triangle: the barrier energies go, the others stay.
         let mut one = uv.clone();
@@ -1344,9 +1572,20 @@ mod tests {
     }
 
     fn assert_finite(m: &Metrics) {
-        let f = [m.arap, m.conformal, m.area_distortion, m.max_stretch, m.min_singular, m.uv_area, m.area_3d];
+        let f = [
+            m.arap,
+            m.conformal,
+            m.area_distortion,
+            m.max_stretch,
+            m.min_singular,
+            m.uv_area,
+            m.area_3d,
+        ];
         assert!(f.iter().all(|x| x.is_finite()), "{m:?}");
-        for x in [m.mips, m.amips, m.symmetric_dirichlet].into_iter().flatten() {
+        for x in [m.mips, m.amips, m.symmetric_dirichlet]
+            .into_iter()
+            .flatten()
+        {
             assert!(x.is_finite(), "{m:?}");
         }
         let json = serde_json::to_string(m).unwrap();
@@ -1369,10 +1608,34 @@ mod tests {
         let mesh = Mesh::from_triangles(p, t).unwrap();
         let uv_sets: Vec<Vec<[f64; 2]>> = vec![
             xy(&mesh),
-            vec![[0.0, 0.0]; 7],                                                                 // coincident UVs
-            vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0], [5.0, 0.0], [6.0, 0.0]], // zero-area UV
-            vec![[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]], // UV 0-area & coincident
-            vec![[0.0, 0.0], [1e-300, 0.0], [0.0, 0.0], [0.0, 1e-300], [0.0, 1.0], [1.0, 1.0], [1e-300, 1e-300]],
+            vec![[0.0, 0.0]; 7], // coincident UVs
+            vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [2.0, 0.0],
+                [3.0, 0.0],
+                [4.0, 0.0],
+                [5.0, 0.0],
+                [6.0, 0.0],
+            ], // zero-area UV
+            vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [0.0, 0.0],
+                [0.0, 1.0],
+                [0.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 0.0],
+            ], // UV 0-area & coincident
+            vec![
+                [0.0, 0.0],
+                [1e-300, 0.0],
+                [0.0, 0.0],
+                [0.0, 1e-300],
+                [0.0, 1.0],
+                [1.0, 1.0],
+                [1e-300, 1e-300],
+            ],
         ];
         for uv in &uv_sets {
             let m = all_metrics(&mesh, uv);
@@ -1383,15 +1646,30 @@ mod tests {
             assert_eq!(d.degenerate, vec![true, true, true, false, false]);
         }
         // Only degenerate triangles.
-        let mesh = Mesh::from_triangles(vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], vec![[0, 1, 2]]).unwrap();
+        let mesh = Mesh::from_triangles(
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            vec![[0, 1, 2]],
+        )
+        .unwrap();
         let m = all_metrics(&mesh, &[[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
         assert_finite(&m);
         assert_eq!((m.degenerate, m.flipped, m.mips), (1, 0, None));
         let m = all_metrics(&mesh, &[[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]);
-        assert_eq!(m.flipped, 1, "flipped is the UV orientation, degenerate or not");
+        assert_eq!(
+            m.flipped, 1,
+            "flipped is the UV orientation, degenerate or not"
+        );
         // Nearly degenerate 3D triangle and a collapsed UV triangle.
-        let mesh = Mesh::from_triangles(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.5, 1e-14, 0.0]], vec![[0, 1, 2]]).unwrap();
-        for uv in [vec![[0.0, 0.0], [1.0, 0.0], [0.5, 1e-14]], vec![[0.0, 0.0], [1.0, 0.0], [0.5, 0.0]], vec![[0.0, 0.0]; 3]] {
+        let mesh = Mesh::from_triangles(
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [0.5, 1e-14, 0.0]],
+            vec![[0, 1, 2]],
+        )
+        .unwrap();
+        for uv in [
+            vec![[0.0, 0.0], [1.0, 0.0], [0.5, 1e-14]],
+            vec![[0.0, 0.0], [1.0, 0.0], [0.5, 0.0]],
+            vec![[0.0, 0.0]; 3],
+        ] {
             assert_finite(&all_metrics(&mesh, &uv));
         }
         // Too few UVs / NaN UVs: no panic.
@@ -1401,7 +1679,10 @@ mod tests {
         uv[4] = [f64::NAN, 0.0];
         let m = all_metrics(&mesh, &uv);
         // The centre and the 6 vertices sharing a triangle with it (all but two corners) are bad.
-        assert_eq!(m.local_injectivity.bad_interior + m.local_injectivity.bad_boundary, 7);
+        assert_eq!(
+            m.local_injectivity.bad_interior + m.local_injectivity.bad_boundary,
+            7
+        );
         assert!(serde_json::to_string(&m).is_ok());
     }
 
@@ -1409,9 +1690,15 @@ mod tests {
     fn results_do_not_depend_on_thread_count() {
         let mut rng = Rng(7);
         let mesh = grid(80, 0.45, &mut rng); // 12800 triangles: several chunks
-        let uv: Vec<[f64; 2]> = xy(&mesh).iter().map(|p| [p[0] + 0.8 * rng.s(), p[1] * 1.3 + 0.8 * rng.s()]).collect();
+        let uv: Vec<[f64; 2]> = xy(&mesh)
+            .iter()
+            .map(|p| [p[0] + 0.8 * rng.s(), p[1] * 1.3 + 0.8 * rng.s()])
+            .collect();
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             pool.install(|| {
                 let m = all_metrics(&mesh, &uv);
                 let d = triangle_distortion(&mesh, &Frames::new(&mesh), &uv);
@@ -1424,7 +1711,10 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(a, c);
         assert!(da == db && da == dc);
-        assert!(a.contains("\"flipped\":") && !a.contains("\"flipped\":0,"), "{a}");
+        assert!(
+            a.contains("\"flipped\":") && !a.contains("\"flipped\":0,"),
+            "{a}"
+        );
     }
 
     // ---- local injectivity --------------------------------------------------------------------
@@ -1441,7 +1731,9 @@ mod tests {
             uv.push([r * b.cos(), r * b.sin()]);
         }
         let m = if closed { n } else { n - 1 };
-        let t = (0..m).map(|k| [0, 1 + k as u32, 1 + ((k + 1) % n) as u32]).collect();
+        let t = (0..m)
+            .map(|k| [0, 1 + k as u32, 1 + ((k + 1) % n) as u32])
+            .collect();
         (Mesh::from_triangles(p, t).unwrap(), uv)
     }
 
@@ -1449,26 +1741,53 @@ mod tests {
     fn fan_winding_twice_is_caught() {
         let (mesh, uv) = fan(6, true, |k| TAU * k as f64 / 6.0);
         let topo = Topology::new(&mesh);
-        assert_eq!(local_injectivity(&topo, &uv), LocalInjectivity { bad_interior: 0, bad_boundary: 0, first_bad_vertex: None });
+        assert_eq!(
+            local_injectivity(&topo, &uv),
+            LocalInjectivity {
+                bad_interior: 0,
+                bad_boundary: 0,
+                first_bad_vertex: None
+            }
+        );
         // The same fan whose UV ring goes round twice: 120° steps, every triangle positive.
         let (mesh, uv) = fan(6, true, |k| 2.0 * TAU * k as f64 / 6.0);
         let topo = Topology::new(&mesh);
         let d = triangle_distortion(&mesh, &Frames::new(&mesh), &uv);
         assert!(d.flipped.iter().all(|&f| !f) && d.s.iter().all(|s| s[1] > 0.0));
         let li = local_injectivity(&topo, &uv);
-        assert_eq!(li, LocalInjectivity { bad_interior: 1, bad_boundary: 0, first_bad_vertex: Some(0) });
+        assert_eq!(
+            li,
+            LocalInjectivity {
+                bad_interior: 1,
+                bad_boundary: 0,
+                first_bad_vertex: Some(0)
+            }
+        );
         let m = metrics(&mesh, &topo, &Frames::new(&mesh), &uv);
         assert_eq!(m.flipped, 0);
         assert!(m.mips.is_some());
-        assert!(m.boundary_crossings > 0, "the doubly wound boundary crosses itself");
+        assert!(
+            m.boundary_crossings > 0,
+            "the doubly wound boundary crosses itself"
+        );
         // An open fan at a boundary vertex spanning 5 × 80° = 400° > 360°.
         let (mesh, uv) = fan(6, false, |k| (80.0f64 * k as f64).to_radians());
         let topo = Topology::new(&mesh);
         let li = local_injectivity(&topo, &uv);
-        assert_eq!(li, LocalInjectivity { bad_interior: 0, bad_boundary: 1, first_bad_vertex: Some(0) });
+        assert_eq!(
+            li,
+            LocalInjectivity {
+                bad_interior: 0,
+                bad_boundary: 1,
+                first_bad_vertex: Some(0)
+            }
+        );
         // ...and 5 × 70° = 350° is fine.
         let (mesh, uv) = fan(6, false, |k| (70.0f64 * k as f64).to_radians());
-        assert_eq!(local_injectivity(&Topology::new(&mesh), &uv).first_bad_vertex, None);
+        assert_eq!(
+            local_injectivity(&Topology::new(&mesh), &uv).first_bad_vertex,
+            None
+        );
         // A collapsed UV triangle contributes no angle: the centre of a fan with one triangle
         // flattened into a segment through it only sums to π.
         let (mesh, mut uv) = fan(4, true, |k| TAU * k as f64 / 4.0);
@@ -1501,7 +1820,13 @@ mod tests {
 
     /// Independent exact oracle for integer coordinates: does the intersection of the closed
     /// segments contain a point other than `shared`?
-    fn oracle(p1: [i64; 2], p2: [i64; 2], q1: [i64; 2], q2: [i64; 2], shared: Option<[i64; 2]>) -> bool {
+    fn oracle(
+        p1: [i64; 2],
+        p2: [i64; 2],
+        q1: [i64; 2],
+        q2: [i64; 2],
+        shared: Option<[i64; 2]>,
+    ) -> bool {
         let c = |a: [i128; 2], b: [i128; 2]| a[0] * b[1] - a[1] * b[0];
         let dt = |a: [i128; 2], b: [i128; 2]| a[0] * b[0] + a[1] * b[1];
         let sub = |a: [i64; 2], b: [i64; 2]| [(a[0] - b[0]) as i128, (a[1] - b[1]) as i128];
@@ -1520,7 +1845,11 @@ mod tests {
         let only = |x: [i64; 2]| shared != Some(x);
         if den != 0 {
             let (tn, un) = (c(qp, s), c(qp, r));
-            let (tn, un, den) = if den < 0 { (-tn, -un, -den) } else { (tn, un, den) };
+            let (tn, un, den) = if den < 0 {
+                (-tn, -un, -den)
+            } else {
+                (tn, un, den)
+            };
             if tn < 0 || tn > den || un < 0 || un > den {
                 return false;
             }
@@ -1555,16 +1884,16 @@ mod tests {
     #[test]
     fn segment_predicate_hand_cases() {
         let uv = vec![
-            [0.0, 0.0], // 0
-            [4.0, 0.0], // 1
-            [2.0, 0.0], // 2
-            [6.0, 0.0], // 3
-            [2.0, 3.0], // 4
+            [0.0, 0.0],  // 0
+            [4.0, 0.0],  // 1
+            [2.0, 0.0],  // 2
+            [6.0, 0.0],  // 3
+            [2.0, 3.0],  // 4
             [2.0, -3.0], // 5
-            [8.0, 0.0], // 6
-            [0.0, 0.0], // 7  (same position as 0)
-            [0.0, 5.0], // 8
-            [3.0, 0.0], // 9
+            [8.0, 0.0],  // 6
+            [0.0, 0.0],  // 7  (same position as 0)
+            [0.0, 5.0],  // 8
+            [3.0, 0.0],  // 9
         ];
         let count = |e: &[[u32; 2]]| {
             let b = brute_force(e, &uv);
@@ -1572,31 +1901,71 @@ mod tests {
             b
         };
         assert_eq!(count(&[[0, 1], [4, 5]]), 1, "proper crossing");
-        assert_eq!(count(&[[0, 1], [2, 4]]), 1, "T-junction: endpoint on the interior");
+        assert_eq!(
+            count(&[[0, 1], [2, 4]]),
+            1,
+            "T-junction: endpoint on the interior"
+        );
         assert_eq!(count(&[[0, 1], [2, 3]]), 1, "collinear overlap");
-        assert_eq!(count(&[[0, 1], [1, 6]]), 0, "shared endpoint, collinear, pointing apart");
-        assert_eq!(count(&[[0, 1], [1, 9]]), 1, "shared endpoint, folding back onto the edge");
+        assert_eq!(
+            count(&[[0, 1], [1, 6]]),
+            0,
+            "shared endpoint, collinear, pointing apart"
+        );
+        assert_eq!(
+            count(&[[0, 1], [1, 9]]),
+            1,
+            "shared endpoint, folding back onto the edge"
+        );
         assert_eq!(count(&[[0, 1], [1, 4]]), 0, "shared endpoint only");
-        assert_eq!(count(&[[0, 1], [7, 8]]), 1, "endpoints of different vertices coincide");
+        assert_eq!(
+            count(&[[0, 1], [7, 8]]),
+            1,
+            "endpoints of different vertices coincide"
+        );
         assert_eq!(count(&[[0, 2], [1, 3]]), 0, "collinear, disjoint");
         assert_eq!(count(&[[0, 2], [2, 1]]), 0, "collinear chain");
         assert_eq!(count(&[[1, 3], [3, 6]]), 0);
         assert_eq!(count(&[[0, 1], [1, 0]]), 1, "the same edge twice");
-        assert_eq!(count(&[[0, 7], [7, 8]]), 0, "zero-length edge at a shared vertex");
+        assert_eq!(
+            count(&[[0, 7], [7, 8]]),
+            0,
+            "zero-length edge at a shared vertex"
+        );
         assert_eq!(count(&[[0, 7], [8, 7]]), 0);
         assert_eq!(count(&[[0, 7], [1, 8]]), 0);
         assert_eq!(count(&[[0, 7], [8, 1]]), 0);
         assert_eq!(count(&[[0, 7], [7, 1]]), 0);
-        assert_eq!(count(&[[2, 7], [8, 0]]), 1, "coincident endpoints (vertices 7 and 0)");
+        assert_eq!(
+            count(&[[2, 7], [8, 0]]),
+            1,
+            "coincident endpoints (vertices 7 and 0)"
+        );
         assert_eq!(count(&[[0, 1], [4, 5], [2, 3], [7, 8]]), 4);
         assert_eq!(count(&[[0, 1], [99, 4]]), 0, "missing UV is ignored");
         // Near-degenerate: an endpoint 1 ulp off the line.
         let y = f64::from_bits(1); // smallest subnormal
-        let uv2 = vec![[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [0.5, 2.0], [0.5, 0.5 + 1e-16], [0.25, 0.25 - 1e-17], [0.3, y]];
+        let uv2 = vec![
+            [0.0, 0.0],
+            [1.0, 1.0],
+            [0.5, 0.5],
+            [0.5, 2.0],
+            [0.5, 0.5 + 1e-16],
+            [0.25, 0.25 - 1e-17],
+            [0.3, y],
+        ];
         let e = [[0u32, 1u32], [2, 3]];
         assert_eq!(boundary_crossings(&e, &uv2), 1);
-        assert_eq!(boundary_crossings(&[[0, 1], [4, 3]], &uv2), 0, "endpoint just above the diagonal");
-        assert_eq!(boundary_crossings(&[[0, 1], [5, 3]], &uv2), 1, "endpoint just below: crosses");
+        assert_eq!(
+            boundary_crossings(&[[0, 1], [4, 3]], &uv2),
+            0,
+            "endpoint just above the diagonal"
+        );
+        assert_eq!(
+            boundary_crossings(&[[0, 1], [5, 3]], &uv2),
+            1,
+            "endpoint just below: crosses"
+        );
         assert_eq!(boundary_crossings(&[[0, 1], [6, 3]], &uv2), 1);
     }
 
@@ -1609,12 +1978,18 @@ mod tests {
         };
         let uv: Vec<[f64; 2]> = match kind % 5 {
             // integer grid: many collinear, touching and coincident cases
-            0 => (0..pool).map(|_| [rng.below(9) as f64, rng.below(9) as f64]).collect(),
-            1 => (0..pool).map(|_| [rng.below(40) as f64, rng.below(40) as f64]).collect(),
+            0 => (0..pool)
+                .map(|_| [rng.below(9) as f64, rng.below(9) as f64])
+                .collect(),
+            1 => (0..pool)
+                .map(|_| [rng.below(40) as f64, rng.below(40) as f64])
+                .collect(),
             // random floats
             2 => (0..pool).map(|_| [rng.s(), rng.s()]).collect(),
             // short segments: points clustered by index pairs below
-            3 => (0..pool).map(|_| [10.0 * rng.s(), 10.0 * rng.s()]).collect(),
+            3 => (0..pool)
+                .map(|_| [10.0 * rng.s(), 10.0 * rng.s()])
+                .collect(),
             // points on a few lines (collinear floats)
             _ => (0..pool)
                 .map(|_| {
@@ -1635,7 +2010,11 @@ mod tests {
             (0..n)
                 .map(|_| {
                     let a = rng.below(pool);
-                    let mut b = if kind % 5 == 3 { (a + 1 + rng.below(3)) % pool } else { rng.below(pool) };
+                    let mut b = if kind % 5 == 3 {
+                        (a + 1 + rng.below(3)) % pool
+                    } else {
+                        rng.below(pool)
+                    };
                     if b == a {
                         b = (a + 1) % pool;
                     }
@@ -1672,14 +2051,27 @@ mod tests {
                             None
                         };
                         let want = oracle(gi(e[0]), gi(e[1]), gi(f[0]), gi(f[1]), shared);
-                        let got = segments_touch(&Seg::new(uv[e[0] as usize], uv[e[1] as usize], e[0], e[1]), &Seg::new(uv[f[0] as usize], uv[f[1] as usize], f[0], f[1]));
-                        assert_eq!(got, want, "case {case}: edges {e:?} {f:?} at {:?} {:?} {:?} {:?}", gi(e[0]), gi(e[1]), gi(f[0]), gi(f[1]));
+                        let got = segments_touch(
+                            &Seg::new(uv[e[0] as usize], uv[e[1] as usize], e[0], e[1]),
+                            &Seg::new(uv[f[0] as usize], uv[f[1] as usize], f[0], f[1]),
+                        );
+                        assert_eq!(
+                            got,
+                            want,
+                            "case {case}: edges {e:?} {f:?} at {:?} {:?} {:?} {:?}",
+                            gi(e[0]),
+                            gi(e[1]),
+                            gi(f[0]),
+                            gi(f[1])
+                        );
                         checked_pairs += 1;
                     }
                 }
             }
         }
-        eprintln!("3000 soups: {total} intersecting pairs, {checked_pairs} pairs checked against the exact oracle");
+        eprintln!(
+            "3000 soups: {total} intersecting pairs, {checked_pairs} pairs checked against the exact oracle"
+        );
     }
 
     /// Dense families of nearly parallel slanted segments (the rotated frame is used), some
@@ -1699,7 +2091,10 @@ mod tests {
                 let (t, o, l) = (rng.s(), spread * rng.s(), 0.2 + rng.f());
                 let wob = 0.02 * spread * rng.s();
                 let a = [t * dir[0] + o * nor[0], t * dir[1] + o * nor[1]];
-                let b = [a[0] + l * dir[0] + wob * nor[0], a[1] + l * dir[1] + wob * nor[1]];
+                let b = [
+                    a[0] + l * dir[0] + wob * nor[0],
+                    a[1] + l * dir[1] + wob * nor[1],
+                ];
                 if case % 4 == 0 && i > 0 && rng.below(3) == 0 {
                     // chain onto the previous segment's end (shared vertex index)
                     let j = uv.len() as u32 - 1;
@@ -1711,9 +2106,16 @@ mod tests {
                     edges.push([j, j + 1]);
                 }
             }
-            let segs: Vec<Seg> = edges.iter().map(|e| Seg::new(uv[e[0] as usize], uv[e[1] as usize], e[0], e[1])).collect();
+            let segs: Vec<Seg> = edges
+                .iter()
+                .map(|e| Seg::new(uv[e[0] as usize], uv[e[1] as usize], e[0], e[1]))
+                .collect();
             rotated += (filter_frame(&segs)[0].delta > 0.0) as usize;
-            assert_eq!(boundary_crossings(&edges, &uv), brute_force(&edges, &uv), "case {case}");
+            assert_eq!(
+                boundary_crossings(&edges, &uv),
+                brute_force(&edges, &uv),
+                "case {case}"
+            );
         }
         assert!(rotated > 500, "{rotated}");
     }
@@ -1735,7 +2137,11 @@ mod tests {
         let frames = Frames::new(&mesh);
         let t0 = Instant::now();
         let m = metrics(&mesh, &topo, &frames, &uv);
-        eprintln!("metrics on {} triangles: {:.1} ms", mesh.num_triangles(), t0.elapsed().as_secs_f64() * 1e3);
+        eprintln!(
+            "metrics on {} triangles: {:.1} ms",
+            mesh.num_triangles(),
+            t0.elapsed().as_secs_f64() * 1e3
+        );
         assert!(m.arap < 1e-20 && m.flipped == 0 && m.boundary_crossings == 0);
         // Fold a corner of the boundary over the opposite side: crossings appear.
         uv[0] = [k as f64 * 0.5, k as f64 + 1.0];
@@ -1744,14 +2150,29 @@ mod tests {
         let time = |name: &str, edges: &[[u32; 2]], uv: &[[f64; 2]]| {
             let t0 = Instant::now();
             let n = boundary_crossings(edges, uv);
-            eprintln!("boundary_crossings {name}: {} edges, {n} crossings, {:.1} ms", edges.len(), t0.elapsed().as_secs_f64() * 1e3);
+            eprintln!(
+                "boundary_crossings {name}: {} edges, {n} crossings, {:.1} ms",
+                edges.len(),
+                t0.elapsed().as_secs_f64() * 1e3
+            );
             n
         };
-        eprintln!("boundary_crossings 300k-face grid: {} edges, {:.2} ms", edges.len(), dt_mesh.as_secs_f64() * 1e3);
-        let ring = |n: usize| (0..n).map(|i| [i as u32, ((i + 1) % n) as u32]).collect::<Vec<_>>();
+        eprintln!(
+            "boundary_crossings 300k-face grid: {} edges, {:.2} ms",
+            edges.len(),
+            dt_mesh.as_secs_f64() * 1e3
+        );
+        let ring = |n: usize| {
+            (0..n)
+                .map(|i| [i as u32, ((i + 1) % n) as u32])
+                .collect::<Vec<_>>()
+        };
         let n = 100_000;
         // A fine circle: tiny edges in a large box.
-        let circle: Vec<[f64; 2]> = (0..n).map(|i| (TAU * i as f64 / n as f64).sin_cos()).map(|(s, c)| [1e3 * c, 1e3 * s]).collect();
+        let circle: Vec<[f64; 2]> = (0..n)
+            .map(|i| (TAU * i as f64 / n as f64).sin_cos())
+            .map(|(s, c)| [1e3 * c, 1e3 * s])
+            .collect();
         assert_eq!(time("circle", &ring(n), &circle), 0);
         // A comb: 25k long thin teeth, close together.
         let mut comb = vec![[0.0, -1.0]];
@@ -1765,9 +2186,24 @@ mod tests {
         assert_eq!(time("comb", &ring(comb.len()), &comb), 0);
         // The comb turned by 30°, and a slanted zigzag of long, nearly parallel edges.
         let r30 = rot(PI / 6.0);
-        let comb30: Vec<[f64; 2]> = comb.iter().map(|p| [r30[0][0] * p[0] + r30[0][1] * p[1], r30[1][0] * p[0] + r30[1][1] * p[1]]).collect();
+        let comb30: Vec<[f64; 2]> = comb
+            .iter()
+            .map(|p| {
+                [
+                    r30[0][0] * p[0] + r30[0][1] * p[1],
+                    r30[1][0] * p[0] + r30[1][1] * p[1],
+                ]
+            })
+            .collect();
         assert_eq!(time("comb turned 30°", &ring(comb30.len()), &comb30), 0);
-        let zz: Vec<[f64; 2]> = (0..n).map(|i| [i as f64 * 1e-4 + if i % 2 == 0 { 0.0 } else { 10.0 }, if i % 2 == 0 { 0.0 } else { 6.0 }]).collect();
+        let zz: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                [
+                    i as f64 * 1e-4 + if i % 2 == 0 { 0.0 } else { 10.0 },
+                    if i % 2 == 0 { 0.0 } else { 6.0 },
+                ]
+            })
+            .collect();
         let zz_edges: Vec<[u32; 2]> = (0..n - 1).map(|i| [i as u32, i as u32 + 1]).collect();
         assert_eq!(time("slanted zigzag", &zz_edges, &zz), 0);
         // 50 long edges across a fine circle.

@@ -45,7 +45,13 @@ pub struct MeshError {
 
 impl MeshError {
     pub fn new(kind: MeshErrorKind) -> Self {
-        MeshError { kind, face: None, vertex: None, line: None, path: None }
+        MeshError {
+            kind,
+            face: None,
+            vertex: None,
+            line: None,
+            path: None,
+        }
     }
     pub fn face(mut self, f: usize) -> Self {
         self.face = Some(f);
@@ -78,24 +84,31 @@ impl std::fmt::Display for MeshError {
         }
         use MeshErrorKind::*;
         match &self.kind {
-            IndexOutOfRange { index, count } => {
-                write!(f, "vertex index {index} out of range (the file has {count} vertices)")?
-            }
+            IndexOutOfRange { index, count } => write!(
+                f,
+                "vertex index {index} out of range (the file has {count} vertices)"
+            )?,
             NonFiniteCoordinate => write!(f, "vertex coordinate is NaN or infinite")?,
             NoFaces => write!(f, "mesh has no faces")?,
             RepeatedVertex => write!(f, "face repeats a vertex")?,
-            NonManifoldEdge { other_vertex, faces } => write!(
+            NonManifoldEdge {
+                other_vertex,
+                faces,
+            } => write!(
                 f,
                 "non-manifold edge to vertex {other_vertex}: used by {faces} faces (at most 2 allowed)"
             )?,
-            NonManifoldVertex { fans } => {
-                write!(f, "non-manifold vertex: its faces form {fans} separate fans")?
-            }
+            NonManifoldVertex { fans } => write!(
+                f,
+                "non-manifold vertex: its faces form {fans} separate fans"
+            )?,
             InconsistentOrientation { other_face } => write!(
                 f,
                 "inconsistent orientation: shares an edge with face {other_face} traversed in the same direction"
             )?,
-            TooFewCorners { corners } => write!(f, "face has {corners} corners (at least 3 needed)")?,
+            TooFewCorners { corners } => {
+                write!(f, "face has {corners} corners (at least 3 needed)")?
+            }
             Closed => write!(
                 f,
                 "component is closed (no boundary): it needs a cut to a disk first (`--cut`, a later feature)"
@@ -147,7 +160,11 @@ pub enum GpuError {
 pub enum Error {
     /// A file could not be parsed.
     #[error("{}:{line}: {msg}", path.display())]
-    Parse { path: PathBuf, line: usize, msg: String },
+    Parse {
+        path: PathBuf,
+        line: usize,
+        msg: String,
+    },
     /// The mesh has a defect the method cannot take.
     #[error("{0}")]
     Mesh(MeshError),
@@ -156,7 +173,10 @@ pub enum Error {
     Solver(String),
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// A bad option or argument.
     #[error("invalid argument: {0}")]
     Invalid(String),
@@ -176,7 +196,10 @@ impl From<MeshError> for Error {
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io {
+            path: path.into(),
+            source,
+        }
     }
 }
 

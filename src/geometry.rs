@@ -31,7 +31,11 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> DVec3 {
 impl Frames {
     pub fn new(mesh: &Mesh) -> Frames {
         let n = mesh.triangles.len();
-        let mut f = Frames { e1: Vec::with_capacity(n), e2: Vec::with_capacity(n), area: Vec::with_capacity(n) };
+        let mut f = Frames {
+            e1: Vec::with_capacity(n),
+            e2: Vec::with_capacity(n),
+            area: Vec::with_capacity(n),
+        };
         for t in &mesh.triangles {
             let p = t.map(|v| mesh.positions[v as usize]);
             let a = sub(p[1], p[0]);
@@ -79,7 +83,11 @@ pub fn cot(a: DVec3, b: DVec3) -> (f64, bool) {
     let c = a.cross(b).length();
     let lim = WEIGHT_CLAMP * c;
     if d.abs() <= lim {
-        if c > 0.0 { (d / c, false) } else { (0.0, false) }
+        if c > 0.0 {
+            (d / c, false)
+        } else {
+            (0.0, false)
+        }
     } else if d == 0.0 {
         (0.0, false)
     } else {
@@ -109,7 +117,11 @@ pub fn make_psd(c: &mut [f64; 3]) -> bool {
         let k = c.iter().position(|&x| x < 0.0).unwrap();
         let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
         // A margin of 1e-6 keeps the element strictly definite on non-constant functions.
-        let bound = if a + b > 0.0 { -(1.0 - 1e-6) * (a * b) / (a + b) } else { 0.0 };
+        let bound = if a + b > 0.0 {
+            -(1.0 - 1e-6) * (a * b) / (a + b)
+        } else {
+            0.0
+        };
         if c[k] < bound {
             c[k] = bound;
             changed = true;
@@ -150,7 +162,11 @@ impl CotanWeights {
     pub fn area_scale(&self, t: usize) -> f64 {
         let c = self.w[t];
         let s = c[0] * c[1] + c[1] * c[2] + c[2] * c[0];
-        if (s - 1.0).abs() < 1e-9 { 1.0 } else { s.max(0.0).sqrt() }
+        if (s - 1.0).abs() < 1e-9 {
+            1.0
+        } else {
+            s.max(0.0).sqrt()
+        }
     }
 }
 
@@ -159,7 +175,11 @@ impl CotanWeights {
 fn tan_half(a: DVec3, b: DVec3) -> f64 {
     let c = a.cross(b).length();
     let den = a.length() * b.length() + a.dot(b);
-    if c <= WEIGHT_CLAMP * den { if den > 0.0 { c / den } else { 0.0 } } else { WEIGHT_CLAMP }
+    if c <= WEIGHT_CLAMP * den {
+        if den > 0.0 { c / den } else { 0.0 }
+    } else {
+        WEIGHT_CLAMP
+    }
 }
 
 /// Directed weights `(i, j, w_ij)`, one entry per half-edge, duplicates summed by the caller.
@@ -178,7 +198,11 @@ pub fn mean_value_weights(mesh: &Mesh) -> DirectedWeights {
             let th = tan_half(a, b);
             let inv = |e: DVec3| {
                 let n = e.length();
-                if n * WEIGHT_CLAMP > 1.0 { 1.0 / n } else { WEIGHT_CLAMP }
+                if n * WEIGHT_CLAMP > 1.0 {
+                    1.0 / n
+                } else {
+                    WEIGHT_CLAMP
+                }
             };
             out.push((t[k], t[j], th * inv(a)));
             out.push((t[k], t[l], th * inv(b)));
@@ -198,14 +222,19 @@ pub fn floater_weights(mesh: &Mesh, topo: &Topology) -> DirectedWeights {
     let mut ring_pts: Vec<[f64; 2]> = Vec::new();
     let mut lam: Vec<f64> = Vec::new();
     for i in 0..mesh.positions.len() {
-        let Some(ring) = topo.interior_ring(i) else { continue };
+        let Some(ring) = topo.interior_ring(i) else {
+            continue;
+        };
         let d = ring.len();
         if d < 3 {
             continue;
         }
         let xi = mesh.positions[i];
         // Angles between consecutive spokes.
-        let spokes: Vec<DVec3> = ring.iter().map(|&j| sub(mesh.positions[j as usize], xi)).collect();
+        let spokes: Vec<DVec3> = ring
+            .iter()
+            .map(|&j| sub(mesh.positions[j as usize], xi))
+            .collect();
         let mut ang = Vec::with_capacity(d);
         for l in 0..d {
             let a = spokes[l];
@@ -218,7 +247,11 @@ pub fn floater_weights(mesh: &Mesh, topo: &Topology) -> DirectedWeights {
         for l in 0..d {
             let r = spokes[l].length();
             ring_pts.push([r * phi.cos(), r * phi.sin()]);
-            let step = if total > 0.0 { ang[l] * std::f64::consts::TAU / total } else { std::f64::consts::TAU / d as f64 };
+            let step = if total > 0.0 {
+                ang[l] * std::f64::consts::TAU / total
+            } else {
+                std::f64::consts::TAU / d as f64
+            };
             phi += step;
         }
         lam.clear();
@@ -313,7 +346,10 @@ mod tests {
             let w = CotanWeights::new(&m);
             let c = w.w[0];
             assert!(c.iter().all(|x| x.is_finite()), "{c:?}");
-            assert!(c[0] * c[1] + c[1] * c[2] + c[2] * c[0] >= -1e-6 * c.iter().map(|x| x * x).sum::<f64>());
+            assert!(
+                c[0] * c[1] + c[1] * c[2] + c[2] * c[0]
+                    >= -1e-6 * c.iter().map(|x| x * x).sum::<f64>()
+            );
             assert!(c.iter().sum::<f64>() >= 0.0);
             assert!(w.area_scale(0).is_finite());
             for (_, _, x) in mean_value_weights(&m) {

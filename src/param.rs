@@ -4,12 +4,12 @@
 use std::time::Instant;
 
 use crate::error::{Error, MeshErrorKind, Result};
-use crate::mesh::validate::{validate, Validation};
+use crate::mesh::validate::{Validation, validate};
 use crate::mesh::{Mesh, Topology};
+use crate::methods::Prepared;
 use crate::methods::arap::{Arap, ArapOptions, Stop};
 use crate::methods::lscm::lscm;
-use crate::methods::tutte::{tutte, Boundary, TutteWeights};
-use crate::methods::Prepared;
+use crate::methods::tutte::{Boundary, TutteWeights, tutte};
 
 /// A parameterization method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -109,14 +109,26 @@ impl ParamResult {
     /// Area-weighted ARAP energy over components after each iteration (components that stopped
     /// early keep their last value).
     pub fn energies(&self, areas: &[f64]) -> Vec<f64> {
-        let n = self.components.iter().map(|c| c.energies.len()).max().unwrap_or(0);
+        let n = self
+            .components
+            .iter()
+            .map(|c| c.energies.len())
+            .max()
+            .unwrap_or(0);
         let total: f64 = areas.iter().sum();
         (0..n)
             .map(|k| {
                 self.components
                     .iter()
                     .zip(areas)
-                    .map(|(c, a)| c.energies.get(k).or(c.energies.last()).copied().unwrap_or(0.0) * a)
+                    .map(|(c, a)| {
+                        c.energies
+                            .get(k)
+                            .or(c.energies.last())
+                            .copied()
+                            .unwrap_or(0.0)
+                            * a
+                    })
                     .sum::<f64>()
                     / if total > 0.0 { total } else { 1.0 }
             })
@@ -165,36 +177,66 @@ pub fn split_components(mesh: &Mesh, topo: &Topology) -> Result<Vec<Submesh>> {
         let mut m = Mesh::from_triangles(positions, tri)?;
         m.source = mesh.source.clone();
         // Keep error locations in terms of the input faces and lines.
-        m.face_line = faces[c].iter().map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0)).collect();
-        m.vertex_line = xref.iter().map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0)).collect();
+        m.face_line = faces[c]
+            .iter()
+            .map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0))
+            .collect();
+        m.vertex_line = xref
+            .iter()
+            .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+            .collect();
         out.push(Submesh { mesh: m, xref });
     }
     Ok(out)
 }
 
 /// Unwraps every component of `mesh` with `opts`; `progress` may cancel by returning `false`.
-pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progress) -> bool) -> Result<ParamResult> {
+pub fn param(
+    mesh: &Mesh,
+    opts: &ParamOptions,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<ParamResult> {
     let t0 = Instant::now();
     let topo = Topology::new(mesh);
     let validation = validate(mesh, &topo)?;
     // Method requirements, checked on the input so errors name input faces.
     for (ci, comp) in topo.components.iter().enumerate() {
-        let first = topo.tri_component.iter().position(|&c| c as usize == ci).unwrap_or(0);
+        let first = topo
+            .tri_component
+            .iter()
+            .position(|&c| c as usize == ci)
+            .unwrap_or(0);
         if comp.boundary_loops.is_empty() {
             return Err(mesh.error_at_triangle(MeshErrorKind::Closed, first).into());
         }
         if comp.genus >= 0.5 {
-            return Err(mesh.error_at_triangle(MeshErrorKind::HigherGenus { genus: comp.genus.round() as usize }, first).into());
+            return Err(mesh
+                .error_at_triangle(
+                    MeshErrorKind::HigherGenus {
+                        genus: comp.genus.round() as usize,
+                    },
+                    first,
+                )
+                .into());
         }
-        let needs_disk = matches!(opts.method, Method::Tutte(_)) || (opts.method == Method::Arap && matches!(opts.init, Init::Tutte(_)));
+        let needs_disk = matches!(opts.method, Method::Tutte(_))
+            || (opts.method == Method::Arap && matches!(opts.init, Init::Tutte(_)));
         if needs_disk && comp.boundary_loops.len() > 1 {
             return Err(mesh
-                .error_at_triangle(MeshErrorKind::SeveralBoundaryLoops { loops: comp.boundary_loops.len() }, first)
+                .error_at_triangle(
+                    MeshErrorKind::SeveralBoundaryLoops {
+                        loops: comp.boundary_loops.len(),
+                    },
+                    first,
+                )
                 .into());
         }
     }
     let subs = split_components(mesh, &topo)?;
-    let mut timings = Timings { prepare: t0.elapsed().as_secs_f64(), ..Default::default() };
+    let mut timings = Timings {
+        prepare: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
     let mut uv = vec![[0.0; 2]; mesh.num_vertices()];
     let mut results = Vec::with_capacity(subs.len());
     let mut placed: Vec<Vec<[f64; 2]>> = Vec::with_capacity(subs.len());
@@ -212,7 +254,9 @@ pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progres
                     (Some(la), Some(lb)) => Some((la as u32, lb as u32)),
                     (None, None) => None,
                     _ => {
-                        return Err(Error::Invalid(format!("pins {a} and {b} lie in different components")));
+                        return Err(Error::Invalid(format!(
+                            "pins {a} and {b} lie in different components"
+                        )));
                     }
                 }
             }
@@ -259,7 +303,13 @@ pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progres
                 let t2 = Instant::now();
                 let max = opts.arap.iterations;
                 let stop = arap.solve(max, |s, e| {
-                    progress(&Progress { component: ci, components: nsub, iteration: s.iteration, max_iterations: max, energy: e })
+                    progress(&Progress {
+                        component: ci,
+                        components: nsub,
+                        iteration: s.iteration,
+                        max_iterations: max,
+                        energy: e,
+                    })
                 })?;
                 timings.solve += t2.elapsed().as_secs_f64();
                 if stop == Stop::Cancelled {
@@ -281,7 +331,11 @@ pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progres
     let max_h = placed
         .iter()
         .map(|u| {
-            let (lo, hi) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[1]), h.max(x[1])));
+            let (lo, hi) = u
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x[1]), h.max(x[1]))
+                });
             hi - lo
         })
         .fold(0.0, f64::max);
@@ -293,7 +347,11 @@ pub fn param(mesh: &Mesh, opts: &ParamOptions, progress: &mut dyn FnMut(&Progres
                 hi[k] = hi[k].max(x[k]);
             }
         }
-        let shift = if multi { [cursor - lo[0], -lo[1]] } else { [0.0, 0.0] };
+        let shift = if multi {
+            [cursor - lo[0], -lo[1]]
+        } else {
+            [0.0, 0.0]
+        };
         for (l, &g) in xref.iter().enumerate() {
             uv[g as usize] = [u[l][0] + shift[0], u[l][1] + shift[1]];
         }

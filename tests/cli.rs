@@ -30,7 +30,14 @@ fn param_streams_the_input_and_adds_uvs() {
         .arg(&input)
         .arg("-o")
         .arg(&out)
-        .args(["--method", "arap", "--iterations", "5", "--quiet", "--report"])
+        .args([
+            "--method",
+            "arap",
+            "--iterations",
+            "5",
+            "--quiet",
+            "--report",
+        ])
         .arg(&report)
         .assert()
         .success();
@@ -44,7 +51,8 @@ fn param_streams_the_input_and_adds_uvs() {
     assert_eq!(lines.iter().filter(|l| l.starts_with("vt ")).count(), 6);
     assert!(lines.contains(&"f 2/2/1 5/5/1 6/6/1 3/3/1"), "{text}");
     assert!(lines.contains(&"f 1/1/1 2/2/1 3/3/1"), "{text}");
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["method"], "arap");
     assert!(r["timings"]["solve"].as_f64().unwrap() >= 0.0);
     assert!(r["metrics"]["flipped"].as_u64().unwrap() == 0);
@@ -52,7 +60,12 @@ fn param_streams_the_input_and_adds_uvs() {
     assert!(r["metrics"]["arap"].as_f64().unwrap() < 1e-20);
     assert!(!r["energies"].as_array().unwrap().is_empty());
     // metrics reads the UVs back.
-    let m = unfold().arg("metrics").arg(&out).arg("--json").assert().success();
+    let m = unfold()
+        .arg("metrics")
+        .arg(&out)
+        .arg("--json")
+        .assert()
+        .success();
     let v: serde_json::Value = serde_json::from_slice(&m.get_output().stdout).unwrap();
     assert_eq!(v["flipped"], 0);
     assert_eq!(v["triangles"], 4);
@@ -63,7 +76,13 @@ fn bad_input_fails_with_one_line_and_no_output() {
     let d = tempfile::tempdir().unwrap();
     let input = write(d.path(), "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n");
     let out = d.path().join("out.obj");
-    let a = unfold().arg("param").arg(&input).arg("-o").arg(&out).assert().failure();
+    let a = unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .failure();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("bad.obj:4"), "{err}");
@@ -76,9 +95,19 @@ fn bad_input_fails_with_one_line_and_no_output() {
 #[test]
 fn a_failed_run_keeps_the_previous_output() {
     let d = tempfile::tempdir().unwrap();
-    let closed = write(d.path(), "tet.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
+    let closed = write(
+        d.path(),
+        "tet.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n",
+    );
     let out = write(d.path(), "out.obj", "previous\n");
-    let a = unfold().arg("param").arg(&closed).arg("-o").arg(&out).assert().failure();
+    let a = unfold()
+        .arg("param")
+        .arg(&closed)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .failure();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("closed") && err.contains("cut"), "{err}");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous\n");
@@ -89,24 +118,55 @@ fn tutte_refuses_several_boundary_loops_and_names_the_cut() {
     // An annulus: a square with a square hole.
     let d = tempfile::tempdir().unwrap();
     let mut s = String::new();
-    for (x, y) in [(0, 0), (3, 0), (3, 3), (0, 3), (1, 1), (2, 1), (2, 2), (1, 2)] {
+    for (x, y) in [
+        (0, 0),
+        (3, 0),
+        (3, 3),
+        (0, 3),
+        (1, 1),
+        (2, 1),
+        (2, 2),
+        (1, 2),
+    ] {
         s += &format!("v {x} {y} 0\n");
     }
     s += "f 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
     let input = write(d.path(), "ring.obj", &s);
     let out = d.path().join("o.obj");
-    let a = unfold().arg("param").arg(&input).arg("-o").arg(&out).args(["--method", "tutte-mvc"]).assert().failure();
+    let a = unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .args(["--method", "tutte-mvc"])
+        .assert()
+        .failure();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
-    assert!(err.contains("2 boundary loops") && err.contains("cut"), "{err}");
+    assert!(
+        err.contains("2 boundary loops") && err.contains("cut"),
+        "{err}"
+    );
     // LSCM and ARAP take holes as they are.
-    unfold().arg("param").arg(&input).arg("-o").arg(&out).args(["--method", "lscm", "-q"]).assert().success();
+    unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .args(["--method", "lscm", "-q"])
+        .assert()
+        .success();
 }
 
 #[test]
 fn info_reports_topology() {
     let d = tempfile::tempdir().unwrap();
     let input = write(d.path(), "sq.obj", SQUARE);
-    let a = unfold().arg("info").arg(&input).arg("--json").assert().success();
+    let a = unfold()
+        .arg("info")
+        .arg(&input)
+        .arg("--json")
+        .assert()
+        .success();
     let v: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
     assert_eq!(v["vertices"], 6);
     assert_eq!(v["faces"], 3);
@@ -120,7 +180,9 @@ fn info_reports_topology() {
 
 #[test]
 fn output_bytes_do_not_depend_on_the_thread_count() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     let d = tempfile::tempdir().unwrap();
     let mesh = dir.join("bff_spothead.obj");
     let mut outs = Vec::new();
@@ -137,7 +199,10 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
             .success();
         outs.push(std::fs::read(&out).unwrap());
     }
-    assert!(outs[0] == outs[1] && outs[1] == outs[2], "outputs differ between thread counts");
+    assert!(
+        outs[0] == outs[1] && outs[1] == outs[2],
+        "outputs differ between thread counts"
+    );
 }
 
 #[test]
@@ -146,14 +211,30 @@ fn lscm_pins_are_honoured() {
     let input = write(d.path(), "sq.obj", SQUARE);
     let out = d.path().join("o.obj");
     let report = d.path().join("r.json");
-    unfold().arg("param").arg(&input).arg("-o").arg(&out).args(["--method", "lscm", "--pins", "0,4", "-q", "--report"]).arg(&report).assert().success();
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .args(["--method", "lscm", "--pins", "0,4", "-q", "--report"])
+        .arg(&report)
+        .assert()
+        .success();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["components"][0]["pins"], serde_json::json!([0, 4]));
     let text = std::fs::read_to_string(&out).unwrap();
     let vts: Vec<&str> = text.lines().filter(|l| l.starts_with("vt ")).collect();
     assert_eq!(vts[0], "vt 0 0");
     assert_eq!(vts[4], "vt 2 0");
-    unfold().arg("param").arg(&input).arg("-o").arg(&out).args(["--method", "lscm", "--pins", "0,x"]).assert().failure();
+    unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .args(["--method", "lscm", "--pins", "0,x"])
+        .assert()
+        .failure();
 }
 
 #[test]
@@ -161,6 +242,9 @@ fn demo_runs_without_arguments() {
     let d = tempfile::tempdir().unwrap();
     let a = unfold().current_dir(d.path()).assert().success();
     let s = String::from_utf8_lossy(&a.get_output().stdout).to_string();
-    assert!(s.contains("bff_spothead") && s.contains("flipped") && s.contains("energy"), "{s}");
+    assert!(
+        s.contains("bff_spothead") && s.contains("flipped") && s.contains("energy"),
+        "{s}"
+    );
     assert!(d.path().join("unfold-demo.obj").is_file());
 }

@@ -6,17 +6,19 @@ mod common;
 
 use unfold::distortion::metrics;
 use unfold::geometry::Frames;
-use unfold::mesh::{io, Topology};
+use unfold::mesh::{Topology, io};
+use unfold::methods::Prepared;
 use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;
-use unfold::methods::tutte::{square_dividing_edges, tutte, Boundary, TutteWeights};
-use unfold::methods::Prepared;
-use unfold::param::{param, Init, Method, ParamOptions};
+use unfold::methods::tutte::{Boundary, TutteWeights, square_dividing_edges, tutte};
+use unfold::param::{Init, Method, ParamOptions, param};
 use unfold::{Error, MeshErrorKind};
 
 #[test]
 fn topology_matches_manifest() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     for row in common::manifest(&dir) {
         let mesh = match io::load(&dir.join(&row.file)) {
             Ok(m) => m,
@@ -24,12 +26,26 @@ fn topology_matches_manifest() {
         };
         let topo = Topology::new(&mesh);
         let referenced = mesh.num_vertices() - topo.unreferenced.len();
-        assert_eq!(referenced, row.vertices, "{}: referenced vertices", row.file);
+        assert_eq!(
+            referenced, row.vertices,
+            "{}: referenced vertices",
+            row.file
+        );
         assert_eq!(mesh.num_faces(), row.faces, "{}: faces", row.file);
-        assert_eq!(topo.components.len(), row.components, "{}: components", row.file);
+        assert_eq!(
+            topo.components.len(),
+            row.components,
+            "{}: components",
+            row.file
+        );
         // Boundary loops are only well defined on manifolds (the MANIFEST marks others with *).
         if topo.is_manifold() {
-            assert_eq!(topo.boundary_loops.len(), row.boundary_loops, "{}: boundary loops", row.file);
+            assert_eq!(
+                topo.boundary_loops.len(),
+                row.boundary_loops,
+                "{}: boundary loops",
+                row.file
+            );
         }
     }
 }
@@ -40,13 +56,20 @@ fn disk(dir: &std::path::Path, name: &str) -> Prepared {
 
 #[test]
 fn every_tutte_variant_is_flip_free_on_every_disk() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     let disks = common::disks(&dir, usize::MAX);
     assert!(disks.len() >= 10);
     for path in disks {
         let p = Prepared::new(io::load(&path).unwrap());
         let frames = Frames::new(&p.mesh);
-        for w in [TutteWeights::Uniform, TutteWeights::Cotan, TutteWeights::MeanValue, TutteWeights::Floater] {
+        for w in [
+            TutteWeights::Uniform,
+            TutteWeights::Cotan,
+            TutteWeights::MeanValue,
+            TutteWeights::Floater,
+        ] {
             for b in [Boundary::Circle, Boundary::Square] {
                 let uv = tutte(&p, w, b).unwrap();
                 let m = metrics(&p.mesh, &p.topo, &frames, &uv);
@@ -55,11 +78,21 @@ fn every_tutte_variant_is_flip_free_on_every_disk() {
                     // (Floater 2003): no folds, only rounding-level signed areas.
                     let total: f64 = uv_areas(&p, &uv).iter().map(|a| a.abs()).sum();
                     let worst = uv_areas(&p, &uv).into_iter().fold(0.0, f64::min);
-                    assert!(worst >= -1e-12 * total, "{} {w:?} square: area {worst} is a fold", path.display());
+                    assert!(
+                        worst >= -1e-12 * total,
+                        "{} {w:?} square: area {worst} is a fold",
+                        path.display()
+                    );
                     continue;
                 }
                 // Cotan weights carry no guarantee; on this corpus they happen not to flip.
-                assert_eq!(m.flipped, 0, "{} {w:?} {b:?}: {} flipped", path.display(), m.flipped);
+                assert_eq!(
+                    m.flipped,
+                    0,
+                    "{} {w:?} {b:?}: {} flipped",
+                    path.display(),
+                    m.flipped
+                );
                 assert_eq!(m.boundary_crossings, 0, "{} {w:?} {b:?}", path.display());
             }
         }
@@ -72,55 +105,115 @@ fn uv_areas(p: &Prepared, uv: &[[f64; 2]]) -> Vec<f64> {
         .iter()
         .map(|t| {
             let q = t.map(|v| uv[v as usize]);
-            0.5 * ((q[1][0] - q[0][0]) * (q[2][1] - q[0][1]) - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]))
+            0.5 * ((q[1][0] - q[0][0]) * (q[2][1] - q[0][1])
+                - (q[2][0] - q[0][0]) * (q[1][1] - q[0][1]))
         })
         .collect()
 }
 
 /// libigl's figures from the issue (cotan harmonic start on the unit circle, 100 iterations,
 /// one boundary vertex fixed): energy and flipped triangles.
-const LIBIGL: [(&str, f64, usize); 3] =
-    [("bff_face.obj", 0.0836, 152), ("bff_hemisphere.obj", 0.0393, 0), ("bff_spothead.obj", 0.591, 0)];
+const LIBIGL: [(&str, f64, usize); 3] = [
+    ("bff_face.obj", 0.0836, 152),
+    ("bff_hemisphere.obj", 0.0393, 0),
+    ("bff_spothead.obj", 0.591, 0),
+];
 
 #[test]
 fn arap_matches_libigl_figures() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     for (name, e_igl, flips_igl) in LIBIGL {
         let p = disk(&dir, name);
         let frames = Frames::new(&p.mesh);
         let start = tutte(&p, TutteWeights::Cotan, Boundary::Circle).unwrap();
-        let mut a = Arap::new(&p, &start, ArapOptions { iterations: 100, tol: 0.0, fixed_vertex: None }).unwrap();
+        let mut a = Arap::new(
+            &p,
+            &start,
+            ArapOptions {
+                iterations: 100,
+                tol: 0.0,
+                fixed_vertex: None,
+            },
+        )
+        .unwrap();
         a.solve(100, |_, _| true).unwrap();
         assert_eq!(a.iterations(), 100);
         let m = metrics(&p.mesh, &p.topo, &frames, &a.uv().unwrap());
         // 0.1% of libigl's energy, plus half a unit in the last digit the figure was given with.
         let half_ulp = 0.5 * 10f64.powi(e_igl.log10().floor() as i32 - 2);
-        assert!((m.arap - e_igl).abs() <= 1e-3 * e_igl + half_ulp, "{name}: E {} vs libigl {e_igl}", m.arap);
+        assert!(
+            (m.arap - e_igl).abs() <= 1e-3 * e_igl + half_ulp,
+            "{name}: E {} vs libigl {e_igl}",
+            m.arap
+        );
         let allowed = 2usize.max((0.005 * flips_igl as f64).ceil() as usize);
-        assert!(m.flipped.abs_diff(flips_igl) <= allowed, "{name}: {} flipped vs libigl {flips_igl}", m.flipped);
+        assert!(
+            m.flipped.abs_diff(flips_igl) <= allowed,
+            "{name}: {} flipped vs libigl {flips_igl}",
+            m.flipped
+        );
         // The ARAP energy of the solver equals the metric's on these (unclamped) meshes.
-        assert!((a.energy() - m.arap).abs() <= 1e-9 * m.arap.max(1e-12), "{name}: {} vs {}", a.energy(), m.arap);
+        assert!(
+            (a.energy() - m.arap).abs() <= 1e-9 * m.arap.max(1e-12),
+            "{name}: {} vs {}",
+            a.energy(),
+            m.arap
+        );
 
         // From the default LSCM start: at most 1.01 times libigl's figure.
         let l = lscm(&p, None).unwrap();
-        let mut a = Arap::new(&p, &l.uv, ArapOptions { iterations: 100, ..Default::default() }).unwrap();
+        let mut a = Arap::new(
+            &p,
+            &l.uv,
+            ArapOptions {
+                iterations: 100,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         a.solve(100, |_, _| true).unwrap();
         let m = metrics(&p.mesh, &p.topo, &frames, &a.uv().unwrap());
-        assert!(m.arap <= 1.01 * e_igl + half_ulp, "{name}: from LSCM E {} vs libigl {e_igl}", m.arap);
+        assert!(
+            m.arap <= 1.01 * e_igl + half_ulp,
+            "{name}: from LSCM E {} vs libigl {e_igl}",
+            m.arap
+        );
     }
 }
 
 #[test]
 fn arap_energy_never_increases() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     for path in common::disks(&dir, 10_000) {
         let p = Prepared::new(io::load(&path).unwrap());
-        for start in [lscm(&p, None).unwrap().uv, tutte(&p, TutteWeights::Uniform, Boundary::Circle).unwrap()] {
-            let mut a = Arap::new(&p, &start, ArapOptions { iterations: 100, tol: 0.0, fixed_vertex: None }).unwrap();
+        for start in [
+            lscm(&p, None).unwrap().uv,
+            tutte(&p, TutteWeights::Uniform, Boundary::Circle).unwrap(),
+        ] {
+            let mut a = Arap::new(
+                &p,
+                &start,
+                ArapOptions {
+                    iterations: 100,
+                    tol: 0.0,
+                    fixed_vertex: None,
+                },
+            )
+            .unwrap();
             a.solve(100, |_, _| true).unwrap();
             let e = a.energies();
             for k in 1..e.len() {
-                assert!(e[k] <= e[k - 1] * (1.0 + 1e-12), "{}: E rose at {k}: {} -> {}", path.display(), e[k - 1], e[k]);
+                assert!(
+                    e[k] <= e[k - 1] * (1.0 + 1e-12),
+                    "{}: E rose at {k}: {} -> {}",
+                    path.display(),
+                    e[k - 1],
+                    e[k]
+                );
             }
         }
     }
@@ -130,14 +223,24 @@ fn arap_energy_never_increases() {
 fn expected_e(file: &str) -> Option<fn(&MeshErrorKind) -> bool> {
     use MeshErrorKind::*;
     Some(match file {
-        "gp_bunny_quad.obj" | "xatlas_duplicate_edge.obj" | "xatlas_zero_length_edge.obj" | "xatlas_zero_area_face.obj" => return None,
-        "cgal_non_manifold_face_graph.obj" | "c3d_suzanne.obj" | "c3d_stanford_bunny.obj" => return None,
-        "xatlas_degenerate_edge.obj" => |k| matches!(k, RepeatedVertex),
-        "gc_fan3.obj" | "c3d_beetle.obj" | "igl_truck.obj" => |k| matches!(k, NonManifoldEdge { .. }),
-        "gc_hourglass_ico.obj" | "cgal_fused_vertices.obj" | "c3d_cow.obj" | "os_falconstatue_boundary.obj" => {
-            |k| matches!(k, NonManifoldVertex { .. })
+        "gp_bunny_quad.obj"
+        | "xatlas_duplicate_edge.obj"
+        | "xatlas_zero_length_edge.obj"
+        | "xatlas_zero_area_face.obj" => return None,
+        "cgal_non_manifold_face_graph.obj" | "c3d_suzanne.obj" | "c3d_stanford_bunny.obj" => {
+            return None;
         }
-        "gc_moebius.obj" | "bff_inverted_triangles.obj" => |k| matches!(k, InconsistentOrientation { .. }),
+        "xatlas_degenerate_edge.obj" => |k| matches!(k, RepeatedVertex),
+        "gc_fan3.obj" | "c3d_beetle.obj" | "igl_truck.obj" => {
+            |k| matches!(k, NonManifoldEdge { .. })
+        }
+        "gc_hourglass_ico.obj"
+        | "cgal_fused_vertices.obj"
+        | "c3d_cow.obj"
+        | "os_falconstatue_boundary.obj" => |k| matches!(k, NonManifoldVertex { .. }),
+        "gc_moebius.obj" | "bff_inverted_triangles.obj" => {
+            |k| matches!(k, InconsistentOrientation { .. })
+        }
         "gc_platonic_shelf.obj" | "gp_slice.obj" | "c3d_beast.obj" => |k| matches!(k, Closed),
         other => panic!("category E file {other} has no expectation: add one"),
     })
@@ -145,31 +248,74 @@ fn expected_e(file: &str) -> Option<fn(&MeshErrorKind) -> bool> {
 
 #[test]
 fn category_e_gets_a_result_or_the_named_defect() {
-    let Some(dir) = common::shared_meshes() else { return };
-    let rows: Vec<_> = common::manifest(&dir).into_iter().filter(|r| r.category == 'E').collect();
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let rows: Vec<_> = common::manifest(&dir)
+        .into_iter()
+        .filter(|r| r.category == 'E')
+        .collect();
     assert!(rows.len() >= 20);
     for row in rows {
         let path = dir.join(&row.file);
         let expect = expected_e(&row.file);
-        for method in [Method::Lscm, Method::Arap, Method::Tutte(TutteWeights::MeanValue)] {
-            let opts = ParamOptions { method, init: Init::Lscm, arap: ArapOptions { iterations: 20, ..Default::default() }, ..Default::default() };
+        for method in [
+            Method::Lscm,
+            Method::Arap,
+            Method::Tutte(TutteWeights::MeanValue),
+        ] {
+            let opts = ParamOptions {
+                method,
+                init: Init::Lscm,
+                arap: ArapOptions {
+                    iterations: 20,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
             let r = io::load(&path).and_then(|m| param(&m, &opts, &mut |_| true).map(|r| (m, r)));
             match (&r, expect) {
                 (Ok((m, res)), None) => {
                     assert_eq!(res.uv.len(), m.num_vertices());
-                    assert!(res.uv.iter().flatten().all(|x| x.is_finite()), "{}: non-finite UV", row.file);
+                    assert!(
+                        res.uv.iter().flatten().all(|x| x.is_finite()),
+                        "{}: non-finite UV",
+                        row.file
+                    );
                 }
                 // Tutte needs one boundary loop per component: several loops are a typed error.
                 (Err(Error::Mesh(e)), None) if matches!(method, Method::Tutte(_)) => {
-                    assert!(matches!(e.kind, MeshErrorKind::SeveralBoundaryLoops { .. }), "{}: {e}", row.file);
-                    assert!(e.to_string().contains("cut"), "{}: the message must say a cut is needed", row.file);
+                    assert!(
+                        matches!(e.kind, MeshErrorKind::SeveralBoundaryLoops { .. }),
+                        "{}: {e}",
+                        row.file
+                    );
+                    assert!(
+                        e.to_string().contains("cut"),
+                        "{}: the message must say a cut is needed",
+                        row.file
+                    );
                 }
                 (Err(Error::Mesh(e)), Some(ok)) => {
-                    assert!(ok(&e.kind), "{} ({method:?}): unexpected defect {e}", row.file);
-                    assert!(e.face.is_some() || e.vertex.is_some(), "{}: error must say where: {e}", row.file);
-                    assert!(e.to_string().contains(&row.file), "{}: error must name the file: {e}", row.file);
+                    assert!(
+                        ok(&e.kind),
+                        "{} ({method:?}): unexpected defect {e}",
+                        row.file
+                    );
+                    assert!(
+                        e.face.is_some() || e.vertex.is_some(),
+                        "{}: error must say where: {e}",
+                        row.file
+                    );
+                    assert!(
+                        e.to_string().contains(&row.file),
+                        "{}: error must name the file: {e}",
+                        row.file
+                    );
                 }
-                (Ok(_), Some(_)) => panic!("{} ({method:?}): expected an error, got a result", row.file),
+                (Ok(_), Some(_)) => {
+                    panic!("{} ({method:?}): expected an error, got a result", row.file)
+                }
                 (Err(e), _) => panic!("{} ({method:?}): unexpected error {e}", row.file),
             }
         }
@@ -178,9 +324,19 @@ fn category_e_gets_a_result_or_the_named_defect() {
 
 #[test]
 fn several_components_are_laid_out_apart() {
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     let m = io::load(&dir.join("xatlas_duplicate_edge.obj")).unwrap();
-    let r = param(&m, &ParamOptions { method: Method::Lscm, ..Default::default() }, &mut |_| true).unwrap();
+    let r = param(
+        &m,
+        &ParamOptions {
+            method: Method::Lscm,
+            ..Default::default()
+        },
+        &mut |_| true,
+    )
+    .unwrap();
     assert_eq!(r.components.len(), 2);
     let topo = Topology::new(&m);
     // Bounding boxes of the components do not overlap.
@@ -192,26 +348,48 @@ fn several_components_are_laid_out_apart() {
             boxes[c][1] = boxes[c][1].max(r.uv[v as usize][0]);
         }
     }
-    assert!(boxes[0][1] < boxes[1][0] || boxes[1][1] < boxes[0][0], "{boxes:?}");
+    assert!(
+        boxes[0][1] < boxes[1][0] || boxes[1][1] < boxes[0][0],
+        "{boxes:?}"
+    );
 }
 
 #[test]
 fn closed_and_higher_genus_meshes_say_a_cut_is_needed() {
-    let Some(dir) = common::shared_meshes() else { return };
-    for row in common::manifest(&dir).into_iter().filter(|r| matches!(r.category, 'B' | 'C') && r.faces <= 60_000) {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    for row in common::manifest(&dir)
+        .into_iter()
+        .filter(|r| matches!(r.category, 'B' | 'C') && r.faces <= 60_000)
+    {
         let m = io::load(&dir.join(&row.file)).unwrap();
         let topo = Topology::new(&m);
-        let r = param(&m, &ParamOptions { method: Method::Lscm, ..Default::default() }, &mut |_| true);
+        let r = param(
+            &m,
+            &ParamOptions {
+                method: Method::Lscm,
+                ..Default::default()
+            },
+            &mut |_| true,
+        );
         let genus = topo.components.iter().map(|c| c.genus).fold(0.0, f64::max);
         match r {
             Ok(res) => {
                 // Only genus-0 meshes with boundary (holes) are unwrapped as they are.
-                assert!(row.boundary_loops > 0 && genus == 0.0, "{}: unexpected result", row.file);
+                assert!(
+                    row.boundary_loops > 0 && genus == 0.0,
+                    "{}: unexpected result",
+                    row.file
+                );
                 assert!(res.uv.iter().flatten().all(|x| x.is_finite()));
             }
             Err(Error::Mesh(e)) => {
                 let ok = match e.kind {
-                    MeshErrorKind::Closed => row.boundary_loops == 0 || topo.components.iter().any(|c| c.boundary_loops.is_empty()),
+                    MeshErrorKind::Closed => {
+                        row.boundary_loops == 0
+                            || topo.components.iter().any(|c| c.boundary_loops.is_empty())
+                    }
                     MeshErrorKind::HigherGenus { genus: g } => g as f64 == genus && genus > 0.0,
                     _ => false,
                 };

@@ -7,10 +7,10 @@ mod common;
 use std::sync::Mutex;
 
 use unfold::backend::CpuArap;
-use unfold::gpu::local_step::{self, LocalInputs};
 use unfold::gpu::GpuContext;
-use unfold::methods::lscm::lscm;
+use unfold::gpu::local_step::{self, LocalInputs};
 use unfold::methods::Prepared;
+use unfold::methods::lscm::lscm;
 
 static GPU_LOCK: Mutex<()> = Mutex::new(());
 
@@ -33,7 +33,10 @@ fn gpu() -> Option<&'static GpuContext> {
 struct Rng(u64);
 impl Rng {
     fn f(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
     }
 }
@@ -43,10 +46,19 @@ fn random_inputs(n: usize, seed: u64) -> (LocalInputs, Vec<[f32; 2]>) {
     let mut r = Rng(seed);
     let nv = 3 * n;
     let uv: Vec<[f32; 2]> = (0..nv).map(|_| [r.f() * 3.0, r.f() * 3.0]).collect();
-    let mut inp = LocalInputs { tris: Vec::new(), dx: Vec::new(), w: Vec::new() };
+    let mut inp = LocalInputs {
+        tris: Vec::new(),
+        dx: Vec::new(),
+        w: Vec::new(),
+    };
     for t in 0..n {
-        inp.tris.extend([(3 * t) as u32, (3 * t + 1) as u32, (3 * t + 2) as u32]);
-        let p = [[0.0f32, 0.0], [1.0 + r.f().abs(), 0.0], [r.f(), 0.2 + r.f().abs()]];
+        inp.tris
+            .extend([(3 * t) as u32, (3 * t + 1) as u32, (3 * t + 2) as u32]);
+        let p = [
+            [0.0f32, 0.0],
+            [1.0 + r.f().abs(), 0.0],
+            [r.f(), 0.2 + r.f().abs()],
+        ];
         for k in 0..3 {
             let (a, b) = (p[(k + 1) % 3], p[(k + 2) % 3]);
             inp.dx.push([b[0] - a[0], b[1] - a[1]]);
@@ -64,7 +76,12 @@ fn random_inputs(n: usize, seed: u64) -> (LocalInputs, Vec<[f32; 2]>) {
 /// angle from atan2-free normalisation loses O(u · ‖S‖_F / r) with r = |(s₀₀+s₁₁, s₁₀−s₀₁)| (the
 /// sum of S's signed singular values); 1e-5 leaves two orders of magnitude for FMA contraction
 /// and driver sqrt/division accuracy (WGSL allows 2.5 ulp for division, 1 ulp for sqrt' inverse).
-fn check(inp: &LocalInputs, uv: &[[f32; 2]], gpu: &local_step::LocalOutputs, cpu: &local_step::LocalOutputs) {
+fn check(
+    inp: &LocalInputs,
+    uv: &[[f32; 2]],
+    gpu: &local_step::LocalOutputs,
+    cpu: &local_step::LocalOutputs,
+) {
     let n = inp.tris.len() / 3;
     for t in 0..n {
         let b = 3 * t;
@@ -90,16 +107,27 @@ fn check(inp: &LocalInputs, uv: &[[f32; 2]], gpu: &local_step::LocalOutputs, cpu
         if r > 1e-3 * sn {
             let dth = ((g[1] as f64).atan2(g[0] as f64) - (c[1] as f64).atan2(c[0] as f64)).abs();
             let dth = dth.min(std::f64::consts::TAU - dth);
-            assert!(dth <= 1e-5 * sn / r + 1e-6, "triangle {t}: rotation angle differs by {dth} (|S| {sn}, r {r})");
+            assert!(
+                dth <= 1e-5 * sn / r + 1e-6,
+                "triangle {t}: rotation angle differs by {dth} (|S| {sn}, r {r})"
+            );
         }
         let de = (gpu.energy[t] - cpu.energy[t]).abs() as f64;
-        assert!(de <= 1e-5 * mag + 1e-30, "triangle {t}: energy {} vs {}", gpu.energy[t], cpu.energy[t]);
+        assert!(
+            de <= 1e-5 * mag + 1e-30,
+            "triangle {t}: energy {} vs {}",
+            gpu.energy[t],
+            cpu.energy[t]
+        );
         for k in 0..3 {
             let (a, bq) = (gpu.q[b + k], cpu.q[b + k]);
             let e = inp.dx[b + k];
             let scale = (inp.w[b + k] as f64).abs() * (e[0] as f64).hypot(e[1] as f64);
             let dq = ((a[0] - bq[0]) as f64).hypot((a[1] - bq[1]) as f64);
-            assert!(dq <= 1e-5 * scale + 1e-30, "triangle {t}, edge {k}: q {a:?} vs {bq:?}");
+            assert!(
+                dq <= 1e-5 * scale + 1e-30,
+                "triangle {t}, edge {k}: q {a:?} vs {bq:?}"
+            );
         }
     }
 }
@@ -120,14 +148,20 @@ fn local_step_matches_its_mirror_on_random_triangles() {
     let c = local_step::mirror(&inp, &uv);
     check(&inp, &uv, &g, &c);
     for t in [3usize, 500, 4999] {
-        assert_eq!(g.rot[t], [1.0, 0.0], "degenerate triangle {t} must fall back to the identity");
+        assert_eq!(
+            g.rot[t],
+            [1.0, 0.0],
+            "degenerate triangle {t} must fall back to the identity"
+        );
     }
 }
 
 #[test]
 fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
     let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else { return };
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
     let Some(ctx) = gpu() else { return };
     for name in ["gc_cat_head.obj", "bff_spothead.obj"] {
         let p = Prepared::new(unfold::mesh::io::load(&dir.join(name)).unwrap());
@@ -141,17 +175,25 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
         // round with relative u. So δS ≤ Σ_k |c_k| (2u·max|uv|·|Δx_k| + 3u·|Δu_k||Δx_k|) and the
         // angle moves by at most ~δS/r (r as above); the test allows 10 δS/r + 1e-6.
         let u32_ = f32::EPSILON as f64 / 2.0;
-        let umax = uv64.iter().map(|x| x[0].abs().max(x[1].abs())).fold(0.0, f64::max);
+        let umax = uv64
+            .iter()
+            .map(|x| x[0].abs().max(x[1].abs()))
+            .fold(0.0, f64::max);
         let dx = unfold::backend::cpu::opposite_edges(&p.frames);
         let (mut e64, mut e32) = (0.0f64, 0.0f64);
         for (t, tri) in p.mesh.triangles.iter().enumerate() {
             let (r, e, _) = CpuArap::fit_reference(*tri, &dx[t], &p.cot.w[t], &uv64);
             let th64 = r[1][0].atan2(r[0][0]);
             let th32 = (g.rot[t][1] as f64).atan2(g.rot[t][0] as f64);
-            let d = (th64 - th32).abs().min(std::f64::consts::TAU - (th64 - th32).abs());
+            let d = (th64 - th32)
+                .abs()
+                .min(std::f64::consts::TAU - (th64 - th32).abs());
             let (mut ds, mut s) = (0.0, [[0.0f64; 2]; 2]);
             for k in 0..3 {
-                let (a, b) = (uv64[tri[(k + 1) % 3] as usize], uv64[tri[(k + 2) % 3] as usize]);
+                let (a, b) = (
+                    uv64[tri[(k + 1) % 3] as usize],
+                    uv64[tri[(k + 2) % 3] as usize],
+                );
                 let du = [b[0] - a[0], b[1] - a[1]];
                 let c = p.cot.w[t][k];
                 let lx = dx[t][k][0].hypot(dx[t][k][1]);
@@ -163,10 +205,184 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
                 }
             }
             let r = (s[0][0] + s[1][1]).hypot(s[1][0] - s[0][1]);
-            assert!(d <= 10.0 * ds / r + 1e-6, "{name} triangle {t}: angle {th32} vs f64 {th64} (bound {})", 10.0 * ds / r);
+            assert!(
+                d <= 10.0 * ds / r + 1e-6,
+                "{name} triangle {t}: angle {th32} vs f64 {th64} (bound {})",
+                10.0 * ds / r
+            );
             e64 += e;
             e32 += g.energy[t] as f64;
         }
-        assert!((e32 - e64).abs() <= 1e-4 * e64 + 1e-12, "{name}: energy {e32} vs f64 {e64}");
+        assert!(
+            (e32 - e64).abs() <= 1e-4 * e64 + 1e-12,
+            "{name}: energy {e32} vs f64 {e64}"
+        );
+    }
+}
+
+use unfold::backend::LocalGlobal;
+use unfold::backend::cpu::ArapSystem;
+use unfold::gpu::arap::GpuArap;
+use unfold::gpu::rhs::{self, Incidence};
+use unfold::gpu::spmv::{self, Csr};
+
+fn shifted_lscm(p: &Prepared) -> (Vec<[f64; 2]>, u32) {
+    let uv = lscm(p, None).unwrap().uv;
+    let fixed = p.topo.boundary_loops[0][0];
+    let o = uv[fixed as usize];
+    (
+        uv.iter().map(|x| [x[0] - o[0], x[1] - o[1]]).collect(),
+        fixed,
+    )
+}
+
+#[test]
+fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let Some(ctx) = gpu() else { return };
+    // One CG solve per disk mesh of at most 10k faces (CI budget on lavapipe).
+    for path in common::disks(&dir, 10_000) {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let p = Prepared::new(unfold::mesh::io::load(&path).unwrap());
+        let (start, fixed) = shifted_lscm(&p);
+        let sys = ArapSystem::new(&p, &start, fixed).unwrap();
+        let csr = Csr::from_lower(sys.matrix.as_ref());
+        let mut g = GpuArap::new(ctx, &p, &start, fixed).unwrap();
+        g.local_step().unwrap();
+        let info = g.global_step().unwrap();
+        let b = g.read_rhs().unwrap();
+        let x = g.read_solution().unwrap();
+
+        // Right-hand side: the gather against its mirror on the GPU's own q. Each row sums
+        // 2·(corners) f32 terms: |Δb| ≤ 1e-6 Σ|terms| (u = 6e-8 times a few dozen terms).
+        let q = g.read_q().unwrap();
+        let inc = Incidence::new(&sys);
+        let pinned: Vec<[f32; 2]> = sys
+            .pinned_rhs
+            .iter()
+            .map(|x| [x[0] as f32, x[1] as f32])
+            .collect();
+        let bm = rhs::mirror(&inc, &q, &pinned);
+        for r in 0..b.len() {
+            let mut mag = [0.0f64; 2];
+            for &c in &inc.corners[inc.corner_ptr[r] as usize..inc.corner_ptr[r + 1] as usize] {
+                let (t3, k) = ((c - c % 3) as usize, (c % 3) as usize);
+                for e in [q[t3 + (k + 1) % 3], q[t3 + (k + 2) % 3]] {
+                    mag[0] += (e[0] as f64).abs();
+                    mag[1] += (e[1] as f64).abs();
+                }
+            }
+            for c in 0..2 {
+                assert!(
+                    ((b[r][c] - bm[r][c]) as f64).abs() <= 1e-6 * mag[c] + 1e-30,
+                    "{name} row {r}: b {:?} vs {:?}",
+                    b[r],
+                    bm[r]
+                );
+            }
+        }
+
+        // SpMV on the solution and on random vectors: |Δy_i| ≤ 1e-6 (|A||x|)_i (a row sums
+        // about 7 products in f32, each rounding by u = 6e-8; FMA contraction may differ).
+        let mut rng = Rng(11);
+        let xr: Vec<[f32; 2]> = (0..x.len()).map(|_| [rng.f(), rng.f()]).collect();
+        for xv in [&x, &xr] {
+            let y = spmv::mirror(&csr, xv);
+            let yg = spmv::run(ctx, &csr, xv).unwrap();
+            let scale = csr.abs_product(xv);
+            for i in 0..xv.len() {
+                for c in 0..2 {
+                    assert!(
+                        ((yg[i][c] - y[i][c]) as f64).abs() <= 1e-6 * scale[i][c] + 1e-30,
+                        "{name} row {i}: spmv {:?} vs {:?}",
+                        yg[i],
+                        y[i]
+                    );
+                }
+            }
+        }
+
+        // CG: backward error recomputed in f64, ||b − Ax||∞ / (||A||∞ ||x||∞ + ||b||∞) ≤ 1e-6.
+        let x64: Vec<[f64; 2]> = x.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
+        let ax = csr.apply64(&x64);
+        let a_inf = (0..csr.n())
+            .map(|i| {
+                csr.diag64[i].abs()
+                    + (csr.row_ptr[i]..csr.row_ptr[i + 1])
+                        .map(|e| csr.val64[e as usize].abs())
+                        .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        for c in 0..2 {
+            let res = (0..x.len())
+                .map(|i| (b[i][c] as f64 - ax[i][c]).abs())
+                .fold(0.0, f64::max);
+            let xn = x64.iter().map(|v| v[c].abs()).fold(0.0, f64::max);
+            let bn = b.iter().map(|v| (v[c] as f64).abs()).fold(0.0, f64::max);
+            let be = res / (a_inf * xn + bn);
+            eprintln!(
+                "{name}: column {c}: CG {} iterations, backward error {be:.2e}",
+                info.iterations
+            );
+            assert!(be <= 1e-6, "{name} column {c}: backward error {be}");
+        }
+        // The mirror converges to the same solution (both stop at the same residual target).
+        let mut xm: Vec<[f32; 2]> = sys
+            .free_vertex
+            .iter()
+            .map(|&v| [start[v as usize][0] as f32, start[v as usize][1] as f32])
+            .collect();
+        let it = unfold::gpu::pcg::mirror(&csr, &b, &mut xm, unfold::gpu::pcg::DEFAULT_TOL, 2000);
+        assert!(it > 0);
+        let diag = unfold::align::bbox_diagonal(&x64);
+        let dev = x
+            .iter()
+            .zip(&xm)
+            .map(|(a, b)| ((a[0] - b[0]) as f64).hypot((a[1] - b[1]) as f64))
+            .fold(0.0, f64::max);
+        assert!(
+            dev <= 1e-3 * diag,
+            "{name}: GPU CG and mirror differ by {dev} (diag {diag})"
+        );
+    }
+}
+
+#[test]
+fn gpu_arap_matches_the_cpu_reference() {
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let Some(ctx) = gpu() else { return };
+    use unfold::methods::arap::{Arap, ArapOptions};
+    // CI budget on lavapipe: meshes of at most 5k faces, 20 iterations.
+    for path in common::disks(&dir, 5_000) {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let p = Prepared::new(unfold::mesh::io::load(&path).unwrap());
+        let start = lscm(&p, None).unwrap().uv;
+        let fixed = p.topo.boundary_loops[0][0];
+        let opts = ArapOptions {
+            iterations: 20,
+            tol: 0.0,
+            fixed_vertex: Some(fixed),
+        };
+        let mut cpu = Arap::new(&p, &start, opts).unwrap();
+        cpu.solve(20, |_, _| true).unwrap();
+        let g = GpuArap::new(ctx, &p, &start, fixed).unwrap();
+        let mut gpu = Arap::with_backend(Box::new(g), p.mesh.num_vertices(), opts).unwrap();
+        gpu.solve(20, |_, _| true).unwrap();
+        let (ec, eg) = (cpu.energy(), gpu.energy());
+        eprintln!("{name}: E cpu {ec:.8} gpu {eg:.8}");
+        assert!(
+            (eg - ec).abs() <= 0.005 * ec + 1e-7,
+            "{name}: E gpu {eg} vs cpu {ec}"
+        );
+        let (uc, ug) = (cpu.uv().unwrap(), gpu.uv().unwrap());
+        let dev = unfold::align::align(&ug, &uc, unfold::align::Fit::Rigid).max_deviation
+            / unfold::align::bbox_diagonal(&uc);
+        assert!(dev < 1e-3, "{name}: UV deviation {dev} of the diagonal");
     }
 }

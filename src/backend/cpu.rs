@@ -67,13 +67,42 @@ pub fn opposite_edges(frames: &crate::geometry::Frames) -> Vec<[[f64; 2]; 3]> {
         .collect()
 }
 
-impl CpuArap {
-    /// Precomputes the Laplacian, factors it, and takes `start` as the current UVs. Vertex
-    /// `fixed` keeps its start position (it removes the translation).
-    pub fn new(p: &Prepared, start: &[[f64; 2]], fixed: u32) -> Result<CpuArap> {
+/// The ARAP global system shared by every backend: the cotangent Laplacian with the fixed
+/// vertex eliminated (lower triangle), its constant right-hand-side term, and the incidence the
+/// right-hand-side gather walks.
+pub struct ArapSystem {
+    pub tris: Vec<[u32; 3]>,
+    /// `Δx_k` per triangle (see [`opposite_edges`]).
+    pub dx: Vec<[[f64; 2]; 3]>,
+    /// Cotangent weights per triangle.
+    pub w: Vec<[f64; 3]>,
+    pub layout: Layout,
+    /// Lower triangle of `L_ff` (`L_ij = −Σ c`, `L_ii = Σ c`).
+    pub matrix: faer::sparse::SparseColMat<usize, f64>,
+    /// `−L_fp u_p` per free row.
+    pub pinned_rhs: Vec<[f64; 2]>,
+    /// Vertex → (triangle, corner) incidence as CSR over vertices: corner id `3t + k`.
+    pub vt_off: Vec<u32>,
+    pub vt_idx: Vec<u32>,
+    /// Vertex of each free row.
+    pub free_vertex: Vec<u32>,
+    pub total_area: f64,
+}
+
+impl ArapSystem {
+    /// Assembles the system for `start`, vertex `fixed` kept at its start position.
+    pub fn new(p: &Prepared, start: &[[f64; 2]], fixed: u32) -> Result<ArapSystem> {
         let n = p.mesh.num_vertices();
         if start.len() != n {
-            return Err(Error::Invalid(format!("start map has {} UVs for {n} vertices", start.len())));
+            return Err(Error::Invalid(format!(
+                "start map has {} UVs for {n} vertices",
+                start.len()
+            )));
+        }
+        if fixed as usize >= n {
+            return Err(Error::Invalid(format!(
+                "fixed vertex {fixed} out of range ({n} vertices)"
+            )));
         }
         let tris = p.mesh.triangles.clone();
         let dx = opposite_edges(&p.frames);
@@ -100,9 +129,7 @@ impl CpuArap {
                 }
             }
         }
-        let mut a = trip.build(layout.free)?;
-        let (chol, _eps) = Cholesky::new_regularized(&mut a)?;
-        // Vertex → corner incidence.
+        let matrix = trip.build(layout.free)?;
         let mut vt_off = vec![0u32; n + 1];
         for tri in &tris {
             for &v in tri {
@@ -120,7 +147,41 @@ impl CpuArap {
                 fill[v as usize] += 1;
             }
         }
-        let area = p.total_area();
+        let free_vertex = (0..n as u32)
+            .filter(|&v| layout.get(v as usize).is_some())
+            .collect();
+        Ok(ArapSystem {
+            tris,
+            dx,
+            w,
+            layout,
+            matrix,
+            pinned_rhs,
+            vt_off,
+            vt_idx,
+            free_vertex,
+            total_area: p.total_area(),
+        })
+    }
+}
+
+impl CpuArap {
+    /// Precomputes the Laplacian, factors it, and takes `start` as the current UVs. Vertex
+    /// `fixed` keeps its start position (it removes the translation).
+    pub fn new(p: &Prepared, start: &[[f64; 2]], fixed: u32) -> Result<CpuArap> {
+        let ArapSystem {
+            tris,
+            dx,
+            w,
+            layout,
+            mut matrix,
+            pinned_rhs,
+            vt_off,
+            vt_idx,
+            free_vertex,
+            total_area,
+        } = ArapSystem::new(p, start, fixed)?;
+        let (chol, _eps) = Cholesky::new_regularized(&mut matrix)?;
         Ok(CpuArap {
             rot: vec![[[1.0, 0.0], [0.0, 1.0]]; tris.len()],
             q: vec![[[0.0; 2]; 3]; tris.len()],
@@ -130,14 +191,18 @@ impl CpuArap {
             w,
             uv: start.to_vec(),
             rhs: Mat::zeros(layout.free, 2),
-            free_vertex: (0..n as u32).filter(|&v| layout.get(v as usize).is_some()).collect(),
+            free_vertex,
             scratch: Vec::new(),
             layout,
             vt_off,
             vt_idx,
             pinned_rhs,
             chol,
-            inv_area: if area > 0.0 { 1.0 / area } else { 0.0 },
+            inv_area: if total_area > 0.0 {
+                1.0 / total_area
+            } else {
+                0.0
+            },
         })
     }
 
@@ -152,14 +217,24 @@ impl CpuArap {
     }
 
     /// The f64 reference of one triangle's local step (for GPU comparisons).
-    pub fn fit_reference(tri: [u32; 3], dx: &[[f64; 2]; 3], w: &[f64; 3], uv: &[[f64; 2]]) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
+    pub fn fit_reference(
+        tri: [u32; 3],
+        dx: &[[f64; 2]; 3],
+        w: &[f64; 3],
+        uv: &[[f64; 2]],
+    ) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
         Self::fit(tri, dx, w, uv)
     }
 
     /// Rotation fit of triangle `t` (maximising `tr(Rᵀ S)`, `S = Σ_k c_k Δu_k Δx_kᵀ`), its
     /// energy `Σ_k (c_k/2)|Δu_k − R Δx_k|²`, and the gathered edges `q_k = c_k R Δx_k`.
     #[inline]
-    fn fit(tri: [u32; 3], dx: &[[f64; 2]; 3], w: &[f64; 3], uv: &[[f64; 2]]) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
+    fn fit(
+        tri: [u32; 3],
+        dx: &[[f64; 2]; 3],
+        w: &[f64; 3],
+        uv: &[[f64; 2]],
+    ) -> ([[f64; 2]; 2], f64, [[f64; 2]; 3]) {
         let u = tri.map(|v| uv[v as usize]);
         let du = [0, 1, 2].map(|k| {
             let (a, b) = (u[(k + 1) % 3], u[(k + 2) % 3]);
@@ -177,7 +252,10 @@ impl CpuArap {
         let mut e = 0.0;
         let mut q = [[0.0; 2]; 3];
         for k in 0..3 {
-            let rx = [rot[0][0] * dx[k][0] + rot[0][1] * dx[k][1], rot[1][0] * dx[k][0] + rot[1][1] * dx[k][1]];
+            let rx = [
+                rot[0][0] * dx[k][0] + rot[0][1] * dx[k][1],
+                rot[1][0] * dx[k][0] + rot[1][1] * dx[k][1],
+            ];
             e += 0.5 * w[k] * ((du[k][0] - rx[0]).powi(2) + (du[k][1] - rx[1]).powi(2));
             q[k] = [w[k] * rx[0], w[k] * rx[1]];
         }
@@ -208,21 +286,30 @@ impl LocalGlobal for CpuArap {
     fn global_step(&mut self) -> Result<SolveInfo> {
         // Right-hand side as a per-vertex gather (no scatter, no atomics): for corner k of
         // triangle t at vertex i, b_i += q_{k+1} − q_{k+2} (the rotated edges i→·).
-        let (layout, vt_off, vt_idx, q, pinned) = (&self.layout, &self.vt_off, &self.vt_idx, &self.q, &self.pinned_rhs);
+        let (layout, vt_off, vt_idx, q, pinned) = (
+            &self.layout,
+            &self.vt_off,
+            &self.vt_idx,
+            &self.q,
+            &self.pinned_rhs,
+        );
         let n = self.uv.len();
         let mut col = std::mem::take(&mut self.scratch);
         col.resize(layout.free, [0.0; 2]);
-        col.par_iter_mut().enumerate().with_min_len(2048).for_each(|(r, out)| {
-            let i = self.free_vertex[r] as usize;
-            let mut b = pinned[r];
-            for &c in &vt_idx[vt_off[i] as usize..vt_off[i + 1] as usize] {
-                let (t, k) = (c as usize / 3, c as usize % 3);
-                let (a, d) = (q[t][(k + 1) % 3], q[t][(k + 2) % 3]);
-                b[0] += a[0] - d[0];
-                b[1] += a[1] - d[1];
-            }
-            *out = b;
-        });
+        col.par_iter_mut()
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(r, out)| {
+                let i = self.free_vertex[r] as usize;
+                let mut b = pinned[r];
+                for &c in &vt_idx[vt_off[i] as usize..vt_off[i + 1] as usize] {
+                    let (t, k) = (c as usize / 3, c as usize % 3);
+                    let (a, d) = (q[t][(k + 1) % 3], q[t][(k + 2) % 3]);
+                    b[0] += a[0] - d[0];
+                    b[1] += a[1] - d[1];
+                }
+                *out = b;
+            });
         let _ = layout;
         for (r, b) in col.iter().enumerate() {
             self.rhs[(r, 0)] = b[0];
@@ -235,8 +322,14 @@ impl LocalGlobal for CpuArap {
                 self.uv[i] = [self.rhs[(r, 0)], self.rhs[(r, 1)]];
             }
         }
-        if self.uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
-            return Err(Error::Solver("ARAP global step produced a non-finite solution".into()));
+        if self
+            .uv
+            .iter()
+            .any(|x| !x[0].is_finite() || !x[1].is_finite())
+        {
+            return Err(Error::Solver(
+                "ARAP global step produced a non-finite solution".into(),
+            ));
         }
         Ok(SolveInfo::default())
     }

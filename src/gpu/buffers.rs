@@ -7,7 +7,11 @@ use crate::error::{GpuError, Result};
 
 /// A storage buffer holding `data` (at least 16 bytes, so empty inputs still bind); fails with
 /// a typed error when it exceeds the adapter's largest storage binding.
-pub fn storage<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> Result<wgpu::Buffer> {
+pub fn storage<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    label: &str,
+    data: &[T],
+) -> Result<wgpu::Buffer> {
     let bytes: &[u8] = bytemuck::cast_slice(data);
     let max = ctx.limits.max_storage_buffer_binding_size;
     if bytes.len() as u64 > max {
@@ -26,32 +30,44 @@ pub fn storage<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, data: &[T]) -> R
         bytes
     };
     ctx.checked(label, || {
-        ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        })
+        ctx.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+            })
     })
 }
 
 /// A zeroed storage buffer of `count` elements of `T`.
-pub fn storage_zeroed<T: bytemuck::Pod + bytemuck::Zeroable>(ctx: &GpuContext, label: &str, count: usize) -> Result<wgpu::Buffer> {
+pub fn storage_zeroed<T: bytemuck::Pod + bytemuck::Zeroable>(
+    ctx: &GpuContext,
+    label: &str,
+    count: usize,
+) -> Result<wgpu::Buffer> {
     storage(ctx, label, &vec![T::zeroed(); count])
 }
 
 /// A uniform buffer holding `value`.
 pub fn uniform<T: bytemuck::Pod>(ctx: &GpuContext, label: &str, value: &T) -> Result<wgpu::Buffer> {
     ctx.checked(label, || {
-        ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytemuck::bytes_of(value),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        })
+        ctx.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::bytes_of(value),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
     })
 }
 
 /// Copies the first `count` elements of `buf` back to the host (waits, with the poll timeout).
-pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, count: usize) -> Result<Vec<T>> {
+pub fn read<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    buf: &wgpu::Buffer,
+    count: usize,
+) -> Result<Vec<T>> {
     let size = (count * std::mem::size_of::<T>()) as u64;
     if size == 0 {
         return Ok(Vec::new());
@@ -64,7 +80,11 @@ pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, count: usize
             mapped_at_creation: false,
         })
     })?;
-    let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    let mut enc = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("readback"),
+        });
     enc.copy_buffer_to_buffer(buf, 0, &staging, 0, size);
     ctx.queue.submit([enc.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
@@ -74,11 +94,22 @@ pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, count: usize
     ctx.wait("readback")?;
     match rx.recv_timeout(ctx.poll_timeout) {
         Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(GpuError::Other(format!("mapping the readback buffer: {e}")).into()),
-        Err(_) => return Err(GpuError::Timeout { seconds: ctx.poll_timeout.as_secs(), what: "readback map".into() }.into()),
+        Ok(Err(e)) => {
+            return Err(GpuError::Other(format!("mapping the readback buffer: {e}")).into());
+        }
+        Err(_) => {
+            return Err(GpuError::Timeout {
+                seconds: ctx.poll_timeout.as_secs(),
+                what: "readback map".into(),
+            }
+            .into());
+        }
     }
     let out = {
-        let view = staging.slice(..).get_mapped_range().map_err(|e| GpuError::Other(format!("readback range: {e}")))?;
+        let view = staging
+            .slice(..)
+            .get_mapped_range()
+            .map_err(|e| GpuError::Other(format!("readback range: {e}")))?;
         bytemuck::cast_slice::<u8, T>(&view).to_vec()
     };
     staging.unmap();
@@ -90,5 +121,9 @@ pub fn read<T: bytemuck::Pod>(ctx: &GpuContext, buf: &wgpu::Buffer, count: usize
 pub fn dispatch_size(ctx: &GpuContext, n: u32, size: u32) -> (u32, u32) {
     let groups = n.div_ceil(size).max(1);
     let max = ctx.limits.max_compute_workgroups_per_dimension.max(1);
-    if groups <= max { (groups, 1) } else { (max, groups.div_ceil(max)) }
+    if groups <= max {
+        (groups, 1)
+    } else {
+        (max, groups.div_ceil(max))
+    }
 }

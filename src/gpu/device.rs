@@ -27,7 +27,9 @@ pub struct GpuContext {
 pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
     let n = info.name.to_ascii_lowercase();
     info.device_type == wgpu::DeviceType::Cpu
-        || ["llvmpipe", "lavapipe", "swiftshader", "softpipe", "warp"].iter().any(|s| n.contains(s))
+        || ["llvmpipe", "lavapipe", "swiftshader", "softpipe", "warp"]
+            .iter()
+            .any(|s| n.contains(s))
 }
 
 fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
@@ -52,7 +54,10 @@ impl GpuContext {
     /// The process-wide device, created on first use. `allow_software` only filters: a software
     /// adapter returned earlier for `--backend gpu` is still returned (check [`Self::is_software`]).
     pub fn shared(allow_software: bool) -> Result<&'static GpuContext> {
-        let c = SHARED.get_or_init(|| GpuContext::create(true)).as_ref().map_err(|e| e.clone())?;
+        let c = SHARED
+            .get_or_init(|| GpuContext::create(true))
+            .as_ref()
+            .map_err(|e| e.clone())?;
         if !allow_software && c.is_software() {
             return Err(GpuError::NoAdapter(format!(
                 "only a software adapter is present ({}); set UNFOLD_ALLOW_SOFTWARE_GPU=1 or use --backend gpu to use it",
@@ -61,20 +66,32 @@ impl GpuContext {
             .into());
         }
         if c.lost.load(Ordering::SeqCst) {
-            return Err(GpuError::DeviceLost(c.lost_reason.lock().map(|s| s.clone()).unwrap_or_default()).into());
+            return Err(GpuError::DeviceLost(
+                c.lost_reason.lock().map(|s| s.clone()).unwrap_or_default(),
+            )
+            .into());
         }
         Ok(c)
     }
 
     fn create(allow_software: bool) -> std::result::Result<GpuContext, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
         let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
-        let filter = std::env::var("UNFOLD_GPU_ADAPTER").ok().map(|s| s.to_ascii_lowercase());
-        let names: Vec<String> = adapters.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)).collect();
+        let filter = std::env::var("UNFOLD_GPU_ADAPTER")
+            .ok()
+            .map(|s| s.to_ascii_lowercase());
+        let names: Vec<String> = adapters
+            .iter()
+            .map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend))
+            .collect();
         adapters.retain(|a| {
             let i = a.get_info();
-            (allow_software || !is_software(&i)) && filter.as_ref().is_none_or(|f| i.name.to_ascii_lowercase().contains(f))
+            (allow_software || !is_software(&i))
+                && filter
+                    .as_ref()
+                    .is_none_or(|f| i.name.to_ascii_lowercase().contains(f))
         });
         adapters.sort_by_key(|a| rank(&a.get_info()));
         let Some(adapter) = adapters.into_iter().next() else {
@@ -106,8 +123,20 @@ impl GpuContext {
             });
         }
         let default_timeout = if is_software(&info) { 60 } else { 20 };
-        let secs = std::env::var("UNFOLD_GPU_TIMEOUT_S").ok().and_then(|s| s.parse().ok()).unwrap_or(default_timeout).max(1);
-        Ok(GpuContext { device, queue, info, limits, poll_timeout: Duration::from_secs(secs), lost, lost_reason })
+        let secs = std::env::var("UNFOLD_GPU_TIMEOUT_S")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(default_timeout)
+            .max(1);
+        Ok(GpuContext {
+            device,
+            queue,
+            info,
+            limits,
+            poll_timeout: Duration::from_secs(secs),
+            lost,
+            lost_reason,
+        })
     }
 
     pub fn is_software(&self) -> bool {
@@ -121,21 +150,36 @@ impl GpuContext {
             self.info.name,
             self.info.backend,
             self.info.device_type,
-            if self.info.driver.is_empty() { String::new() } else { format!(", {} {}", self.info.driver, self.info.driver_info) }
+            if self.info.driver.is_empty() {
+                String::new()
+            } else {
+                format!(", {} {}", self.info.driver, self.info.driver_info)
+            }
         )
     }
 
     /// Blocks until all submitted work is done, or fails after the poll timeout.
     pub fn wait(&self, what: &str) -> Result<()> {
-        let r = self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(self.poll_timeout) });
+        let r = self.device.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(self.poll_timeout),
+        });
         if self.lost.load(Ordering::SeqCst) {
-            return Err(GpuError::DeviceLost(self.lost_reason.lock().map(|s| s.clone()).unwrap_or_default()).into());
+            return Err(GpuError::DeviceLost(
+                self.lost_reason
+                    .lock()
+                    .map(|s| s.clone())
+                    .unwrap_or_default(),
+            )
+            .into());
         }
         match r {
             Ok(_) => Ok(()),
-            Err(wgpu::PollError::Timeout) => {
-                Err(GpuError::Timeout { seconds: self.poll_timeout.as_secs(), what: what.to_string() }.into())
+            Err(wgpu::PollError::Timeout) => Err(GpuError::Timeout {
+                seconds: self.poll_timeout.as_secs(),
+                what: what.to_string(),
             }
+            .into()),
             Err(e) => Err(GpuError::Other(format!("{what}: {e}")).into()),
         }
     }

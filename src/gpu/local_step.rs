@@ -1,8 +1,8 @@
 //! Host side of `shaders/local_step.wgsl`: the ARAP local step (rotation fit, energy, rotated
 //! edges for the right-hand side), and its f32 CPU mirror.
 
-use super::buffers;
 use super::GpuContext;
+use super::buffers;
 use crate::error::Result;
 
 pub const SHADER: &str = include_str!("../../shaders/local_step.wgsl");
@@ -33,7 +33,11 @@ impl LocalInputs {
         let dx = crate::backend::cpu::opposite_edges(&p.frames);
         LocalInputs {
             tris: p.mesh.triangles.iter().flatten().copied().collect(),
-            dx: dx.iter().flatten().map(|e| [e[0] as f32, e[1] as f32]).collect(),
+            dx: dx
+                .iter()
+                .flatten()
+                .map(|e| [e[0] as f32, e[1] as f32])
+                .collect(),
             w: p.cot.w.iter().flatten().map(|&c| c as f32).collect(),
         }
     }
@@ -53,10 +57,18 @@ pub struct LocalOutputs {
 /// The CPU mirror of the kernel: the same loop in f32, in the same order.
 pub fn mirror(inp: &LocalInputs, uv: &[[f32; 2]]) -> LocalOutputs {
     let n = inp.tris.len() / 3;
-    let mut out = LocalOutputs { rot: vec![[0.0; 2]; n], energy: vec![0.0; n], q: vec![[0.0; 2]; 3 * n] };
+    let mut out = LocalOutputs {
+        rot: vec![[0.0; 2]; n],
+        energy: vec![0.0; n],
+        q: vec![[0.0; 2]; 3 * n],
+    };
     for t in 0..n {
         let b = 3 * t;
-        let u = [uv[inp.tris[b] as usize], uv[inp.tris[b + 1] as usize], uv[inp.tris[b + 2] as usize]];
+        let u = [
+            uv[inp.tris[b] as usize],
+            uv[inp.tris[b + 1] as usize],
+            uv[inp.tris[b + 2] as usize],
+        ];
         let mut du = [[0.0f32; 2]; 3];
         let (mut s00, mut s01, mut s10, mut s11) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
         for k in 0..3 {
@@ -73,7 +85,11 @@ pub fn mirror(inp: &LocalInputs, uv: &[[f32; 2]]) -> LocalOutputs {
         let x = s00 + s11;
         let y = s10 - s01;
         let r = (x * x + y * y).sqrt();
-        let (cs, sn) = if r > 0.0 && r.is_finite() { (x / r, y / r) } else { (1.0, 0.0) };
+        let (cs, sn) = if r > 0.0 && r.is_finite() {
+            (x / r, y / r)
+        } else {
+            (1.0, 0.0)
+        };
         out.rot[t] = [cs, sn];
         let mut en = 0.0f32;
         for k in 0..3 {
@@ -99,7 +115,11 @@ fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntr
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -107,47 +127,68 @@ fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntr
 impl LocalStep {
     pub fn new(ctx: &GpuContext) -> Result<LocalStep> {
         ctx.checked("local_step pipeline", || {
-            let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("local_step.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-            });
+            let module = ctx
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("local_step.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+                });
             let ro = wgpu::BufferBindingType::Storage { read_only: true };
             let rw = wgpu::BufferBindingType::Storage { read_only: false };
-            let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("local_step"),
-                entries: &[
-                    entry(0, wgpu::BufferBindingType::Uniform),
-                    entry(1, ro),
-                    entry(2, ro),
-                    entry(3, ro),
-                    entry(4, ro),
-                    entry(5, rw),
-                    entry(6, rw),
-                    entry(7, rw),
-                ],
-            });
-            let pl = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("local_step"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("local_step"),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("local_step"),
+                    entries: &[
+                        entry(0, wgpu::BufferBindingType::Uniform),
+                        entry(1, ro),
+                        entry(2, ro),
+                        entry(3, ro),
+                        entry(4, ro),
+                        entry(5, rw),
+                        entry(6, rw),
+                        entry(7, rw),
+                    ],
+                });
+            let pl = ctx
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("local_step"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+            let pipeline = ctx
+                .device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("local_step"),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
             LocalStep { pipeline, layout }
         })
     }
 
     /// Device buffers for one mesh: inputs uploaded, outputs allocated.
-    pub fn bind(&self, ctx: &GpuContext, inp: &LocalInputs, uv: &wgpu::Buffer) -> Result<LocalBinding> {
+    pub fn bind(
+        &self,
+        ctx: &GpuContext,
+        inp: &LocalInputs,
+        uv: &wgpu::Buffer,
+    ) -> Result<LocalBinding> {
         let n = (inp.tris.len() / 3) as u32;
         let (gx, gy) = buffers::dispatch_size(ctx, n, WG);
-        let params = buffers::uniform(ctx, "local_step params", &Params { n_tri: n, row_stride: gx * WG, _pad: [0; 2] })?;
+        let params = buffers::uniform(
+            ctx,
+            "local_step params",
+            &Params {
+                n_tri: n,
+                row_stride: gx * WG,
+                _pad: [0; 2],
+            },
+        )?;
         let tris = buffers::storage(ctx, "tris", &inp.tris)?;
         let dx = buffers::storage(ctx, "dx", &inp.dx)?;
         let w = buffers::storage(ctx, "w", &inp.w)?;
@@ -161,11 +202,22 @@ impl LocalStep {
                 entries: &[&params, &tris, &dx, &w, uv, &rot, &energy, &q]
                     .iter()
                     .enumerate()
-                    .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+                    .map(|(i, b)| wgpu::BindGroupEntry {
+                        binding: i as u32,
+                        resource: b.as_entire_binding(),
+                    })
                     .collect::<Vec<_>>(),
             })
         })?;
-        Ok(LocalBinding { group, n, groups: (gx, gy), rot, energy, q, _keep: [params, tris, dx, w] })
+        Ok(LocalBinding {
+            group,
+            n,
+            groups: (gx, gy),
+            rot,
+            energy,
+            q,
+            _keep: [params, tris, dx, w],
+        })
     }
 
     /// Records one local step into `pass`.
@@ -192,9 +244,16 @@ pub fn run(ctx: &GpuContext, inp: &LocalInputs, uv: &[[f32; 2]]) -> Result<Local
     let k = LocalStep::new(ctx)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
     let b = k.bind(ctx, inp, &uvb)?;
-    let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("local_step") });
+    let mut enc = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("local_step"),
+        });
     {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("local_step"), timestamp_writes: None });
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("local_step"),
+            timestamp_writes: None,
+        });
         k.encode(&mut pass, &b);
     }
     ctx.checked("local_step submit", || ctx.queue.submit([enc.finish()]))?;

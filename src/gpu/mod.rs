@@ -2,14 +2,24 @@
 //! Every kernel has a plain-Rust mirror of the same loop in f32 (vello's habit), and
 //! `tests/kernels.rs` compares the two on random and real inputs.
 
+pub mod arap;
 pub mod buffers;
 pub mod device;
 pub mod local_step;
+pub mod pcg;
+pub mod program;
+pub mod rhs;
+pub mod spmv;
 
 pub use device::GpuContext;
 
 /// WGSL sources of every kernel, by file name (validated by naga in a unit test).
-pub const SHADERS: &[(&str, &str)] = &[("local_step.wgsl", local_step::SHADER)];
+pub const SHADERS: &[(&str, &str)] = &[
+    ("local_step.wgsl", local_step::SHADER),
+    ("pcg.wgsl", pcg::SHADER),
+    ("rhs.wgsl", rhs::SHADER),
+    ("spmv.wgsl", spmv::SHADER),
+];
 
 #[cfg(test)]
 mod tests {
@@ -17,20 +27,31 @@ mod tests {
     #[test]
     fn every_shader_validates_with_naga() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
-        let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "wgsl")).collect();
+        let mut files: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "wgsl"))
+            .collect();
         files.sort();
         assert!(!files.is_empty());
         for f in &files {
             let src = std::fs::read_to_string(f).unwrap();
-            let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}: {}", f.display(), e.emit_to_string(&src)));
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
-                .validate(&module)
+            let module = naga::front::wgsl::parse_str(&src)
                 .unwrap_or_else(|e| panic!("{}: {}", f.display(), e.emit_to_string(&src)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {}", f.display(), e.emit_to_string(&src)));
         }
         // Every file on disk is registered, and the other way round.
         for f in &files {
             let name = f.file_name().unwrap().to_str().unwrap();
-            assert!(super::SHADERS.iter().any(|(n, _)| *n == name), "{name} not in gpu::SHADERS");
+            assert!(
+                super::SHADERS.iter().any(|(n, _)| *n == name),
+                "{name} not in gpu::SHADERS"
+            );
         }
         assert_eq!(files.len(), super::SHADERS.len());
     }

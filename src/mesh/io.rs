@@ -1377,7 +1377,10 @@ f 1 2 3 4\nf 2 5 6 3\nf 5 7 6 3 2\nf 1 2 3\n";
         // `Mesh::choose_fans`), covering the polygon's area.
         for (t, tri) in m.triangles.iter().enumerate() {
             let f = m.tri_face[t] as usize;
-            assert!(tri.iter().all(|v| m.face(f).contains(v)), "{tri:?} not in face {f}");
+            assert!(
+                tri.iter().all(|v| m.face(f).contains(v)),
+                "{tri:?} not in face {f}"
+            );
         }
         assert_eq!(m.face_line, vec![9, 10, 11, 12]);
         assert_eq!(m.vertex_line, vec![2, 3, 4, 5, 6, 7, 8]);
@@ -1546,7 +1549,10 @@ f 3 4 1\ng second\nv 2 0 0\nv 2 1 0\nf 2 5 6 3\nusemtl blue\nf 6 3 2\no third\nu
         assert_eq!(m.tri_face, vec![0, 1, 1, 2, 3, 3]);
         for (t, tri) in m.triangles.iter().enumerate() {
             let f = m.tri_face[t] as usize;
-            assert!(tri.iter().all(|v| m.face(f).contains(v)), "{tri:?} not in face {f}");
+            assert!(
+                tri.iter().all(|v| m.face(f).contains(v)),
+                "{tri:?} not in face {f}"
+            );
         }
         assert_eq!(m.face_line, vec![8, 12, 14, 17]);
     }

@@ -129,14 +129,22 @@ impl Topology {
                 // Join the fans of both ends across this edge (orientation aside).
                 let corner = |h: usize, v: u32| {
                     let t = h / 3;
-                    (0..3).map(|k| 3 * t + k).find(|&c| tris[t][c % 3] == v).unwrap() as u32
+                    (0..3)
+                        .map(|k| 3 * t + k)
+                        .find(|&c| tris[t][c % 3] == v)
+                        .unwrap() as u32
                 };
                 for v in [he_from(h1), he_to(h1)] {
                     fans.union(corner(h1, v), corner(h2, v));
                 }
             } else if group.len() >= 3 {
                 let h = group[0] as usize;
-                non_manifold_edges.push((he_from(h).min(he_to(h)), he_from(h).max(he_to(h)), group.len(), (h / 3) as u32));
+                non_manifold_edges.push((
+                    he_from(h).min(he_to(h)),
+                    he_from(h).max(he_to(h)),
+                    group.len(),
+                    (h / 3) as u32,
+                ));
             }
         }
 
@@ -207,7 +215,11 @@ impl Topology {
         let mut used = vec![false; 3 * nt];
         let mut boundary_loops = Vec::new();
         for start in 0..3 * nt {
-            if used[start] || flip_he[start] || !is_boundary_he(start, &twin) || non_manifold_he[start] {
+            if used[start]
+                || flip_he[start]
+                || !is_boundary_he(start, &twin)
+                || non_manifold_he[start]
+            {
                 continue;
             }
             let mut lp = Vec::new();
@@ -231,7 +243,9 @@ impl Topology {
             vd.union(t[0], t[2]);
         }
         let referenced = mesh.referenced();
-        let unreferenced: Vec<u32> = (0..nv as u32).filter(|&v| !referenced[v as usize]).collect();
+        let unreferenced: Vec<u32> = (0..nv as u32)
+            .filter(|&v| !referenced[v as usize])
+            .collect();
         let mut comp_of_root = std::collections::HashMap::new();
         let mut tri_component = Vec::with_capacity(nt);
         for t in tris {
@@ -241,7 +255,14 @@ impl Topology {
         }
         let nc = comp_of_root.len();
         let mut components = vec![
-            Component { vertices: 0, edges: 0, triangles: 0, boundary_loops: vec![], euler: 0, genus: 0.0 };
+            Component {
+                vertices: 0,
+                edges: 0,
+                triangles: 0,
+                boundary_loops: vec![],
+                euler: 0,
+                genus: 0.0
+            };
             nc
         ];
         for v in 0..nv {
@@ -285,7 +306,9 @@ impl Topology {
 
     /// Is the mesh a consistently oriented 2-manifold (with or without boundary)?
     pub fn is_manifold(&self) -> bool {
-        self.non_manifold_edges.is_empty() && self.non_manifold_vertices.is_empty() && self.orientation_flips.is_empty()
+        self.non_manifold_edges.is_empty()
+            && self.non_manifold_vertices.is_empty()
+            && self.orientation_flips.is_empty()
     }
 
     /// Sum of Euler characteristics.

@@ -85,7 +85,13 @@ impl Mesh {
             }
         }
         let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-        let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
         let mut tris = Vec::with_capacity(self.triangles.len());
         for f in 0..nf {
             let c = self.face(f).to_vec();
@@ -137,9 +143,11 @@ impl Mesh {
     pub(crate) fn push_face(&mut self, f: usize, poly: &[u32]) -> Result<()> {
         debug_assert_eq!(f + 1, self.face_offsets.len());
         if poly.len() < 3 {
-            return Err(MeshError::new(MeshErrorKind::TooFewCorners { corners: poly.len() })
-                .face(f)
-                .into());
+            return Err(MeshError::new(MeshErrorKind::TooFewCorners {
+                corners: poly.len(),
+            })
+            .face(f)
+            .into());
         }
         let n = self.positions.len();
         for &v in poly {
@@ -177,7 +185,9 @@ impl Mesh {
     }
     /// Number of input faces with more than three corners (they were triangulated).
     pub fn num_polygons_triangulated(&self) -> usize {
-        (0..self.num_faces()).filter(|&f| self.face(f).len() > 3).count()
+        (0..self.num_faces())
+            .filter(|&f| self.face(f).len() > 3)
+            .count()
     }
     /// A `MeshError` located at triangle `t`: its input face, file line and path.
     pub fn error_at_triangle(&self, kind: MeshErrorKind, t: usize) -> MeshError {
@@ -251,20 +261,37 @@ mod tests {
     fn fans_avoid_existing_edges() {
         // Two quads that share the opposite corners 0 and 2 but not an edge: fanning both from
         // corner 0 would use the diagonal 0-2 four times.
-        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [2.0, 2.0, 1.0], [-1.0, -1.0, 1.0]];
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [2.0, 2.0, 1.0],
+            [-1.0, -1.0, 1.0],
+        ];
         let m = Mesh::from_polygons(p, &[vec![0, 1, 2, 3], vec![0, 5, 2, 4]]).unwrap();
-        let diag02 = m.triangles.iter().filter(|t| t.contains(&0) && t.contains(&2)).count();
+        let diag02 = m
+            .triangles
+            .iter()
+            .filter(|t| t.contains(&0) && t.contains(&2))
+            .count();
         assert!(diag02 <= 2, "{:?}", m.triangles);
     }
 
     #[test]
     fn concave_polygon_gets_no_folded_fan() {
         // An arrow-head quad, concave at corner 2: only the fan from corner 2 is valid.
-        let p = vec![[0.0, 0.0, 0.0], [2.0, 1.0, 0.0], [0.5, 1.0, 0.0], [0.0, 2.0, 0.0]];
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [2.0, 1.0, 0.0],
+            [0.5, 1.0, 0.0],
+            [0.0, 2.0, 0.0],
+        ];
         let m = Mesh::from_polygons(p.clone(), &[vec![0, 1, 2, 3]]).unwrap();
         for t in &m.triangles {
             let a = t.map(|v| p[v as usize]);
-            let z = (a[1][0] - a[0][0]) * (a[2][1] - a[0][1]) - (a[2][0] - a[0][0]) * (a[1][1] - a[0][1]);
+            let z = (a[1][0] - a[0][0]) * (a[2][1] - a[0][1])
+                - (a[2][0] - a[0][0]) * (a[1][1] - a[0][1]);
             assert!(z > 0.0, "{:?}", m.triangles);
         }
     }
@@ -274,7 +301,10 @@ mod tests {
         let e = Mesh::from_triangles(vec![[0.0; 3]; 3], vec![[0, 1, 3]]).unwrap_err();
         match e {
             crate::Error::Mesh(m) => {
-                assert!(matches!(m.kind, MeshErrorKind::IndexOutOfRange { index: 3, count: 3 }));
+                assert!(matches!(
+                    m.kind,
+                    MeshErrorKind::IndexOutOfRange { index: 3, count: 3 }
+                ));
                 assert_eq!(m.face, Some(0));
             }
             other => panic!("{other}"),

@@ -25,7 +25,9 @@ pub fn validate(mesh: &Mesh, topo: &Topology) -> Result<Validation> {
     }
     for (v, p) in mesh.positions.iter().enumerate() {
         if !p.iter().all(|x| x.is_finite()) {
-            return Err(mesh.error_at_vertex(MeshErrorKind::NonFiniteCoordinate, v).into());
+            return Err(mesh
+                .error_at_vertex(MeshErrorKind::NonFiniteCoordinate, v)
+                .into());
         }
     }
     for f in 0..mesh.num_faces() {
@@ -39,16 +41,29 @@ pub fn validate(mesh: &Mesh, topo: &Topology) -> Result<Validation> {
         }
     }
     if let Some(&(a, b, count, t)) = topo.non_manifold_edges.first() {
-        let mut e = mesh.error_at_triangle(MeshErrorKind::NonManifoldEdge { other_vertex: b as usize, faces: count }, t as usize);
+        let mut e = mesh.error_at_triangle(
+            MeshErrorKind::NonManifoldEdge {
+                other_vertex: b as usize,
+                faces: count,
+            },
+            t as usize,
+        );
         e.vertex = Some(a as usize);
         return Err(e.into());
     }
     if let Some(&(v, fans)) = topo.non_manifold_vertices.first() {
-        return Err(mesh.error_at_vertex(MeshErrorKind::NonManifoldVertex { fans }, v as usize).into());
+        return Err(mesh
+            .error_at_vertex(MeshErrorKind::NonManifoldVertex { fans }, v as usize)
+            .into());
     }
     if let Some(&(t1, t2)) = topo.orientation_flips.first() {
         let other = mesh.tri_face[t2 as usize] as usize;
-        return Err(mesh.error_at_triangle(MeshErrorKind::InconsistentOrientation { other_face: other }, t1 as usize).into());
+        return Err(mesh
+            .error_at_triangle(
+                MeshErrorKind::InconsistentOrientation { other_face: other },
+                t1 as usize,
+            )
+            .into());
     }
     let zero_area_triangles = mesh
         .triangles
@@ -78,7 +93,13 @@ mod tests {
     }
 
     fn quad() -> Vec<[f64; 3]> {
-        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.5, 0.5, 1.0]]
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.5, 0.5, 1.0],
+        ]
     }
 
     #[test]
@@ -90,25 +111,43 @@ mod tests {
         let mut p = quad();
         p[2][1] = f64::NAN;
         let m = Mesh::from_triangles(p, vec![[0, 1, 2]]).unwrap();
-        assert_eq!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::NonFiniteCoordinate);
+        assert_eq!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::NonFiniteCoordinate
+        );
 
         let m = Mesh::from_triangles(quad(), vec![[0, 1, 1]]).unwrap();
-        assert_eq!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::RepeatedVertex);
+        assert_eq!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::RepeatedVertex
+        );
 
         let m = Mesh::from_triangles(quad(), vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]).unwrap();
-        assert!(matches!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::NonManifoldEdge { faces: 3, .. }));
+        assert!(matches!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::NonManifoldEdge { faces: 3, .. }
+        ));
 
         let m = Mesh::from_triangles(quad(), vec![[0, 1, 2], [0, 3, 2]]).unwrap();
-        assert!(matches!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::InconsistentOrientation { other_face: 1 }));
+        assert!(matches!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::InconsistentOrientation { other_face: 1 }
+        ));
 
         // Two triangles sharing only vertex 0.
         let mut p = quad();
         p.push([-1.0, 0.0, 0.0]);
         p.push([-1.0, -1.0, 0.0]);
         let m = Mesh::from_triangles(p, vec![[0, 1, 2], [0, 5, 6]]).unwrap();
-        assert!(matches!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::NonManifoldVertex { fans: 2 }));
+        assert!(matches!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::NonManifoldVertex { fans: 2 }
+        ));
 
         let m = Mesh::from_triangles(quad(), vec![]).unwrap();
-        assert_eq!(kind(validate(&m, &Topology::new(&m))), MeshErrorKind::NoFaces);
+        assert_eq!(
+            kind(validate(&m, &Topology::new(&m))),
+            MeshErrorKind::NoFaces
+        );
     }
 }

@@ -39,7 +39,11 @@ pub struct ArapOptions {
 
 impl Default for ArapOptions {
     fn default() -> Self {
-        ArapOptions { iterations: 100, tol: DEFAULT_TOL, fixed_vertex: None }
+        ArapOptions {
+            iterations: 100,
+            tol: DEFAULT_TOL,
+            fixed_vertex: None,
+        }
     }
 }
 
@@ -86,9 +90,20 @@ impl Arap {
     }
 
     /// A solver on a given backend whose UVs already hold the start map.
-    pub fn with_backend(mut backend: Box<dyn LocalGlobal + Send>, n: usize, opts: ArapOptions) -> Result<Arap> {
+    pub fn with_backend(
+        mut backend: Box<dyn LocalGlobal + Send>,
+        n: usize,
+        opts: ArapOptions,
+    ) -> Result<Arap> {
         let e0 = backend.local_step()?;
-        Ok(Arap { backend, opts, energies: vec![e0], iteration: 0, stop: Stop::Running, n })
+        Ok(Arap {
+            backend,
+            opts,
+            energies: vec![e0],
+            iteration: 0,
+            stop: Stop::Running,
+            n,
+        })
     }
 
     /// Runs one local + global iteration; `None` once the iteration has stopped.
@@ -114,12 +129,20 @@ impl Arap {
         if e == 0.0 {
             self.stop = Stop::Converged;
         }
-        Ok(Some(Step { iteration: self.iteration, energy_before: before, solve }))
+        Ok(Some(Step {
+            iteration: self.iteration,
+            energy_before: before,
+            solve,
+        }))
     }
 
     /// Runs up to `n` more iterations; `progress` sees every step and may cancel by returning
     /// `false`. Returns why the run stopped.
-    pub fn solve(&mut self, n: usize, mut progress: impl FnMut(&Step, f64) -> bool) -> Result<Stop> {
+    pub fn solve(
+        &mut self,
+        n: usize,
+        mut progress: impl FnMut(&Step, f64) -> bool,
+    ) -> Result<Stop> {
         for _ in 0..n {
             match self.step()? {
                 Some(s) => {
@@ -131,7 +154,11 @@ impl Arap {
                 None => break,
             }
         }
-        Ok(if self.stop == Stop::Running { Stop::MaxIterations } else { self.stop })
+        Ok(if self.stop == Stop::Running {
+            Stop::MaxIterations
+        } else {
+            self.stop
+        })
     }
 
     /// Energy after each iteration, starting with the start map's.

@@ -7,7 +7,7 @@
 
 use faer::Mat;
 
-use super::{diameter_pair, Prepared};
+use super::{Prepared, diameter_pair};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
 
@@ -29,7 +29,9 @@ pub fn default_pins(p: &Prepared) -> Result<(u32, u32)> {
     let ids: Vec<u32> = p.topo.boundary_loops.iter().flatten().copied().collect();
     match diameter_pair(&p.mesh.positions, &ids) {
         Some((i, j, d)) if d > 0.0 => Ok((i, j)),
-        _ => Err(Error::Invalid("LSCM needs two boundary vertices at distinct positions to pin".into())),
+        _ => Err(Error::Invalid(
+            "LSCM needs two boundary vertices at distinct positions to pin".into(),
+        )),
     }
 }
 
@@ -44,19 +46,35 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
         None => default_pins(p)?,
     };
     if a as usize >= n || b as usize >= n || a == b {
-        return Err(Error::Invalid(format!("LSCM pins must be two distinct vertices below {n}; got {a},{b}")));
+        return Err(Error::Invalid(format!(
+            "LSCM pins must be two distinct vertices below {n}; got {a},{b}"
+        )));
     }
     let (xa, xb) = (p.mesh.positions[a as usize], p.mesh.positions[b as usize]);
     let d = ((xa[0] - xb[0]).powi(2) + (xa[1] - xb[1]).powi(2) + (xa[2] - xb[2]).powi(2)).sqrt();
     if !(d > 0.0) {
-        return Err(Error::Invalid(format!("LSCM pins {a} and {b} are at the same position")));
+        return Err(Error::Invalid(format!(
+            "LSCM pins {a} and {b} are at the same position"
+        )));
     }
     // Unknowns: u_i at 2i, v_i at 2i + 1.
     let pinned_val = |k: usize| -> f64 {
         let v = k / 2;
-        if v == b as usize && k.is_multiple_of(2) { d } else { 0.0 }
+        if v == b as usize && k.is_multiple_of(2) {
+            d
+        } else {
+            0.0
+        }
     };
-    let layout = Layout::new(2 * n, [2 * a as usize, 2 * a as usize + 1, 2 * b as usize, 2 * b as usize + 1]);
+    let layout = Layout::new(
+        2 * n,
+        [
+            2 * a as usize,
+            2 * a as usize + 1,
+            2 * b as usize,
+            2 * b as usize + 1,
+        ],
+    );
     let mut trip = Triplets::new(true);
     let mut rhs = Mat::<f64>::zeros(layout.free, 1);
     let add = |r: usize, c: usize, val: f64, trip: &mut Triplets, rhs: &mut Mat<f64>| {
@@ -92,7 +110,9 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
     }
     let mut m = trip.build(layout.free)?;
     let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
-        Error::Solver(format!("LSCM system is not positive definite ({e}); is the component connected?"))
+        Error::Solver(format!(
+            "LSCM system is not positive definite ({e}); is the component connected?"
+        ))
     })?;
     // Two refinement steps: LSCM systems of long, winding boundaries are ill-conditioned.
     chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
@@ -108,5 +128,9 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
     if uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
         return Err(Error::Solver("LSCM produced a non-finite solution".into()));
     }
-    Ok(Lscm { uv, pins: (a, b), pin_distance: d })
+    Ok(Lscm {
+        uv,
+        pins: (a, b),
+        pin_distance: d,
+    })
 }

@@ -21,7 +21,12 @@ impl Prepared {
         let topo = Topology::new(&mesh);
         let frames = Frames::new(&mesh);
         let cot = CotanWeights::new(&mesh);
-        Prepared { mesh, topo, frames, cot }
+        Prepared {
+            mesh,
+            topo,
+            frames,
+            cot,
+        }
     }
     pub fn total_area(&self) -> f64 {
         self.frames.total_area()
@@ -46,7 +51,10 @@ pub fn diameter_pair(points: &[[f64; 3]], ids: &[u32]) -> Option<(u32, u32, f64)
             c[k] += points[i as usize][k] / m;
         }
     }
-    let mut order: Vec<(f64, u32)> = ids.iter().map(|&i| (dist3(points[i as usize], c), i)).collect();
+    let mut order: Vec<(f64, u32)> = ids
+        .iter()
+        .map(|&i| (dist3(points[i as usize], c), i))
+        .collect();
     order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut best: Option<(u32, u32, f64)> = None;
     let rmax = order[0].0;
@@ -90,7 +98,9 @@ mod tests {
     fn diameter_matches_brute_force() {
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         for n in [2usize, 3, 10, 200] {

@@ -51,7 +51,13 @@ pub fn boundary_positions(p: &Prepared, bl: &[u32], curve: Boundary) -> Vec<[f64
         cum.push(cum[i] + l);
     }
     let total = cum[n];
-    let frac = |i: usize| if total > 0.0 { cum[i] / total } else { i as f64 / n as f64 };
+    let frac = |i: usize| {
+        if total > 0.0 {
+            cum[i] / total
+        } else {
+            i as f64 / n as f64
+        }
+    };
     match curve {
         Boundary::Circle => (0..n)
             .map(|i| {
@@ -80,7 +86,13 @@ pub fn boundary_positions(p: &Prepared, bl: &[u32], curve: Boundary) -> Vec<[f64
                 let b = if s == 3 { n } else { corner_at[s + 1] };
                 let (fa, fb) = (cum[a], cum[b.min(n)]);
                 for i in a..b.max(a) {
-                    let t = if fb > fa { (cum[i] - fa) / (fb - fa) } else if b > a { (i - a) as f64 / (b - a) as f64 } else { 0.0 };
+                    let t = if fb > fa {
+                        (cum[i] - fa) / (fb - fa)
+                    } else if b > a {
+                        (i - a) as f64 / (b - a) as f64
+                    } else {
+                        0.0
+                    };
                     let (c0, c1) = (corners[s], corners[(s + 1) % 4]);
                     out[i] = [c0[0] + t * (c1[0] - c0[0]), c0[1] + t * (c1[1] - c0[1])];
                 }
@@ -95,7 +107,10 @@ pub fn boundary_positions(p: &Prepared, bl: &[u32], curve: Boundary) -> Vec<[f64
 /// is only guaranteed injective when there are none.
 pub fn square_dividing_edges(p: &Prepared, uv: &[[f64; 2]]) -> usize {
     let side = |q: [f64; 2]| -> u8 {
-        (q[1] == 0.0) as u8 | ((q[0] == 1.0) as u8) << 1 | ((q[1] == 1.0) as u8) << 2 | ((q[0] == 0.0) as u8) << 3
+        (q[1] == 0.0) as u8
+            | ((q[0] == 1.0) as u8) << 1
+            | ((q[1] == 1.0) as u8) << 2
+            | ((q[0] == 0.0) as u8) << 3
     };
     let mut n = 0;
     for h in 0..3 * p.mesh.num_triangles() {
@@ -116,7 +131,10 @@ pub fn single_loop(p: &Prepared) -> Result<&[u32]> {
     match p.topo.boundary_loops.len() {
         0 => Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into()),
         1 => Ok(&p.topo.boundary_loops[0]),
-        k => Err(p.mesh.error_at_face(MeshErrorKind::SeveralBoundaryLoops { loops: k }, 0).into()),
+        k => Err(p
+            .mesh
+            .error_at_face(MeshErrorKind::SeveralBoundaryLoops { loops: k }, 0)
+            .into()),
     }
 }
 
@@ -141,7 +159,11 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
                 let (a, b) = (p.topo.from(h), p.topo.to(h));
                 // Each interior edge appears as two half-edges; count it once per direction.
                 let tw = p.topo.twin[h];
-                let w = if tw == crate::mesh::topology::NONE { 1.0 } else { 0.5 };
+                let w = if tw == crate::mesh::topology::NONE {
+                    1.0
+                } else {
+                    0.5
+                };
                 e.push((a, b, w));
                 e.push((b, a, w));
             }
@@ -166,7 +188,9 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
     let mut trip = Triplets::new(symmetric);
     let mut rhs = Mat::<f64>::zeros(layout.free, 2);
     for &(i, j, w) in &directed {
-        let Some(r) = layout.get(i as usize) else { continue };
+        let Some(r) = layout.get(i as usize) else {
+            continue;
+        };
         trip.push(r, r, w);
         match layout.get(j as usize) {
             Some(c) => trip.push(r, c, -w),
@@ -184,7 +208,9 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
                 // Cotan weights with many obtuse angles can make the system indefinite.
                 let mut full = Triplets::new(false);
                 for &(i, j, w) in &directed {
-                    let Some(r) = layout.get(i as usize) else { continue };
+                    let Some(r) = layout.get(i as usize) else {
+                        continue;
+                    };
                     full.push(r, r, w);
                     if let Some(c) = layout.get(j as usize) {
                         full.push(r, c, -w);
@@ -202,7 +228,9 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
         }
     }
     if uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
-        return Err(crate::Error::Solver("Tutte system is singular (non-finite solution)".into()));
+        return Err(crate::Error::Solver(
+            "Tutte system is singular (non-finite solution)".into(),
+        ));
     }
     Ok(uv)
 }

@@ -50,7 +50,10 @@ pub struct Triplets {
 
 impl Triplets {
     pub fn new(lower_only: bool) -> Triplets {
-        Triplets { entries: Vec::new(), lower_only }
+        Triplets {
+            entries: Vec::new(),
+            lower_only,
+        }
     }
     #[inline]
     pub fn push(&mut self, row: usize, col: usize, val: f64) {

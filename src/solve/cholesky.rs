@@ -4,11 +4,12 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMat, SparseColMatRef};
-use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{Error, Result};
@@ -30,7 +31,11 @@ impl Cholesky {
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| Error::Solver(format!("symbolic Cholesky failed: {e:?}")))?;
-        let mut c = Cholesky { values: vec![0.0; symbolic.len_val()], n: a.nrows(), symbolic };
+        let mut c = Cholesky {
+            values: vec![0.0; symbolic.len_val()],
+            n: a.nrows(),
+            symbolic,
+        };
         c.refactor(a)?;
         Ok(c)
     }
@@ -38,8 +43,11 @@ impl Cholesky {
     /// Numeric factorisation of a matrix with the pattern given to [`Cholesky::new`].
     pub fn refactor(&mut self, a: SparseColMatRef<'_, usize, f64>) -> Result<()> {
         let par = Par::Seq;
-        let req = self.symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
-        let mut buf = MemBuffer::try_new(req).map_err(|_| Error::Solver("out of memory in Cholesky".into()))?;
+        let req = self
+            .symbolic
+            .factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let mut buf = MemBuffer::try_new(req)
+            .map_err(|_| Error::Solver("out of memory in Cholesky".into()))?;
         self.symbolic
             .factorize_numeric_llt(
                 &mut self.values,
@@ -50,7 +58,11 @@ impl Cholesky {
                 MemStack::new(&mut buf),
                 Default::default(),
             )
-            .map_err(|e| Error::Solver(format!("Cholesky factorisation failed (matrix not positive definite): {e:?}")))?;
+            .map_err(|e| {
+                Error::Solver(format!(
+                    "Cholesky factorisation failed (matrix not positive definite): {e:?}"
+                ))
+            })?;
         Ok(())
     }
 
@@ -98,9 +110,16 @@ impl Cholesky {
     /// Solves `A X = B` in place for all columns of `rhs`.
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
         let par = Par::Seq;
-        let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+        let req = self
+            .symbolic
+            .solve_in_place_scratch::<f64>(rhs.ncols(), par);
         let mut buf = MemBuffer::new(req);
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            par,
+            MemStack::new(&mut buf),
+        );
     }
 
     /// Solves `A X = B` and then refines `steps` times: `r = B − A X` accumulated in
@@ -109,7 +128,12 @@ impl Cholesky {
     /// forward error of ill-conditioned systems (long winding boundaries, near-flat meshes) down
     /// to rounding level as long as `cond(A) · 2⁻⁵³ ≪ 1`. `a` is the lower triangle the factor
     /// was built from.
-    pub fn solve_refined(&self, a: SparseColMatRef<'_, usize, f64>, mut rhs: MatMut<'_, f64>, steps: usize) {
+    pub fn solve_refined(
+        &self,
+        a: SparseColMatRef<'_, usize, f64>,
+        mut rhs: MatMut<'_, f64>,
+        steps: usize,
+    ) {
         let b = rhs.to_owned();
         self.solve_in_place(rhs.rb_mut());
         for _ in 0..steps {
@@ -131,7 +155,11 @@ impl Cholesky {
 }
 
 /// `r −= A x` for a symmetric `A` stored as its lower triangle.
-pub fn sym_lower_matvec_sub(a: SparseColMatRef<'_, usize, f64>, x: faer::MatRef<'_, f64>, mut r: MatMut<'_, f64>) {
+pub fn sym_lower_matvec_sub(
+    a: SparseColMatRef<'_, usize, f64>,
+    x: faer::MatRef<'_, f64>,
+    mut r: MatMut<'_, f64>,
+) {
     for j in 0..a.ncols() {
         let rows = a.symbolic().row_idx_of_col_raw(j);
         let vals = a.val_of_col(j);
@@ -148,7 +176,11 @@ pub fn sym_lower_matvec_sub(a: SparseColMatRef<'_, usize, f64>, x: faer::MatRef<
 
 /// `r ← r − A x` for a symmetric `A` stored as its lower triangle, accumulated in
 /// double-double (TwoProduct by FMA, TwoSum) and rounded once at the end.
-pub fn sym_lower_residual_dd(a: SparseColMatRef<'_, usize, f64>, x: faer::MatRef<'_, f64>, mut r: MatMut<'_, f64>) {
+pub fn sym_lower_residual_dd(
+    a: SparseColMatRef<'_, usize, f64>,
+    x: faer::MatRef<'_, f64>,
+    mut r: MatMut<'_, f64>,
+) {
     #[inline]
     fn add(hi: &mut f64, lo: &mut f64, p: f64, e: f64) {
         // (hi, lo) += (p, e) with an error-free TwoSum on the leading parts.
@@ -186,7 +218,9 @@ pub struct SparseLu {
 
 impl SparseLu {
     pub fn new(a: &SparseColMat<usize, f64>) -> Result<SparseLu> {
-        let lu = a.sp_lu().map_err(|e| Error::Solver(format!("sparse LU failed: {e:?}")))?;
+        let lu = a
+            .sp_lu()
+            .map_err(|e| Error::Solver(format!("sparse LU failed: {e:?}")))?;
         Ok(SparseLu { lu })
     }
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {

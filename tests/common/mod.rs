@@ -13,7 +13,10 @@ pub fn shared_meshes() -> Option<PathBuf> {
     if std::env::var("UNFOLD_REQUIRE_SHARED").as_deref() == Ok("1") {
         panic!("UNFOLD_REQUIRE_SHARED=1 but {} is missing", dir.display());
     }
-    eprintln!("skipping: {} not found (set UNFOLD_REQUIRE_SHARED=1 to make this a failure)", dir.display());
+    eprintln!(
+        "skipping: {} not found (set UNFOLD_REQUIRE_SHARED=1 to make this a failure)",
+        dir.display()
+    );
     None
 }
 

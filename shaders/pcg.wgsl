@@ -1,0 +1,205 @@
+// Jacobi-preconditioned conjugate gradient (Hestenes and Stiefel 1952) for the ARAP global
+// step, u and v solved together as vec2<f32> with separate scalars per column. The scalars live
+// in the `mail` buffer and never leave the GPU during the iteration: the host records K
+// iterations per submit and reads the mail back once. Reductions are deterministic: a fixed
+// tree inside each 256-wide workgroup, then one workgroup sums the partials in a fixed order.
+//
+// One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
+// update_p. Start: spmv (ap = A x), init_residual, reduce_init (and reduce_bb on b).
+// Stops when |r_c|^2 <= tol2 |b_c|^2 for both columns c, or after max_iter iterations.
+//
+// CPU mirror: gpu::pcg::mirror.
+
+struct Params {
+    n: u32,
+    row_stride: u32,
+    n_partials: u32,
+    max_iter: u32,
+}
+
+struct Mail {
+    rz: vec2<f32>,
+    rz_new: vec2<f32>,
+    pap: vec2<f32>,
+    rr: vec2<f32>,
+    bb: vec2<f32>,
+    tol2: f32,
+    done: u32,
+    iters: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> b: array<vec2<f32>>;
+@group(0) @binding(2) var<storage, read_write> x: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read_write> r: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read_write> p: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read> ap: array<vec2<f32>>;
+@group(0) @binding(6) var<storage, read_write> z: array<vec2<f32>>;
+@group(0) @binding(7) var<storage, read> inv_diag: array<f32>;
+@group(0) @binding(8) var<storage, read_write> partials: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> mail: Mail;
+
+const WG: u32 = 256u;
+var<workgroup> sh: array<vec4<f32>, 256>;
+
+// Tree sum of `v` over the workgroup into sh[0] (fixed order: deterministic).
+fn workgroup_sum(lid: u32, v: vec4<f32>) -> vec4<f32> {
+    sh[lid] = v;
+    workgroupBarrier();
+    for (var s = WG / 2u; s > 0u; s = s / 2u) {
+        if (lid < s) {
+            sh[lid] = sh[lid] + sh[lid + s];
+        }
+        workgroupBarrier();
+    }
+    return sh[0];
+}
+
+fn row(gid: vec3<u32>) -> u32 {
+    return gid.x + gid.y * params.row_stride;
+}
+
+fn wg_index(wid: vec3<u32>) -> u32 {
+    return wid.x + wid.y * (params.row_stride / WG);
+}
+
+// r = b - A x, z = M^-1 r, p = z; partials of (r.z, r.r).
+@compute @workgroup_size(256)
+fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                 @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        let ri = b[i] - ap[i];
+        let zi = inv_diag[i] * ri;
+        r[i] = ri;
+        z[i] = zi;
+        p[i] = zi;
+        c = vec4<f32>(ri * zi, ri * ri);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+// Partials of (b.b, 0, 0).
+@compute @workgroup_size(256)
+fn dot_bb(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        c = vec4<f32>(b[i] * b[i], 0.0, 0.0);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+// Partials of (p.Ap, 0, 0).
+@compute @workgroup_size(256)
+fn dot_pap(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+           @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        c = vec4<f32>(p[i] * ap[i], 0.0, 0.0);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+// One workgroup: sum of all partials, each thread a strided run in fixed order, then the tree.
+fn sum_partials(lid: u32) -> vec4<f32> {
+    var acc = vec4<f32>(0.0);
+    for (var k = lid; k < params.n_partials; k += WG) {
+        acc += partials[k];
+    }
+    return workgroup_sum(lid, acc);
+}
+
+@compute @workgroup_size(256)
+fn reduce_init(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u) {
+        mail.rz = s.xy;
+        mail.rz_new = s.xy;
+        mail.rr = s.zw;
+        mail.iters = 0u;
+        let conv = s.zw <= mail.tol2 * mail.bb;
+        mail.done = select(0u, 1u, all(conv) || params.max_iter == 0u);
+    }
+}
+
+@compute @workgroup_size(256)
+fn reduce_bb(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u) {
+        mail.bb = s.xy;
+    }
+}
+
+@compute @workgroup_size(256)
+fn reduce_pap(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u) {
+        mail.pap = s.xy;
+        mail.rz = mail.rz_new;
+    }
+}
+
+fn safe_div(a: vec2<f32>, d: vec2<f32>) -> vec2<f32> {
+    return select(vec2<f32>(0.0), a / d, d != vec2<f32>(0.0));
+}
+
+// x += alpha p, r -= alpha Ap, z = M^-1 r; partials of (r.z, r.r).
+@compute @workgroup_size(256)
+fn update_xr(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+             @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    let running = mail.done == 0u;
+    let alpha = safe_div(mail.rz, mail.pap);
+    var c = vec4<f32>(0.0);
+    if (i < params.n && running) {
+        x[i] = x[i] + alpha * p[i];
+        let ri = r[i] - alpha * ap[i];
+        let zi = inv_diag[i] * ri;
+        r[i] = ri;
+        z[i] = zi;
+        c = vec4<f32>(ri * zi, ri * ri);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+@compute @workgroup_size(256)
+fn reduce_rz(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u && mail.done == 0u) {
+        mail.rz_new = s.xy;
+        mail.rr = s.zw;
+        mail.iters = mail.iters + 1u;
+        let conv = s.zw <= mail.tol2 * mail.bb;
+        mail.done = select(0u, 1u, all(conv) || mail.iters >= params.max_iter);
+    }
+}
+
+// p = z + beta p.
+@compute @workgroup_size(256)
+fn update_p(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = row(gid);
+    if (i >= params.n || mail.done != 0u) {
+        return;
+    }
+    let beta = safe_div(mail.rz_new, mail.rz);
+    p[i] = z[i] + beta * p[i];
+}

@@ -1,0 +1,374 @@
+//! ARAP local/global on the GPU: the same algorithm as the CPU reference
+//! ([`crate::backend::CpuArap`]), with the local step, the right-hand-side gather and a
+//! Jacobi-PCG global solve (warm-started from the previous solution) as WGSL kernels in f32.
+//!
+//! Precision: UVs are stored relative to the fixed vertex (so the pinned term vanishes and
+//! coordinates stay near the origin); the per-triangle energies are summed on the host in f64.
+
+use super::GpuContext;
+use super::buffers;
+use super::local_step::{LocalBinding, LocalInputs, LocalStep};
+use super::pcg::{self, Mail};
+use super::program::{Bind, Params, Program};
+use super::rhs::{self, Incidence};
+use super::spmv::{self, Csr};
+use crate::backend::cpu::ArapSystem;
+use crate::backend::{LocalGlobal, SolveInfo};
+use crate::error::{GpuError, Result};
+use crate::methods::Prepared;
+
+/// True-residual restarts of the CG after the recurrence reports convergence.
+const MAX_RESTARTS: u32 = 3;
+
+pub struct GpuArap {
+    ctx: &'static GpuContext,
+    local: LocalStep,
+    local_b: LocalBinding,
+    spmv: Program,
+    rhs: Program,
+    pcg: Program,
+    uv: wgpu::Buffer,
+    x: wgpu::Buffer,
+    b: wgpu::Buffer,
+    mail: wgpu::Buffer,
+    n_free: usize,
+    spmv_x: wgpu::BindGroup,
+    spmv_p: wgpu::BindGroup,
+    rhs_g: wgpu::BindGroup,
+    pcg_g: wgpu::BindGroup,
+    rows64: (u32, u32),
+    rows256: (u32, u32),
+    n_vertices: usize,
+    n_tri: usize,
+    origin: [f64; 2],
+    inv_area: f64,
+    tol: f32,
+    max_iter: u32,
+    _keep: Vec<wgpu::Buffer>,
+}
+
+impl GpuArap {
+    /// Uploads the mesh and the start map to `ctx`'s device.
+    pub fn new(
+        ctx: &'static GpuContext,
+        p: &Prepared,
+        start: &[[f64; 2]],
+        fixed: u32,
+    ) -> Result<GpuArap> {
+        let n = p.mesh.num_vertices();
+        if fixed as usize >= n || start.len() != n {
+            return Err(crate::Error::Invalid(
+                "GPU ARAP: start map or fixed vertex out of range".into(),
+            ));
+        }
+        let origin = start[fixed as usize];
+        let shifted: Vec<[f64; 2]> = start
+            .iter()
+            .map(|x| [x[0] - origin[0], x[1] - origin[1]])
+            .collect();
+        let sys = ArapSystem::new(p, &shifted, fixed)?;
+        let csr = Csr::from_lower(sys.matrix.as_ref());
+        let inc = Incidence::new(&sys);
+        let nf = sys.layout.free as u32;
+        let uv32: Vec<[f32; 2]> = shifted.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
+        let x0: Vec<[f32; 2]> = sys.free_vertex.iter().map(|&v| uv32[v as usize]).collect();
+        let pinned: Vec<[f32; 2]> = sys
+            .pinned_rhs
+            .iter()
+            .map(|x| [x[0] as f32, x[1] as f32])
+            .collect();
+        let inv_diag: Vec<f32> = csr
+            .diag
+            .iter()
+            .map(|&d| if d != 0.0 { 1.0 / d } else { 0.0 })
+            .collect();
+
+        let local = LocalStep::new(ctx)?;
+        let uv = buffers::storage(ctx, "uv", &uv32)?;
+        let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv)?;
+        let spmv = Program::new(
+            ctx,
+            "spmv",
+            spmv::SHADER,
+            &[
+                Bind::Uniform,
+                Bind::Read,
+                Bind::Read,
+                Bind::Read,
+                Bind::Read,
+                Bind::Read,
+                Bind::ReadWrite,
+            ],
+            &["main"],
+        )?;
+        let rhs = Program::new(
+            ctx,
+            "rhs",
+            rhs::SHADER,
+            &[
+                Bind::Uniform,
+                Bind::Read,
+                Bind::Read,
+                Bind::Read,
+                Bind::Read,
+                Bind::ReadWrite,
+                Bind::Read,
+                Bind::Read,
+                Bind::ReadWrite,
+            ],
+            &["gather", "scatter"],
+        )?;
+        let pcg = Program::new(
+            ctx,
+            "pcg",
+            pcg::SHADER,
+            &[
+                Bind::Uniform,
+                Bind::Read,
+                Bind::ReadWrite,
+                Bind::ReadWrite,
+                Bind::ReadWrite,
+                Bind::Read,
+                Bind::ReadWrite,
+                Bind::Read,
+                Bind::ReadWrite,
+                Bind::ReadWrite,
+            ],
+            &[
+                "init_residual",
+                "dot_bb",
+                "dot_pap",
+                "reduce_init",
+                "reduce_bb",
+                "reduce_pap",
+                "update_xr",
+                "reduce_rz",
+                "update_p",
+            ],
+        )?;
+        let rows64 = buffers::dispatch_size(ctx, nf, 64);
+        let rows256 = buffers::dispatch_size(ctx, nf, 256);
+        let n_partials = rows256.0 * rows256.1;
+        let max_iter = 2000u32;
+        let p64 = buffers::uniform(
+            ctx,
+            "params64",
+            &Params {
+                n: nf,
+                row_stride: rows64.0 * 64,
+                a: 0,
+                b: 0,
+            },
+        )?;
+        let p256 = buffers::uniform(
+            ctx,
+            "params256",
+            &Params {
+                n: nf,
+                row_stride: rows256.0 * 256,
+                a: n_partials,
+                b: max_iter,
+            },
+        )?;
+        let row_ptr = buffers::storage(ctx, "row_ptr", &csr.row_ptr)?;
+        let col = buffers::storage(ctx, "col", &csr.col)?;
+        let val = buffers::storage(ctx, "val", &csr.val)?;
+        let diag = buffers::storage(ctx, "diag", &csr.diag)?;
+        let x = buffers::storage(ctx, "x", &x0)?;
+        let r = buffers::storage_zeroed::<[f32; 2]>(ctx, "r", nf as usize)?;
+        let pb = buffers::storage_zeroed::<[f32; 2]>(ctx, "p", nf as usize)?;
+        let ap = buffers::storage_zeroed::<[f32; 2]>(ctx, "ap", nf as usize)?;
+        let z = buffers::storage_zeroed::<[f32; 2]>(ctx, "z", nf as usize)?;
+        let b = buffers::storage_zeroed::<[f32; 2]>(ctx, "b", nf as usize)?;
+        let invd = buffers::storage(ctx, "inv_diag", &inv_diag)?;
+        let partials = buffers::storage_zeroed::<[f32; 4]>(ctx, "partials", n_partials as usize)?;
+        let mail = buffers::storage(ctx, "mail", &[Mail::default()])?;
+        let cptr = buffers::storage(ctx, "corner_ptr", &inc.corner_ptr)?;
+        let corners = buffers::storage(ctx, "corners", &inc.corners)?;
+        let pinned_b = buffers::storage(ctx, "pinned", &pinned)?;
+        let rowv = buffers::storage(ctx, "row_vertex", &inc.row_vertex)?;
+
+        let spmv_x = spmv.bind(ctx, &[&p64, &row_ptr, &col, &val, &diag, &x, &ap])?;
+        let spmv_p = spmv.bind(ctx, &[&p64, &row_ptr, &col, &val, &diag, &pb, &ap])?;
+        let rhs_g = rhs.bind(
+            ctx,
+            &[
+                &p64, &cptr, &corners, &local_b.q, &pinned_b, &b, &rowv, &x, &uv,
+            ],
+        )?;
+        let pcg_g = pcg.bind(
+            ctx,
+            &[&p256, &b, &x, &r, &pb, &ap, &z, &invd, &partials, &mail],
+        )?;
+        Ok(GpuArap {
+            ctx,
+            local,
+            local_b,
+            spmv,
+            rhs,
+            pcg,
+            uv,
+            x,
+            b: b.clone(),
+            mail,
+            n_free: nf as usize,
+            spmv_x,
+            spmv_p,
+            rhs_g,
+            pcg_g,
+            rows64,
+            rows256,
+            n_vertices: n,
+            n_tri: p.mesh.num_triangles(),
+            origin,
+            inv_area: if sys.total_area > 0.0 {
+                1.0 / sys.total_area
+            } else {
+                0.0
+            },
+            tol: pcg::DEFAULT_TOL,
+            max_iter,
+            _keep: vec![
+                p64, p256, row_ptr, col, val, diag, r, pb, ap, z, b, invd, partials, cptr, corners,
+                pinned_b, rowv,
+            ],
+        })
+    }
+
+    /// The CG stopping target (relative residual per column).
+    pub fn set_tolerance(&mut self, tol: f32) {
+        self.tol = tol;
+    }
+
+    fn submit(&self, label: &str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) -> Result<()> {
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(label),
+                timestamp_writes: None,
+            });
+            f(&mut pass);
+        }
+        self.ctx
+            .checked(label, || self.ctx.queue.submit([enc.finish()]))?;
+        Ok(())
+    }
+
+    fn read_mail(&self) -> Result<Mail> {
+        Ok(buffers::read::<Mail>(self.ctx, &self.mail, 1)?[0])
+    }
+}
+
+impl LocalGlobal for GpuArap {
+    fn local_step(&mut self) -> Result<f64> {
+        self.submit("local step", |pass| self.local.encode(pass, &self.local_b))?;
+        let e: Vec<f32> = buffers::read(self.ctx, &self.local_b.energy, self.n_tri)?;
+        Ok(e.iter().map(|&x| x as f64).sum::<f64>() * self.inv_area)
+    }
+
+    fn global_step(&mut self) -> Result<SolveInfo> {
+        let mail0 = Mail {
+            tol2: self.tol * self.tol,
+            ..Default::default()
+        };
+        self.ctx
+            .queue
+            .write_buffer(&self.mail, 0, bytemuck::bytes_of(&mail0));
+        let (r64, r256, one) = (self.rows64, self.rows256, (1, 1));
+        self.submit("pcg start", |pass| {
+            self.rhs.dispatch(pass, "gather", &self.rhs_g, r64);
+            self.pcg.dispatch(pass, "dot_bb", &self.pcg_g, r256);
+            self.pcg.dispatch(pass, "reduce_bb", &self.pcg_g, one);
+            self.spmv.dispatch(pass, "main", &self.spmv_x, r64);
+            self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
+            self.pcg.dispatch(pass, "reduce_init", &self.pcg_g, one);
+        })?;
+        let mut mail = self.read_mail()?;
+        let mut submits = 0;
+        let mut total = 0u32;
+        let mut restarts = 0;
+        loop {
+            while mail.done == 0 {
+                self.submit("pcg iterations", |pass| {
+                    for _ in 0..pcg::ITERATIONS_PER_SUBMIT {
+                        self.spmv.dispatch(pass, "main", &self.spmv_p, r64);
+                        self.pcg.dispatch(pass, "dot_pap", &self.pcg_g, r256);
+                        self.pcg.dispatch(pass, "reduce_pap", &self.pcg_g, one);
+                        self.pcg.dispatch(pass, "update_xr", &self.pcg_g, r256);
+                        self.pcg.dispatch(pass, "reduce_rz", &self.pcg_g, one);
+                        self.pcg.dispatch(pass, "update_p", &self.pcg_g, r256);
+                    }
+                })?;
+                mail = self.read_mail()?;
+                submits += 1;
+                if submits > 4 * (self.max_iter / pcg::ITERATIONS_PER_SUBMIT + 2) {
+                    return Err(GpuError::Other("PCG did not report completion".into()).into());
+                }
+            }
+            total += mail.iters;
+            // The f32 recurrence residual drifts from the true one on ill-conditioned systems:
+            // recompute r = b − A x and restart from it until the true residual meets the target.
+            if restarts == MAX_RESTARTS || mail.iters >= self.max_iter {
+                break;
+            }
+            restarts += 1;
+            self.submit("pcg restart", |pass| {
+                self.spmv.dispatch(pass, "main", &self.spmv_x, r64);
+                self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
+                self.pcg.dispatch(pass, "reduce_init", &self.pcg_g, one);
+            })?;
+            mail = self.read_mail()?;
+            if mail.done != 0 {
+                break;
+            }
+        }
+        self.submit("scatter", |pass| {
+            self.rhs.dispatch(pass, "scatter", &self.rhs_g, r64)
+        })?;
+        let rel = |c: usize| {
+            if mail.bb[c] > 0.0 {
+                (mail.rr[c] / mail.bb[c]).sqrt() as f64
+            } else {
+                0.0
+            }
+        };
+        Ok(SolveInfo {
+            iterations: total as usize,
+            residual: rel(0).max(rel(1)),
+        })
+    }
+
+    fn energy(&mut self) -> Result<f64> {
+        self.local_step()
+    }
+
+    fn read_uv(&mut self, out: &mut [[f64; 2]]) -> Result<()> {
+        let uv: Vec<[f32; 2]> = buffers::read(self.ctx, &self.uv, self.n_vertices)?;
+        for (o, u) in out.iter_mut().zip(uv) {
+            *o = [u[0] as f64 + self.origin[0], u[1] as f64 + self.origin[1]];
+        }
+        Ok(())
+    }
+
+    fn name(&self) -> String {
+        format!("gpu ({})", self.ctx.describe())
+    }
+}
+
+impl GpuArap {
+    /// The current CG solution of the free rows (relative to the fixed vertex).
+    pub fn read_solution(&self) -> Result<Vec<[f32; 2]>> {
+        buffers::read(self.ctx, &self.x, self.n_free)
+    }
+    /// The right-hand side of the last global step.
+    pub fn read_rhs(&self) -> Result<Vec<[f32; 2]>> {
+        buffers::read(self.ctx, &self.b, self.n_free)
+    }
+    /// The per-triangle rotated edges `q` of the last local step.
+    pub fn read_q(&self) -> Result<Vec<[f32; 2]>> {
+        buffers::read(self.ctx, &self.local_b.q, 3 * self.n_tri)
+    }
+}

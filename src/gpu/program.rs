@@ -1,0 +1,142 @@
+//! A WGSL module with one bind-group layout shared by its entry points, one pipeline each.
+
+use super::GpuContext;
+use crate::error::Result;
+
+/// How a binding is used.
+#[derive(Clone, Copy)]
+pub enum Bind {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+pub struct Program {
+    layout: wgpu::BindGroupLayout,
+    pipelines: Vec<(&'static str, wgpu::ComputePipeline)>,
+    label: &'static str,
+}
+
+impl Program {
+    pub fn new(
+        ctx: &GpuContext,
+        label: &'static str,
+        src: &str,
+        bindings: &[Bind],
+        entries: &[&'static str],
+    ) -> Result<Program> {
+        ctx.checked(label, || {
+            let module = ctx
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(label),
+                    source: wgpu::ShaderSource::Wgsl(src.into()),
+                });
+            let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupLayoutEntry {
+                    binding: i as u32,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: match b {
+                            Bind::Uniform => wgpu::BufferBindingType::Uniform,
+                            Bind::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                            Bind::ReadWrite => {
+                                wgpu::BufferBindingType::Storage { read_only: false }
+                            }
+                        },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                })
+                .collect();
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(label),
+                    entries: &layout_entries,
+                });
+            let pl = ctx
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+            let pipelines = entries
+                .iter()
+                .map(|&e| {
+                    let p = ctx
+                        .device
+                        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                            label: Some(e),
+                            layout: Some(&pl),
+                            module: &module,
+                            entry_point: Some(e),
+                            compilation_options: Default::default(),
+                            cache: None,
+                        });
+                    (e, p)
+                })
+                .collect();
+            Program {
+                layout,
+                pipelines,
+                label,
+            }
+        })
+    }
+
+    pub fn pipeline(&self, entry: &str) -> &wgpu::ComputePipeline {
+        &self
+            .pipelines
+            .iter()
+            .find(|(e, _)| *e == entry)
+            .unwrap_or_else(|| panic!("{}: no entry point {entry}", self.label))
+            .1
+    }
+
+    /// A bind group with `buffers` at bindings 0, 1, ...
+    pub fn bind(&self, ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup> {
+        ctx.checked(self.label, || {
+            let entries: Vec<wgpu::BindGroupEntry> = buffers
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(self.label),
+                layout: &self.layout,
+                entries: &entries,
+            })
+        })
+    }
+
+    /// Records `entry` with `group` over `groups` workgroups.
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        entry: &str,
+        group: &wgpu::BindGroup,
+        groups: (u32, u32),
+    ) {
+        pass.set_pipeline(self.pipeline(entry));
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups(groups.0, groups.1, 1);
+    }
+}
+
+/// The uniform every kernel reads: row count, row stride of a 2D dispatch, and two extras.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    pub n: u32,
+    pub row_stride: u32,
+    pub a: u32,
+    pub b: u32,
+}

@@ -1,0 +1,48 @@
+//! Host side of `shaders/rhs.wgsl`: the right-hand-side gather and the UV scatter, with the f32
+//! mirror of the gather.
+
+pub const SHADER: &str = include_str!("../../shaders/rhs.wgsl");
+pub const WG: u32 = 64;
+
+/// Row → (triangle, corner) incidence for the gather.
+#[derive(Debug, Clone)]
+pub struct Incidence {
+    pub corner_ptr: Vec<u32>,
+    pub corners: Vec<u32>,
+    pub row_vertex: Vec<u32>,
+}
+
+impl Incidence {
+    /// Rows are the free vertices of `sys`, in order.
+    pub fn new(sys: &crate::backend::cpu::ArapSystem) -> Incidence {
+        let mut corner_ptr = vec![0u32];
+        let mut corners = Vec::new();
+        for &v in &sys.free_vertex {
+            let v = v as usize;
+            corners
+                .extend_from_slice(&sys.vt_idx[sys.vt_off[v] as usize..sys.vt_off[v + 1] as usize]);
+            corner_ptr.push(corners.len() as u32);
+        }
+        Incidence {
+            corner_ptr,
+            corners,
+            row_vertex: sys.free_vertex.clone(),
+        }
+    }
+}
+
+/// The CPU mirror of `gather`: `b_r = pinned_r + Σ q_{k+1} − q_{k+2}` in f32, corner order.
+pub fn mirror(inc: &Incidence, q: &[[f32; 2]], pinned: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    (0..inc.row_vertex.len())
+        .map(|r| {
+            let mut acc = pinned[r];
+            for &c in &inc.corners[inc.corner_ptr[r] as usize..inc.corner_ptr[r + 1] as usize] {
+                let (t3, k) = ((c - c % 3) as usize, (c % 3) as usize);
+                let (a, b) = (q[t3 + (k + 1) % 3], q[t3 + (k + 2) % 3]);
+                acc[0] += a[0] - b[0];
+                acc[1] += a[1] - b[1];
+            }
+            acc
+        })
+        .collect()
+}

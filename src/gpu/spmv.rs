@@ -1,0 +1,176 @@
+//! Host side of `shaders/spmv.wgsl`: the reduced cotangent Laplacian as gather-CSR with the
+//! diagonal apart, and the f32 mirror of `y = A x`.
+
+use faer::sparse::SparseColMatRef;
+
+pub const SHADER: &str = include_str!("../../shaders/spmv.wgsl");
+pub const WG: u32 = 64;
+
+/// A symmetric matrix as full rows: off-diagonal entries in column order, the diagonal apart.
+#[derive(Debug, Clone)]
+pub struct Csr {
+    pub row_ptr: Vec<u32>,
+    pub col: Vec<u32>,
+    pub val: Vec<f32>,
+    pub diag: Vec<f32>,
+    /// The same entries in f64, for residuals.
+    pub val64: Vec<f64>,
+    pub diag64: Vec<f64>,
+}
+
+impl Csr {
+    /// Full rows of the symmetric matrix whose lower triangle is `a` (compressed columns).
+    pub fn from_lower(a: SparseColMatRef<'_, usize, f64>) -> Csr {
+        let n = a.nrows();
+        let mut diag64 = vec![0.0; n];
+        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        for j in 0..n {
+            for (&i, &v) in a
+                .symbolic()
+                .row_idx_of_col_raw(j)
+                .iter()
+                .zip(a.val_of_col(j))
+            {
+                if i == j {
+                    diag64[i] += v;
+                } else {
+                    rows[i].push((j as u32, v));
+                    rows[j].push((i as u32, v));
+                }
+            }
+        }
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let (mut col, mut val64) = (Vec::new(), Vec::new());
+        row_ptr.push(0u32);
+        for r in rows.iter_mut() {
+            r.sort_by_key(|e| e.0);
+            for &(c, v) in r.iter() {
+                col.push(c);
+                val64.push(v);
+            }
+            row_ptr.push(col.len() as u32);
+        }
+        Csr {
+            row_ptr,
+            col,
+            val: val64.iter().map(|&v| v as f32).collect(),
+            diag: diag64.iter().map(|&v| v as f32).collect(),
+            val64,
+            diag64,
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.diag.len()
+    }
+
+    /// `(|A| |x|)_i` in f64: the scale of each row's rounding error.
+    pub fn abs_product(&self, x: &[[f32; 2]]) -> Vec<[f64; 2]> {
+        (0..self.n())
+            .map(|i| {
+                let mut acc = [
+                    self.diag64[i].abs() * (x[i][0] as f64).abs(),
+                    self.diag64[i].abs() * (x[i][1] as f64).abs(),
+                ];
+                for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                    let xj = x[self.col[e] as usize];
+                    acc[0] += self.val64[e].abs() * (xj[0] as f64).abs();
+                    acc[1] += self.val64[e].abs() * (xj[1] as f64).abs();
+                }
+                acc
+            })
+            .collect()
+    }
+
+    /// `y = A x` in f64 (for backward errors).
+    pub fn apply64(&self, x: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        (0..self.n())
+            .map(|i| {
+                let mut acc = [self.diag64[i] * x[i][0], self.diag64[i] * x[i][1]];
+                for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                    let xj = x[self.col[e] as usize];
+                    acc[0] += self.val64[e] * xj[0];
+                    acc[1] += self.val64[e] * xj[1];
+                }
+                acc
+            })
+            .collect()
+    }
+}
+
+/// The CPU mirror of the kernel: the same loop in f32.
+pub fn mirror(a: &Csr, x: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    (0..a.n())
+        .map(|i| {
+            let mut acc = [a.diag[i] * x[i][0], a.diag[i] * x[i][1]];
+            for e in a.row_ptr[i] as usize..a.row_ptr[i + 1] as usize {
+                let xj = x[a.col[e] as usize];
+                acc[0] += a.val[e] * xj[0];
+                acc[1] += a.val[e] * xj[1];
+            }
+            acc
+        })
+        .collect()
+}
+
+/// Runs the kernel once, `y = A x` on the device, and reads `y` back (tests, `unfold compare`).
+pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Vec<[f32; 2]>> {
+    use super::buffers;
+    use super::program::{Bind, Params, Program};
+    let n = a.n() as u32;
+    let prog = Program::new(
+        ctx,
+        "spmv",
+        SHADER,
+        &[
+            Bind::Uniform,
+            Bind::Read,
+            Bind::Read,
+            Bind::Read,
+            Bind::Read,
+            Bind::Read,
+            Bind::ReadWrite,
+        ],
+        &["main"],
+    )?;
+    let groups = buffers::dispatch_size(ctx, n, WG);
+    let params = buffers::uniform(
+        ctx,
+        "spmv params",
+        &Params {
+            n,
+            row_stride: groups.0 * WG,
+            a: 0,
+            b: 0,
+        },
+    )?;
+    let bufs = [
+        buffers::storage(ctx, "row_ptr", &a.row_ptr)?,
+        buffers::storage(ctx, "col", &a.col)?,
+        buffers::storage(ctx, "val", &a.val)?,
+        buffers::storage(ctx, "diag", &a.diag)?,
+        buffers::storage(ctx, "x", x)?,
+        buffers::storage_zeroed::<[f32; 2]>(ctx, "y", a.n())?,
+    ];
+    let group = prog.bind(
+        ctx,
+        &[
+            &params, &bufs[0], &bufs[1], &bufs[2], &bufs[3], &bufs[4], &bufs[5],
+        ],
+    )?;
+    let mut enc = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("spmv"),
+        });
+    {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("spmv"),
+            timestamp_writes: None,
+        });
+        prog.dispatch(&mut pass, "main", &group, groups);
+    }
+    ctx.checked("spmv submit", || ctx.queue.submit([enc.finish()]))?;
+    ctx.wait("spmv")?;
+    buffers::read(ctx, &bufs[5], a.n())
+}
