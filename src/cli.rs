@@ -13,7 +13,7 @@ use crate::geometry::Frames;
 use crate::mesh::{Mesh, Topology, io, validate::validate};
 use crate::methods::arap::{ArapOptions, DEFAULT_TOL};
 use crate::methods::tutte::{Boundary, TutteWeights};
-use crate::param::{Init, Method, ParamOptions, ParamResult, Progress, param};
+use crate::param::{Backend, Init, Method, ParamOptions, ParamResult, Progress, param};
 
 /// The demo mesh: Spot's head, cut to a disk (Keenan Crane, public domain; via
 /// boundary-first-flattening, MIT). See assets/LICENSES.md.
@@ -74,6 +74,16 @@ pub enum InitArg {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// The f64 reference.
+    Cpu,
+    /// The GPU (wgpu); software adapters accepted; a GPU failure is an error.
+    Gpu,
+    /// A hardware GPU when one exists, else the CPU; falls back to the CPU if the GPU fails.
+    Auto,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BoundaryArg {
     Circle,
     Square,
@@ -103,6 +113,9 @@ pub struct ParamArgs {
     /// LSCM pins `i,j` (0-based vertex indices): i at (0,0), j at (d,0).
     #[arg(long, value_parser = parse_pins)]
     pub pins: Option<(u32, u32)>,
+    /// Where ARAP iterations run.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -156,6 +169,11 @@ impl ParamArgs {
                 fixed_vertex: None,
             },
             pins: self.pins,
+            backend: match self.backend {
+                BackendArg::Cpu => Backend::Cpu,
+                BackendArg::Gpu => Backend::Gpu,
+                BackendArg::Auto => Backend::Auto,
+            },
         }
     }
 }
@@ -248,6 +266,18 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         });
         write_json(r, &report)?;
     }
+    if !a.quiet && opts.method == Method::Arap {
+        eprintln!("unfold: backend: {}", res.backend);
+        if a.backend == BackendArg::Auto && res.fallback.is_none() && !res.backend.starts_with("gpu") {
+            let allow = std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1");
+            if let Err(e) = crate::gpu::GpuContext::shared(allow) {
+                eprintln!("unfold: note: auto chose the CPU: {e}");
+            }
+        }
+        if let Some(f) = &res.fallback {
+            eprintln!("unfold: note: {f}");
+        }
+    }
     if !a.quiet {
         let iters = res
             .components
@@ -325,6 +355,7 @@ fn demo() -> Result<()> {
         pins: None,
         report: None,
         quiet: true,
+        backend: BackendArg::Auto,
     };
     let r = run_param(&args);
     let _ = std::fs::remove_dir_all(&dir);

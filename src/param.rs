@@ -41,6 +41,47 @@ pub struct ParamOptions {
     pub arap: ArapOptions,
     /// LSCM pins (global vertex indices); `None` picks the boundary diameter.
     pub pins: Option<(u32, u32)>,
+    /// Where iterative methods run.
+    pub backend: Backend,
+}
+
+/// Where the hot loops of iterative methods run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// The f64 reference.
+    Cpu,
+    /// The wgpu path; software adapters (lavapipe) are accepted; failures are errors.
+    Gpu,
+    /// A hardware GPU when one exists (software ones only with `UNFOLD_ALLOW_SOFTWARE_GPU=1`),
+    /// else the CPU; falls back to the CPU if the GPU fails mid-run.
+    #[default]
+    Auto,
+}
+
+/// An ARAP solver on the chosen backend.
+pub fn make_arap(
+    p: &Prepared,
+    start: &[[f64; 2]],
+    opts: ArapOptions,
+    choice: Backend,
+) -> Result<Arap> {
+    let gpu = match choice {
+        Backend::Cpu => None,
+        Backend::Gpu => Some(crate::gpu::GpuContext::shared(true)?),
+        Backend::Auto => crate::gpu::GpuContext::shared(
+            std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1"),
+        )
+        .ok(),
+    };
+    match gpu {
+        None => Arap::new(p, start, opts),
+        Some(ctx) => {
+            let fixed = Arap::fixed_vertex(p, &opts);
+            let b = crate::gpu::arap::GpuArap::new(ctx, p, start, fixed)?;
+            Arap::with_backend(Box::new(b), p.mesh.num_vertices(), opts)
+        }
+    }
 }
 
 impl Default for ParamOptions {
@@ -51,6 +92,7 @@ impl Default for ParamOptions {
             init: Init::Lscm,
             arap: ArapOptions::default(),
             pins: None,
+            backend: Backend::Auto,
         }
     }
 }
@@ -103,6 +145,8 @@ pub struct ParamResult {
     pub timings: Timings,
     /// Name of the backend that ran.
     pub backend: String,
+    /// Set when `auto` fell back to the CPU, with the reason.
+    pub fallback: Option<String>,
 }
 
 impl ParamResult {
@@ -242,6 +286,7 @@ pub fn param(
     let mut placed: Vec<Vec<[f64; 2]>> = Vec::with_capacity(subs.len());
     let nsub = subs.len();
     let mut backend = String::from("cpu");
+    let mut fallback = None;
     for (ci, sub) in subs.into_iter().enumerate() {
         let xref = sub.xref;
         let t1 = Instant::now();
@@ -297,21 +342,34 @@ pub fn param(
                 if let Some(f) = arap_opts.fixed_vertex {
                     arap_opts.fixed_vertex = xref.iter().position(|&v| v == f).map(|x| x as u32);
                 }
-                let mut arap = Arap::new(&p, &start, arap_opts)?;
-                backend = arap.backend_name();
-                timings.setup += t1.elapsed().as_secs_f64();
-                let t2 = Instant::now();
                 let max = opts.arap.iterations;
-                let stop = arap.solve(max, |s, e| {
-                    progress(&Progress {
-                        component: ci,
-                        components: nsub,
-                        iteration: s.iteration,
-                        max_iterations: max,
-                        energy: e,
-                    })
-                })?;
-                timings.solve += t2.elapsed().as_secs_f64();
+                let mut run = |choice: Backend, timings: &mut Timings| -> Result<(Arap, Stop)> {
+                    let t1 = Instant::now();
+                    let mut arap = make_arap(&p, &start, arap_opts, choice)?;
+                    timings.setup += t1.elapsed().as_secs_f64();
+                    let t2 = Instant::now();
+                    let stop = arap.solve(max, |s, e| {
+                        progress(&Progress {
+                            component: ci,
+                            components: nsub,
+                            iteration: s.iteration,
+                            max_iterations: max,
+                            energy: e,
+                        })
+                    });
+                    timings.solve += t2.elapsed().as_secs_f64();
+                    Ok((arap, stop?))
+                };
+                timings.setup += t1.elapsed().as_secs_f64();
+                let (mut arap, stop) = match run(opts.backend, &mut timings) {
+                    // Auto falls back to the CPU when the GPU fails (lost, out of memory, ...).
+                    Err(Error::Gpu(e)) if opts.backend == Backend::Auto => {
+                        fallback = Some(format!("the GPU failed ({e}); reran on the CPU"));
+                        run(Backend::Cpu, &mut timings)?
+                    }
+                    other => other?,
+                };
+                backend = arap.backend_name();
                 if stop == Stop::Cancelled {
                     return Err(Error::Cancelled);
                 }
@@ -363,5 +421,6 @@ pub fn param(
         validation,
         timings,
         backend,
+        fallback,
     })
 }

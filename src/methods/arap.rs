@@ -79,12 +79,16 @@ pub struct Arap {
 }
 
 impl Arap {
+    /// The vertex kept fixed: the option's, else the first boundary vertex, else 0.
+    pub fn fixed_vertex(p: &Prepared, opts: &ArapOptions) -> u32 {
+        opts.fixed_vertex
+            .or_else(|| p.topo.boundary_loops.first().map(|l| l[0]))
+            .unwrap_or(0)
+    }
+
     /// Builds the CPU reference solver: precomputes and factors once.
     pub fn new(p: &Prepared, start: &[[f64; 2]], opts: ArapOptions) -> Result<Arap> {
-        let fixed = opts
-            .fixed_vertex
-            .or_else(|| p.topo.boundary_loops.first().map(|l| l[0]))
-            .unwrap_or(0);
+        let fixed = Self::fixed_vertex(p, &opts);
         let backend = CpuArap::new(p, start, fixed)?;
         Arap::with_backend(Box::new(backend), p.mesh.num_vertices(), opts)
     }
