@@ -44,6 +44,18 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run ARAP on the CPU reference and on the GPU from one start map and report how far
+    /// apart they are, stage by stage (exit 1 when outside the tolerances).
+    Compare {
+        mesh: PathBuf,
+        /// The method to compare (ARAP only, for now).
+        #[arg(long, default_value = "arap", value_parser = ["arap"])]
+        method: String,
+        #[arg(long, default_value_t = 100)]
+        iterations: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print distortion and injectivity metrics of a mesh with UVs (OBJ with vt).
     Metrics {
         mesh: PathBuf,
@@ -186,6 +198,12 @@ pub fn main() -> i32 {
         Some(Command::Param(a)) => run_param(&a).map(|_| ()),
         Some(Command::Info { mesh, json }) => info(&mesh, json),
         Some(Command::Metrics { mesh, json }) => metrics_cmd(&mesh, json),
+        Some(Command::Compare {
+            mesh,
+            iterations,
+            json,
+            ..
+        }) => compare_cmd(&mesh, iterations, json),
     };
     match r {
         Ok(()) => 0,
@@ -268,7 +286,10 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     }
     if !a.quiet && opts.method == Method::Arap {
         eprintln!("unfold: backend: {}", res.backend);
-        if a.backend == BackendArg::Auto && res.fallback.is_none() && !res.backend.starts_with("gpu") {
+        if a.backend == BackendArg::Auto
+            && res.fallback.is_none()
+            && !res.backend.starts_with("gpu")
+        {
             let allow = std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1");
             if let Err(e) = crate::gpu::GpuContext::shared(allow) {
                 eprintln!("unfold: note: auto chose the CPU: {e}");
@@ -497,4 +518,64 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
     );
     println!("  boundary crossings  {}", m.boundary_crossings);
     Ok(())
+}
+
+fn compare_cmd(path: &Path, iterations: usize, as_json: bool) -> Result<()> {
+    let mesh = io::load(path)?;
+    let topo = Topology::new(&mesh);
+    validate(&mesh, &topo)?;
+    let ctx = crate::gpu::GpuContext::shared(true)?;
+    let p = crate::methods::Prepared::new(mesh);
+    let r = crate::compare::compare(&p, ctx, iterations)?;
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&r).unwrap_or_default());
+    } else {
+        println!(
+            "{}: {} vertices, {} triangles, ARAP {} iterations from one LSCM start",
+            path.display(),
+            r.vertices,
+            r.triangles,
+            r.iterations
+        );
+        println!("  adapter      {}", r.adapter);
+        println!("  stage        max abs     max rel");
+        for (name, d) in [
+            ("jacobians", r.jacobians),
+            ("rotations", r.rotations),
+            ("rhs", r.rhs),
+            ("global solve", r.solve),
+        ] {
+            println!("  {name:<12} {:<11.3e} {:.3e}", d.max_abs, d.max_rel);
+        }
+        println!(
+            "  CG iterations in the first global step: {}",
+            r.cg_iterations_first_step
+        );
+        let (ec, eg) = (
+            r.energy_cpu.last().copied().unwrap_or(0.0),
+            r.energy_gpu.last().copied().unwrap_or(0.0),
+        );
+        println!(
+            "  energy       cpu {ec:.8}  gpu {eg:.8}  (rel diff {:.2e})",
+            r.energy_rel_diff
+        );
+        println!(
+            "  flipped      cpu {}  gpu {}",
+            r.flipped_cpu, r.flipped_gpu
+        );
+        println!(
+            "  UV deviation after rigid alignment: {:.2e} of the bounding-box diagonal",
+            r.uv_deviation
+        );
+        println!(
+            "  time         cpu {:.3} s  gpu {:.3} s",
+            r.time_cpu_s, r.time_gpu_s
+        );
+        println!("  verdict      {}", if r.pass { "PASS" } else { "FAIL" });
+    }
+    if r.pass {
+        Ok(())
+    } else {
+        Err(Error::Invalid("the GPU result is outside the tolerances of the CPU reference (energy 0.5% + 1e-7, flips max(2, 1%), UV 1e-3 of the diagonal)".into()))
+    }
 }

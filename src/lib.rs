@@ -10,6 +10,7 @@
 pub mod align;
 pub mod backend;
 pub mod cli;
+pub mod compare;
 pub mod distortion;
 pub mod error;
 pub mod geometry;

@@ -248,3 +248,58 @@ fn demo_runs_without_arguments() {
     );
     assert!(d.path().join("unfold-demo.obj").is_file());
 }
+
+#[test]
+fn compare_certifies_the_gpu_and_backend_gpu_runs() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let mesh = dir.join("gc_cat_head.obj");
+    let probe = unfold()
+        .arg("compare")
+        .arg(&mesh)
+        .args(["--iterations", "10", "--json"])
+        .output()
+        .unwrap();
+    if !probe.status.success() && String::from_utf8_lossy(&probe.stderr).contains("no GPU adapter")
+    {
+        assert!(
+            std::env::var("UNFOLD_REQUIRE_GPU").as_deref() != Ok("1"),
+            "UNFOLD_REQUIRE_GPU=1 but no adapter"
+        );
+        eprintln!("skipping: no GPU adapter");
+        return;
+    }
+    assert!(
+        probe.status.success(),
+        "{}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&probe.stdout).unwrap();
+    assert_eq!(v["pass"], true);
+    assert_eq!(v["energy_gpu"].as_array().unwrap().len(), 11);
+    assert!(v["uv_deviation"].as_f64().unwrap() < 1e-3);
+    // --backend gpu runs ARAP on the GPU and names the adapter.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o.obj");
+    let a = unfold()
+        .arg("param")
+        .arg(&mesh)
+        .arg("-o")
+        .arg(&out)
+        .args(["--backend", "gpu", "--iterations", "10"])
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("unfold: backend: gpu ("), "{err}");
+    // --backend cpu names the CPU.
+    let a = unfold()
+        .arg("param")
+        .arg(&mesh)
+        .arg("-o")
+        .arg(&out)
+        .args(["--backend", "cpu", "--iterations", "10"])
+        .assert()
+        .success();
+    assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("unfold: backend: cpu"));
+}

@@ -386,3 +386,84 @@ fn gpu_arap_matches_the_cpu_reference() {
         assert!(dev < 1e-3, "{name}: UV deviation {dev} of the diagonal");
     }
 }
+
+#[test]
+fn jacobians_and_singular_values_match_mirror_and_f64() {
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let Some(ctx) = gpu() else { return };
+    use unfold::gpu::distortion::{self as gd, DistortionInputs};
+    use unfold::methods::arap::{Arap, ArapOptions};
+    use unfold::methods::tutte::{Boundary, TutteWeights, tutte};
+    // gp_bunny_tutte after ARAP has 154 flipped triangles: flips must be found on both sides.
+    for name in ["gc_cat_head.obj", "bff_spothead.obj", "gp_bunny_tutte.obj"] {
+        let p = Prepared::new(unfold::mesh::io::load(&dir.join(name)).unwrap());
+        let start = tutte(&p, TutteWeights::Cotan, Boundary::Circle).unwrap();
+        let mut a = Arap::new(
+            &p,
+            &start,
+            ArapOptions {
+                iterations: 30,
+                tol: 0.0,
+                fixed_vertex: None,
+            },
+        )
+        .unwrap();
+        a.solve(30, |_, _| true).unwrap();
+        let uv64 = a.uv().unwrap();
+        let uv: Vec<[f32; 2]> = uv64.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
+        let inp = DistortionInputs::new(&p.mesh, &p.frames);
+        let g = gd::run(ctx, &inp, &uv).unwrap();
+        let m = gd::mirror(&inp, &uv);
+        let f64d = unfold::distortion::triangle_distortion(&p.mesh, &p.frames, &uv64);
+        let mut flips = (0, 0);
+        for t in 0..inp.frame.len() {
+            let jn = g.jac[t]
+                .iter()
+                .map(|x| (*x as f64).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let dj = g.jac[t]
+                .iter()
+                .zip(&m.jac[t])
+                .map(|(a, b)| ((a - b) as f64).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            // Issue figure: ||dJ||_F <= 1e-5 ||J||_F against the mirror on the same f32 inputs.
+            assert!(
+                dj <= 1e-5 * jn + 1e-30,
+                "{name} t {t}: J {:?} vs {:?}",
+                g.jac[t],
+                m.jac[t]
+            );
+            let s1 = g.sv[t][0] as f64;
+            for k in 0..2 {
+                assert!(
+                    ((g.sv[t][k] - m.sv[t][k]) as f64).abs() <= 1e-5 * s1 + 1e-30,
+                    "{name} t {t}: s {:?} vs {:?}",
+                    g.sv[t],
+                    m.sv[t]
+                );
+                // Against f64: the f32 UVs round the edge vectors by ~u·max|uv|, relative to
+                // small triangles up to 1e-3 on these meshes; 1e-3 s1 + 1e-6.
+                if !f64d.degenerate[t] {
+                    assert!(
+                        ((g.sv[t][k] as f64) - f64d.s[t][k]).abs() <= 1e-3 * s1 + 1e-6,
+                        "{name} t {t}: s {:?} vs f64 {:?}",
+                        g.sv[t],
+                        f64d.s[t]
+                    );
+                }
+            }
+            flips.0 += (g.flags[t] & 1) as usize;
+            flips.1 += f64d.flipped[t] as usize;
+        }
+        eprintln!("{name}: flips gpu {} f64 {}", flips.0, flips.1);
+        assert!(
+            flips.0.abs_diff(flips.1) <= 2.max(flips.1 / 100),
+            "{name}: flips {flips:?}"
+        );
+    }
+}

@@ -5,6 +5,7 @@
 pub mod arap;
 pub mod buffers;
 pub mod device;
+pub mod distortion;
 pub mod local_step;
 pub mod pcg;
 pub mod program;
@@ -15,6 +16,7 @@ pub use device::GpuContext;
 
 /// WGSL sources of every kernel, by file name (validated by naga in a unit test).
 pub const SHADERS: &[(&str, &str)] = &[
+    ("distortion.wgsl", distortion::SHADER),
     ("local_step.wgsl", local_step::SHADER),
     ("pcg.wgsl", pcg::SHADER),
     ("rhs.wgsl", rhs::SHADER),

@@ -1,0 +1,84 @@
+// Per-triangle Jacobian J = [u1-u0, u2-u0] [e1, e2]^-1 (e1 = (l, 0), e2 = (x2, y2): the
+// triangle's isometric frame) and its signed singular values by the closed form
+// E = (a+d)/2, F = (a-d)/2, G = (c+b)/2, H = (c-b)/2, s1 = |(E,H)| + |(F,G)|,
+// s2 = det J / s1 (det by Kahan's FMA algorithm, so its sign is exact): s2 < 0 exactly when
+// the triangle is flipped. The matrix is scaled by a power of two first, so no overflow.
+// Degenerate 3D triangles (y2 <= 1e-12 l or l = 0) get J = 0, s = 0 and the flag bit 2, with
+// bit 1 set from the sign of the UV area. ARAP energy per triangle: A ((s1-1)^2 + (s2-1)^2).
+//
+// CPU mirror: gpu::distortion::mirror.
+
+struct Params {
+    n_tri: u32,
+    row_stride: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> tris: array<u32>;
+@group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;   // (l, x2, y2, area)
+@group(0) @binding(3) var<storage, read> uv: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read_write> jac: array<vec4<f32>>; // (a, b, c, d)
+@group(0) @binding(5) var<storage, read_write> sv: array<vec2<f32>>;
+@group(0) @binding(6) var<storage, read_write> flags: array<u32>;     // 1 flipped, 2 degenerate
+@group(0) @binding(7) var<storage, read_write> energy: array<f32>;
+
+fn det2(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let w = b * c;
+    let e = fma(-b, c, w);
+    let f = fma(a, d, -w);
+    return f + e;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let t = gid.x + gid.y * params.row_stride;
+    if (t >= params.n_tri) {
+        return;
+    }
+    let i0 = tris[3u * t];
+    let du1 = uv[tris[3u * t + 1u]] - uv[i0];
+    let du2 = uv[tris[3u * t + 2u]] - uv[i0];
+    let fr = frame[t];
+    let l = fr.x;
+    let x2 = fr.y;
+    let y2 = fr.z;
+    if (!(l > 0.0) || !(y2 > 1e-12 * l)) {
+        jac[t] = vec4<f32>(0.0);
+        sv[t] = vec2<f32>(0.0);
+        let area = du1.x * du2.y - du2.x * du1.y;
+        flags[t] = 2u | select(0u, 1u, area < 0.0);
+        energy[t] = 0.0;
+        return;
+    }
+    let c0 = du1 / l;
+    let c1 = (du2 - du1 * (x2 / l)) / y2;
+    let a = c0.x;
+    let b = c1.x;
+    let c = c0.y;
+    let d = c1.y;
+    jac[t] = vec4<f32>(a, b, c, d);
+    let mx = max(max(abs(a), abs(b)), max(abs(c), abs(d)));
+    if (mx == 0.0) {
+        sv[t] = vec2<f32>(0.0);
+        flags[t] = 0u;
+        energy[t] = fr.w * 2.0;
+        return;
+    }
+    let k = frexp(mx).exp;
+    let as_ = ldexp(a, -k);
+    let bs = ldexp(b, -k);
+    let cs = ldexp(c, -k);
+    let ds = ldexp(d, -k);
+    let e = 0.5 * (as_ + ds);
+    let f = 0.5 * (as_ - ds);
+    let g = 0.5 * (cs + bs);
+    let h = 0.5 * (cs - bs);
+    let s1 = sqrt(e * e + h * h) + sqrt(f * f + g * g);
+    let s2 = clamp(det2(as_, bs, cs, ds) / s1, -s1, s1);
+    let s = vec2<f32>(ldexp(s1, k), ldexp(s2, k));
+    sv[t] = s;
+    flags[t] = select(0u, 1u, s.y < 0.0);
+    energy[t] = fr.w * ((s.x - 1.0) * (s.x - 1.0) + (s.y - 1.0) * (s.y - 1.0));
+}

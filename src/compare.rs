@@ -1,0 +1,206 @@
+//! `unfold compare`: the same ARAP run on the CPU reference and on the GPU, from one start map
+//! computed once on the CPU, with a per-stage equivalence report. Users run it to certify a GPU
+//! and driver against the f64 reference.
+
+use std::time::Instant;
+
+use crate::align::{Fit, align, bbox_diagonal};
+use crate::backend::LocalGlobal;
+use crate::backend::cpu::{ArapSystem, CpuArap, opposite_edges};
+use crate::distortion::{jacobian, metrics};
+use crate::error::{Error, MeshErrorKind, Result};
+use crate::gpu::GpuContext;
+use crate::gpu::arap::GpuArap;
+use crate::gpu::distortion::{self as gd, DistortionInputs};
+use crate::methods::Prepared;
+use crate::methods::arap::{Arap, ArapOptions};
+use crate::methods::lscm::lscm;
+use crate::solve::Cholesky;
+
+/// Largest absolute and relative difference of one stage.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct Diff {
+    pub max_abs: f64,
+    pub max_rel: f64,
+}
+
+impl Diff {
+    fn add(&mut self, abs: f64, scale: f64) {
+        self.max_abs = self.max_abs.max(abs);
+        if scale > 0.0 {
+            self.max_rel = self.max_rel.max(abs / scale);
+        }
+    }
+}
+
+/// The equivalence report.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CompareReport {
+    pub adapter: String,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub iterations: usize,
+    /// Jacobians of the start map (relative to ‖J‖_F per triangle).
+    pub jacobians: Diff,
+    /// Rotation angles of the first local step, radians (relative: `dθ · r / ‖S‖_F`).
+    pub rotations: Diff,
+    /// Right-hand side of the first global step (relative to the row's `Σ |q|`).
+    pub rhs: Diff,
+    /// Solution of the first global step (relative to the bounding-box diagonal).
+    pub solve: Diff,
+    pub cg_iterations_first_step: usize,
+    pub energy_cpu: Vec<f64>,
+    pub energy_gpu: Vec<f64>,
+    /// `|E_gpu − E_cpu| / E_cpu` after the last iteration.
+    pub energy_rel_diff: f64,
+    /// Final UV deviation after rigid alignment over the bounding-box diagonal.
+    pub uv_deviation: f64,
+    pub flipped_cpu: usize,
+    pub flipped_gpu: usize,
+    pub time_cpu_s: f64,
+    pub time_gpu_s: f64,
+    /// The acceptance test: energy within 0.5% + 1e-7, flips within max(2, 1%), UV
+    /// deviation below 1e-3 of the diagonal.
+    pub pass: bool,
+}
+
+/// Runs the comparison on a single-component disk-like mesh.
+pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Result<CompareReport> {
+    if p.topo.components.len() != 1 {
+        return Err(Error::Invalid(format!(
+            "compare needs one connected component; the mesh has {}",
+            p.topo.components.len()
+        )));
+    }
+    if p.topo.boundary_loops.is_empty() {
+        return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
+    }
+    let start = lscm(p, None)?.uv;
+    let fixed = p.topo.boundary_loops[0][0];
+    let o = start[fixed as usize];
+    let shifted: Vec<[f64; 2]> = start.iter().map(|x| [x[0] - o[0], x[1] - o[1]]).collect();
+    let uv32: Vec<[f32; 2]> = shifted.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
+    let nt = p.mesh.num_triangles();
+
+    // Stage 1: Jacobians.
+    let mut jacobians = Diff::default();
+    let g = gd::run(ctx, &DistortionInputs::new(&p.mesh, &p.frames), &uv32)?;
+    for (t, tri) in p.mesh.triangles.iter().enumerate() {
+        let Some(j) = jacobian(&p.frames, t, tri.map(|v| shifted[v as usize])) else {
+            continue;
+        };
+        let gj = g.jac[t];
+        let d = ((gj[0] as f64 - j[0][0]).powi(2)
+            + (gj[1] as f64 - j[0][1]).powi(2)
+            + (gj[2] as f64 - j[1][0]).powi(2)
+            + (gj[3] as f64 - j[1][1]).powi(2))
+        .sqrt();
+        let n = (j[0][0].powi(2) + j[0][1].powi(2) + j[1][0].powi(2) + j[1][1].powi(2)).sqrt();
+        jacobians.add(d, n);
+    }
+
+    // Stages 2–4 on one local + global step.
+    let sys = ArapSystem::new(p, &shifted, fixed)?;
+    let dx = opposite_edges(&p.frames);
+    let mut gpu = GpuArap::new(ctx, p, &start, fixed)?;
+    gpu.local_step()?;
+    let info = gpu.global_step()?;
+    let (b32, x32) = (gpu.read_rhs()?, gpu.read_solution()?);
+    let mut rotations = Diff::default();
+    let mut q64 = vec![[[0.0; 2]; 3]; nt];
+    let rot_gpu = crate::gpu::local_step::run(
+        ctx,
+        &crate::gpu::local_step::LocalInputs::from_prepared(p),
+        &uv32,
+    )?;
+    for (t, tri) in p.mesh.triangles.iter().enumerate() {
+        let (r, _, q) = CpuArap::fit_reference(*tri, &dx[t], &p.cot.w[t], &shifted);
+        q64[t] = q;
+        let th = r[1][0].atan2(r[0][0]);
+        let tg = (rot_gpu.rot[t][1] as f64).atan2(rot_gpu.rot[t][0] as f64);
+        let d = (th - tg).abs().min(std::f64::consts::TAU - (th - tg).abs());
+        // Relative: the angle is determined to ~‖S‖/r; r/‖S‖ = 1 for well-shaped fits.
+        rotations.add(d, 1.0);
+    }
+    let mut rhs = Diff::default();
+    let mut b64 = faer::Mat::<f64>::zeros(sys.layout.free, 2);
+    for (r, &v) in sys.free_vertex.iter().enumerate() {
+        let v = v as usize;
+        let mut acc = sys.pinned_rhs[r];
+        let mut mag = 0.0;
+        for &c in &sys.vt_idx[sys.vt_off[v] as usize..sys.vt_off[v + 1] as usize] {
+            let (t, k) = (c as usize / 3, c as usize % 3);
+            let (a, d) = (q64[t][(k + 1) % 3], q64[t][(k + 2) % 3]);
+            acc[0] += a[0] - d[0];
+            acc[1] += a[1] - d[1];
+            mag += a[0].hypot(a[1]) + d[0].hypot(d[1]);
+        }
+        b64[(r, 0)] = acc[0];
+        b64[(r, 1)] = acc[1];
+        rhs.add(
+            (acc[0] - b32[r][0] as f64).hypot(acc[1] - b32[r][1] as f64),
+            mag,
+        );
+    }
+    let mut m = sys.matrix.clone();
+    let (chol, _) = Cholesky::new_regularized(&mut m)?;
+    chol.solve_in_place(b64.as_mut());
+    let diag = bbox_diagonal(&shifted);
+    let mut solve = Diff::default();
+    for r in 0..sys.layout.free {
+        solve.add(
+            (b64[(r, 0)] - x32[r][0] as f64).hypot(b64[(r, 1)] - x32[r][1] as f64),
+            diag,
+        );
+    }
+    drop(gpu);
+
+    // Full runs.
+    let opts = ArapOptions {
+        iterations,
+        tol: 0.0,
+        fixed_vertex: Some(fixed),
+    };
+    let t0 = Instant::now();
+    let mut cpu = Arap::new(p, &start, opts)?;
+    cpu.solve(iterations, |_, _| true)?;
+    let uv_cpu = cpu.uv()?;
+    let time_cpu_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let mut gpu = Arap::with_backend(
+        Box::new(GpuArap::new(ctx, p, &start, fixed)?),
+        p.mesh.num_vertices(),
+        opts,
+    )?;
+    gpu.solve(iterations, |_, _| true)?;
+    let uv_gpu = gpu.uv()?;
+    let time_gpu_s = t1.elapsed().as_secs_f64();
+    let mc = metrics(&p.mesh, &p.topo, &p.frames, &uv_cpu);
+    let mg = metrics(&p.mesh, &p.topo, &p.frames, &uv_gpu);
+    let uv_deviation = align(&uv_gpu, &uv_cpu, Fit::Rigid).max_deviation
+        / bbox_diagonal(&uv_cpu).max(f64::MIN_POSITIVE);
+    let energy_rel_diff = (mg.arap - mc.arap).abs() / mc.arap.max(f64::MIN_POSITIVE);
+    let pass = (mg.arap - mc.arap).abs() <= 0.005 * mc.arap + 1e-7
+        && mg.flipped.abs_diff(mc.flipped) <= 2usize.max(mc.flipped / 100)
+        && uv_deviation < 1e-3;
+    Ok(CompareReport {
+        adapter: ctx.describe(),
+        vertices: p.mesh.num_vertices(),
+        triangles: nt,
+        iterations,
+        jacobians,
+        rotations,
+        rhs,
+        solve,
+        cg_iterations_first_step: info.iterations,
+        energy_cpu: cpu.energies().to_vec(),
+        energy_gpu: gpu.energies().to_vec(),
+        energy_rel_diff,
+        uv_deviation,
+        flipped_cpu: mc.flipped,
+        flipped_gpu: mg.flipped,
+        time_cpu_s,
+        time_gpu_s,
+        pass,
+    })
+}

@@ -1,0 +1,147 @@
+//! Host side of `shaders/distortion.wgsl`: per-triangle Jacobians, signed singular values,
+//! flips and ARAP energy on the GPU, and the f32 mirror.
+
+use super::GpuContext;
+use super::buffers;
+use super::program::{Bind, Params, Program};
+use crate::error::Result;
+
+pub const SHADER: &str = include_str!("../../shaders/distortion.wgsl");
+const WG: u32 = 64;
+
+/// Kernel inputs: corners and frames `(l, x2, y2, area)` in f32.
+#[derive(Debug, Clone)]
+pub struct DistortionInputs {
+    pub tris: Vec<u32>,
+    pub frame: Vec<[f32; 4]>,
+}
+
+impl DistortionInputs {
+    pub fn new(mesh: &crate::Mesh, frames: &crate::geometry::Frames) -> DistortionInputs {
+        DistortionInputs {
+            tris: mesh.triangles.iter().flatten().copied().collect(),
+            frame: (0..frames.area.len())
+                .map(|t| {
+                    [
+                        frames.e1[t][0] as f32,
+                        frames.e2[t][0] as f32,
+                        frames.e2[t][1] as f32,
+                        frames.area[t] as f32,
+                    ]
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Per-triangle results.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistortionOutputs {
+    /// `J` row-major `(a, b, c, d)`.
+    pub jac: Vec<[f32; 4]>,
+    /// Signed singular values `(s1, s2)`.
+    pub sv: Vec<[f32; 2]>,
+    /// Bit 0: flipped; bit 1: degenerate 3D triangle.
+    pub flags: Vec<u32>,
+    /// `A_t ((s1 − 1)² + (s2 − 1)²)`.
+    pub energy: Vec<f32>,
+}
+
+/// The CPU mirror: the same formulas in f32 ([`crate::distortion::signed_svd2_f32`]).
+pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
+    let n = inp.frame.len();
+    let mut o = DistortionOutputs {
+        jac: vec![[0.0; 4]; n],
+        sv: vec![[0.0; 2]; n],
+        flags: vec![0; n],
+        energy: vec![0.0; n],
+    };
+    for t in 0..n {
+        let u0 = uv[inp.tris[3 * t] as usize];
+        let (u1, u2) = (
+            uv[inp.tris[3 * t + 1] as usize],
+            uv[inp.tris[3 * t + 2] as usize],
+        );
+        let du1 = [u1[0] - u0[0], u1[1] - u0[1]];
+        let du2 = [u2[0] - u0[0], u2[1] - u0[1]];
+        let [l, x2, y2, area] = inp.frame[t];
+        if !(l > 0.0) || !(y2 > 1e-12 * l) {
+            let a = du1[0] * du2[1] - du2[0] * du1[1];
+            o.flags[t] = 2 | (a < 0.0) as u32;
+            continue;
+        }
+        let c0 = [du1[0] / l, du1[1] / l];
+        let r = x2 / l;
+        let c1 = [(du2[0] - du1[0] * r) / y2, (du2[1] - du1[1] * r) / y2];
+        let (a, b, c, d) = (c0[0], c1[0], c0[1], c1[1]);
+        o.jac[t] = [a, b, c, d];
+        let s = crate::distortion::signed_svd2_f32([[a, b], [c, d]]).s;
+        o.sv[t] = s;
+        o.flags[t] = (s[1] < 0.0) as u32;
+        o.energy[t] = area * ((s[0] - 1.0) * (s[0] - 1.0) + (s[1] - 1.0) * (s[1] - 1.0));
+    }
+    o
+}
+
+/// Runs the kernel once and reads everything back.
+pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<DistortionOutputs> {
+    let n = inp.frame.len();
+    let prog = Program::new(
+        ctx,
+        "distortion",
+        SHADER,
+        &[
+            Bind::Uniform,
+            Bind::Read,
+            Bind::Read,
+            Bind::Read,
+            Bind::ReadWrite,
+            Bind::ReadWrite,
+            Bind::ReadWrite,
+            Bind::ReadWrite,
+        ],
+        &["main"],
+    )?;
+    let groups = buffers::dispatch_size(ctx, n as u32, WG);
+    let params = buffers::uniform(
+        ctx,
+        "distortion params",
+        &Params {
+            n: n as u32,
+            row_stride: groups.0 * WG,
+            a: 0,
+            b: 0,
+        },
+    )?;
+    let tris = buffers::storage(ctx, "tris", &inp.tris)?;
+    let frame = buffers::storage(ctx, "frame", &inp.frame)?;
+    let uvb = buffers::storage(ctx, "uv", uv)?;
+    let jac = buffers::storage_zeroed::<[f32; 4]>(ctx, "jac", n)?;
+    let sv = buffers::storage_zeroed::<[f32; 2]>(ctx, "sv", n)?;
+    let flags = buffers::storage_zeroed::<u32>(ctx, "flags", n)?;
+    let energy = buffers::storage_zeroed::<f32>(ctx, "energy", n)?;
+    let group = prog.bind(
+        ctx,
+        &[&params, &tris, &frame, &uvb, &jac, &sv, &flags, &energy],
+    )?;
+    let mut enc = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("distortion"),
+        });
+    {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("distortion"),
+            timestamp_writes: None,
+        });
+        prog.dispatch(&mut pass, "main", &group, groups);
+    }
+    ctx.checked("distortion submit", || ctx.queue.submit([enc.finish()]))?;
+    ctx.wait("distortion")?;
+    Ok(DistortionOutputs {
+        jac: buffers::read(ctx, &jac, n)?,
+        sv: buffers::read(ctx, &sv, n)?,
+        flags: buffers::read(ctx, &flags, n)?,
+        energy: buffers::read(ctx, &energy, n)?,
+    })
+}
