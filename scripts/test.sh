@@ -14,9 +14,6 @@ if [ ${#need[@]} -gt 0 ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
 fi
-if command -v vulkaninfo >/dev/null 2>&1; then
-  vulkaninfo --summary 2>/dev/null | grep -E "deviceName|driverName|apiVersion" | head -6 || true
-fi
 
 # Software Vulkan for the GPU tests; two cores cannot share lavapipe between tests.
 export VK_DRIVER_FILES="${VK_DRIVER_FILES:-/usr/share/vulkan/icd.d/lvp_icd.x86_64.json}"
@@ -26,6 +23,10 @@ export LP_NUM_THREADS="${LP_NUM_THREADS:-2}"
 if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
   export XDG_RUNTIME_DIR="$(mktemp -d)"
   chmod 700 "$XDG_RUNTIME_DIR"
+fi
+
+if command -v vulkaninfo >/dev/null 2>&1; then
+  vulkaninfo --summary 2>/dev/null || echo "test.sh: vulkaninfo --summary failed"
 fi
 
 cargo test --all-targets "$@"

@@ -6,7 +6,9 @@
 //
 // One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
 // update_p. Start: spmv (ap = A x), init_residual, reduce_init (and reduce_bb on b).
-// Stops when |r_c|^2 <= tol2 |b_c|^2 for both columns c, or after max_iter iterations.
+// Stops when, for both columns c, |r_c|^2 <= tol2 |b_c|^2 or the residual is at the f32
+// rounding floor, |r_c| <= eta (||A|| |x_c| + |b_c|) (normwise backward error, Rigal and Gaches
+// 1967; ||A|| = max row sum, |x_c| from the warm start), or after max_iter iterations.
 //
 // CPU mirror: gpu::pcg::mirror.
 
@@ -26,9 +28,10 @@ struct Mail {
     tol2: f32,
     done: u32,
     iters: u32,
+    anorm: f32,
+    xx: vec2<f32>,
+    eta2: f32,
     _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -56,6 +59,11 @@ fn workgroup_sum(lid: u32, v: vec4<f32>) -> vec4<f32> {
         workgroupBarrier();
     }
     return sh[0];
+}
+
+fn converged(rr: vec2<f32>) -> bool {
+    let floor = mail.anorm * sqrt(mail.xx) + sqrt(mail.bb);
+    return all((rr <= mail.tol2 * mail.bb) | (rr <= mail.eta2 * floor * floor));
 }
 
 fn row(gid: vec3<u32>) -> u32 {
@@ -86,14 +94,14 @@ fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
     }
 }
 
-// Partials of (b.b, 0, 0).
+// Partials of (b.b, x.x).
 @compute @workgroup_size(256)
 fn dot_bb(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
     let i = row(gid);
     var c = vec4<f32>(0.0);
     if (i < params.n) {
-        c = vec4<f32>(b[i] * b[i], 0.0, 0.0);
+        c = vec4<f32>(b[i] * b[i], x[i] * x[i]);
     }
     let s = workgroup_sum(lid, c);
     if (lid == 0u) {
@@ -133,8 +141,7 @@ fn reduce_init(@builtin(local_invocation_index) lid: u32) {
         mail.rz_new = s.xy;
         mail.rr = s.zw;
         mail.iters = 0u;
-        let conv = s.zw <= mail.tol2 * mail.bb;
-        mail.done = select(0u, 1u, all(conv) || params.max_iter == 0u);
+        mail.done = select(0u, 1u, converged(s.zw) || params.max_iter == 0u);
     }
 }
 
@@ -143,6 +150,7 @@ fn reduce_bb(@builtin(local_invocation_index) lid: u32) {
     let s = sum_partials(lid);
     if (lid == 0u) {
         mail.bb = s.xy;
+        mail.xx = s.zw;
     }
 }
 
@@ -188,8 +196,7 @@ fn reduce_rz(@builtin(local_invocation_index) lid: u32) {
         mail.rz_new = s.xy;
         mail.rr = s.zw;
         mail.iters = mail.iters + 1u;
-        let conv = s.zw <= mail.tol2 * mail.bb;
-        mail.done = select(0u, 1u, all(conv) || mail.iters >= params.max_iter);
+        mail.done = select(0u, 1u, converged(s.zw) || mail.iters >= params.max_iter);
     }
 }
 

@@ -53,6 +53,9 @@ pub enum Command {
         method: String,
         #[arg(long, default_value_t = 100)]
         iterations: usize,
+        /// Midpoint-subdivide the mesh this many times first (benchmarks of large meshes).
+        #[arg(long, default_value_t = 0)]
+        subdivide: u32,
         #[arg(long)]
         json: bool,
     },
@@ -201,9 +204,10 @@ pub fn main() -> i32 {
         Some(Command::Compare {
             mesh,
             iterations,
+            subdivide,
             json,
             ..
-        }) => compare_cmd(&mesh, iterations, json),
+        }) => compare_cmd(&mesh, iterations, subdivide, json),
     };
     match r {
         Ok(()) => 0,
@@ -520,8 +524,11 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
     Ok(())
 }
 
-fn compare_cmd(path: &Path, iterations: usize, as_json: bool) -> Result<()> {
-    let mesh = io::load(path)?;
+fn compare_cmd(path: &Path, iterations: usize, subdivide: u32, as_json: bool) -> Result<()> {
+    let mut mesh = io::load(path)?;
+    for _ in 0..subdivide {
+        mesh = mesh.subdivide_midpoint()?;
+    }
     let topo = Topology::new(&mesh);
     validate(&mesh, &topo)?;
     let ctx = crate::gpu::GpuContext::shared(true)?;
@@ -570,6 +577,16 @@ fn compare_cmd(path: &Path, iterations: usize, as_json: bool) -> Result<()> {
         println!(
             "  time         cpu {:.3} s  gpu {:.3} s",
             r.time_cpu_s, r.time_gpu_s
+        );
+        let ph = r.gpu_phases;
+        let it = r.iterations.max(1) as f64;
+        println!(
+            "  gpu per iteration: local {:.2} ms, rhs {:.2} ms, CG {:.2} ms ({:.1} CG iterations), readback {:.2} ms",
+            1e3 * ph.local / (it + 1.0),
+            1e3 * ph.rhs / it,
+            1e3 * ph.cg / it,
+            ph.cg_iterations as f64 / ph.global_steps.max(1) as f64,
+            1e3 * ph.readback / (it + 1.0)
         );
         println!("  verdict      {}", if r.pass { "PASS" } else { "FAIL" });
     }

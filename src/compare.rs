@@ -59,6 +59,8 @@ pub struct CompareReport {
     pub flipped_gpu: usize,
     pub time_cpu_s: f64,
     pub time_gpu_s: f64,
+    /// GPU time per phase over the whole run, and CG iterations.
+    pub gpu_phases: crate::gpu::arap::PhaseTimes,
     /// The acceptance test: energy within 0.5% + 1e-7, flips within max(2, 1%), UV
     /// deviation below 1e-3 of the diagonal.
     pub pass: bool,
@@ -167,13 +169,19 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     let uv_cpu = cpu.uv()?;
     let time_cpu_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let mut gpu = Arap::with_backend(
-        Box::new(GpuArap::new(ctx, p, &start, fixed)?),
-        p.mesh.num_vertices(),
-        opts,
-    )?;
-    gpu.solve(iterations, |_, _| true)?;
-    let uv_gpu = gpu.uv()?;
+    // The GPU run drives the backend directly (the same order as `Arap::step`) to keep its
+    // phase timings.
+    let mut g = GpuArap::new(ctx, p, &start, fixed)?;
+    let mut energy_gpu = vec![g.local_step()?];
+    for _ in 0..iterations {
+        g.global_step()?;
+        energy_gpu.push(g.local_step()?);
+    }
+    let t_read = Instant::now();
+    let mut uv_gpu = vec![[0.0; 2]; p.mesh.num_vertices()];
+    g.read_uv(&mut uv_gpu)?;
+    let mut gpu_phases = g.times();
+    gpu_phases.readback += t_read.elapsed().as_secs_f64();
     let time_gpu_s = t1.elapsed().as_secs_f64();
     let mc = metrics(&p.mesh, &p.topo, &p.frames, &uv_cpu);
     let mg = metrics(&p.mesh, &p.topo, &p.frames, &uv_gpu);
@@ -194,7 +202,8 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
         solve,
         cg_iterations_first_step: info.iterations,
         energy_cpu: cpu.energies().to_vec(),
-        energy_gpu: gpu.energies().to_vec(),
+        energy_gpu,
+        gpu_phases,
         energy_rel_diff,
         uv_deviation,
         flipped_cpu: mc.flipped,

@@ -335,8 +335,7 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
             .iter()
             .map(|&v| [start[v as usize][0] as f32, start[v as usize][1] as f32])
             .collect();
-        let it = unfold::gpu::pcg::mirror(&csr, &b, &mut xm, unfold::gpu::pcg::DEFAULT_TOL, 2000);
-        assert!(it > 0);
+        unfold::gpu::pcg::mirror(&csr, &b, &mut xm, unfold::gpu::pcg::DEFAULT_TOL, 2000);
         let diag = unfold::align::bbox_diagonal(&x64);
         let dev = x
             .iter()

@@ -17,6 +17,19 @@ use crate::backend::{LocalGlobal, SolveInfo};
 use crate::error::{GpuError, Result};
 use crate::methods::Prepared;
 
+/// Wall-clock seconds spent per phase (each phase ends with a wait, so they add up).
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct PhaseTimes {
+    pub local: f64,
+    pub rhs: f64,
+    /// CG including its status readbacks and the scatter of the solution.
+    pub cg: f64,
+    /// Energy readbacks.
+    pub readback: f64,
+    pub cg_iterations: usize,
+    pub global_steps: usize,
+}
+
 /// True-residual restarts of the CG after the recurrence reports convergence.
 const MAX_RESTARTS: u32 = 3;
 
@@ -44,6 +57,8 @@ pub struct GpuArap {
     inv_area: f64,
     tol: f32,
     max_iter: u32,
+    times: PhaseTimes,
+    anorm: f32,
     _keep: Vec<wgpu::Buffer>,
 }
 
@@ -228,11 +243,18 @@ impl GpuArap {
             },
             tol: pcg::DEFAULT_TOL,
             max_iter,
+            times: PhaseTimes::default(),
+            anorm: csr.inf_norm() as f32,
             _keep: vec![
                 p64, p256, row_ptr, col, val, diag, r, pb, ap, z, b, invd, partials, cptr, corners,
                 pinned_b, rowv,
             ],
         })
+    }
+
+    /// Time spent per phase so far.
+    pub fn times(&self) -> PhaseTimes {
+        self.times
     }
 
     /// The CG stopping target (relative residual per column).
@@ -264,22 +286,35 @@ impl GpuArap {
 
 impl LocalGlobal for GpuArap {
     fn local_step(&mut self) -> Result<f64> {
+        let t = std::time::Instant::now();
         self.submit("local step", |pass| self.local.encode(pass, &self.local_b))?;
+        self.ctx.wait("local step")?;
+        self.times.local += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
         let e: Vec<f32> = buffers::read(self.ctx, &self.local_b.energy, self.n_tri)?;
+        self.times.readback += t.elapsed().as_secs_f64();
         Ok(e.iter().map(|&x| x as f64).sum::<f64>() * self.inv_area)
     }
 
     fn global_step(&mut self) -> Result<SolveInfo> {
         let mail0 = Mail {
             tol2: self.tol * self.tol,
+            anorm: self.anorm,
+            eta2: pcg::ETA * pcg::ETA,
             ..Default::default()
         };
         self.ctx
             .queue
             .write_buffer(&self.mail, 0, bytemuck::bytes_of(&mail0));
         let (r64, r256, one) = (self.rows64, self.rows256, (1, 1));
+        let t = std::time::Instant::now();
+        self.submit("rhs", |pass| {
+            self.rhs.dispatch(pass, "gather", &self.rhs_g, r64)
+        })?;
+        self.ctx.wait("rhs")?;
+        self.times.rhs += t.elapsed().as_secs_f64();
+        let t_cg = std::time::Instant::now();
         self.submit("pcg start", |pass| {
-            self.rhs.dispatch(pass, "gather", &self.rhs_g, r64);
             self.pcg.dispatch(pass, "dot_bb", &self.pcg_g, r256);
             self.pcg.dispatch(pass, "reduce_bb", &self.pcg_g, one);
             self.spmv.dispatch(pass, "main", &self.spmv_x, r64);
@@ -328,6 +363,10 @@ impl LocalGlobal for GpuArap {
         self.submit("scatter", |pass| {
             self.rhs.dispatch(pass, "scatter", &self.rhs_g, r64)
         })?;
+        self.ctx.wait("scatter")?;
+        self.times.cg += t_cg.elapsed().as_secs_f64();
+        self.times.cg_iterations += total as usize;
+        self.times.global_steps += 1;
         let rel = |c: usize| {
             if mail.bb[c] > 0.0 {
                 (mail.rr[c] / mail.bb[c]).sqrt() as f64

@@ -8,6 +8,8 @@ pub const SHADER: &str = include_str!("../../shaders/pcg.wgsl");
 pub const WG: u32 = 256;
 /// Default stopping target: `‖r‖₂ ≤ tol ‖b‖₂` per column (the recurrence residual, in f32).
 pub const DEFAULT_TOL: f32 = 1e-5;
+/// Rounding floor of the stopping test: stop once `‖r‖ ≤ η (‖A‖∞ ‖x‖ + ‖b‖)`, η ≈ 5 u_f32.
+pub const ETA: f32 = 1e-7;
 /// CG iterations recorded per submit before the status is read back.
 pub const ITERATIONS_PER_SUBMIT: u32 = 16;
 
@@ -23,7 +25,13 @@ pub struct Mail {
     pub tol2: f32,
     pub done: u32,
     pub iters: u32,
-    pub _pad: [u32; 3],
+    /// `‖A‖∞` (max absolute row sum), for the rounding-floor test.
+    pub anorm: f32,
+    /// `x·x` per column at the start (the warm start).
+    pub xx: [f32; 2],
+    /// `η²` of the rounding-floor test.
+    pub eta2: f32,
+    pub _pad: u32,
 }
 
 /// The CPU mirror: the same preconditioned CG in f32 (sums in f64, so it is the reference the
@@ -52,10 +60,18 @@ pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u
         .collect();
     let mut p = z.clone();
     let bb = dot(b, b);
+    let xx = dot(x, x);
     let mut rz = dot(&r, &z);
     let mut rr = dot(&r, &r);
     let tol2 = tol * tol;
-    let conv = |rr: [f32; 2]| rr[0] <= tol2 * bb[0] && rr[1] <= tol2 * bb[1];
+    let anorm = a.inf_norm() as f32;
+    let eta2 = ETA * ETA;
+    let conv = |rr: [f32; 2]| {
+        (0..2).all(|c| {
+            let floor = anorm * xx[c].sqrt() + bb[c].sqrt();
+            rr[c] <= tol2 * bb[c] || rr[c] <= eta2 * floor * floor
+        })
+    };
     let div = |a: f32, d: f32| if d != 0.0 { a / d } else { 0.0 };
     let mut it = 0;
     while !conv(rr) && it < max_iter {

@@ -64,6 +64,18 @@ impl Csr {
         self.diag.len()
     }
 
+    /// `‖A‖∞`, the largest absolute row sum.
+    pub fn inf_norm(&self) -> f64 {
+        (0..self.n())
+            .map(|i| {
+                self.diag64[i].abs()
+                    + (self.row_ptr[i]..self.row_ptr[i + 1])
+                        .map(|e| self.val64[e as usize].abs())
+                        .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// `(|A| |x|)_i` in f64: the scale of each row's rounding error.
     pub fn abs_product(&self, x: &[[f32; 2]]) -> Vec<[f64; 2]> {
         (0..self.n())

@@ -223,6 +223,34 @@ impl Mesh {
         }
         r
     }
+    /// One step of midpoint subdivision: every triangle becomes four, a new vertex at the
+    /// midpoint of every edge (shared across the edge). Polygon structure is not kept.
+    pub fn subdivide_midpoint(&self) -> Result<Mesh> {
+        let mut positions = self.positions.clone();
+        let mut mid = std::collections::HashMap::with_capacity(self.triangles.len() * 3 / 2);
+        let mut tris = Vec::with_capacity(4 * self.triangles.len());
+        for t in &self.triangles {
+            let m = [0, 1, 2].map(|k| {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = if a < b { (a, b) } else { (b, a) };
+                *mid.entry(key).or_insert_with(|| {
+                    let (p, q) = (positions[a as usize], positions[b as usize]);
+                    positions.push([
+                        0.5 * (p[0] + q[0]),
+                        0.5 * (p[1] + q[1]),
+                        0.5 * (p[2] + q[2]),
+                    ]);
+                    (positions.len() - 1) as u32
+                })
+            });
+            tris.push([t[0], m[0], m[2]]);
+            tris.push([m[0], t[1], m[1]]);
+            tris.push([m[2], m[1], t[2]]);
+            tris.push([m[0], m[1], m[2]]);
+        }
+        Mesh::from_triangles(positions, tris)
+    }
+
     /// Axis-aligned bounding-box diagonal of the referenced vertices.
     pub fn bbox_diagonal(&self) -> f64 {
         let r = self.referenced();
@@ -294,6 +322,24 @@ mod tests {
                 - (a[2][0] - a[0][0]) * (a[1][1] - a[0][1]);
             assert!(z > 0.0, "{:?}", m.triangles);
         }
+    }
+
+    #[test]
+    fn midpoint_subdivision_quadruples_and_keeps_euler() {
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
+        let m = Mesh::from_triangles(p, vec![[0, 1, 2], [0, 2, 3]]).unwrap();
+        let s = m.subdivide_midpoint().unwrap();
+        assert_eq!(s.num_triangles(), 8);
+        // 4 corners + 5 edges.
+        assert_eq!(s.num_vertices(), 9);
+        let t = crate::Topology::new(&s);
+        assert_eq!(t.euler(), 1);
+        assert_eq!(t.boundary_loops.len(), 1);
     }
 
     #[test]
