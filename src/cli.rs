@@ -304,12 +304,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         }
     }
     if !a.quiet {
-        let iters = res
-            .components
-            .iter()
-            .map(|c| c.iterations)
-            .max()
-            .unwrap_or(0);
+        let iters = res.iterations();
         eprintln!(
             "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}, {} flipped, {:.3} s -> {}",
             method_name(a),
@@ -385,12 +380,7 @@ fn demo() -> Result<()> {
     let r = run_param(&args);
     let _ = std::fs::remove_dir_all(&dir);
     let (mesh, res, m) = r?;
-    let iters = res
-        .components
-        .iter()
-        .map(|c| c.iterations)
-        .max()
-        .unwrap_or(0);
+    let iters = res.iterations();
     println!(
         "unfold demo: bundled mesh bff_spothead ({} vertices, {} triangles)",
         mesh.num_vertices(),

@@ -150,6 +150,15 @@ pub struct ParamResult {
 }
 
 impl ParamResult {
+    /// The most iterations any component ran.
+    pub fn iterations(&self) -> usize {
+        self.components
+            .iter()
+            .map(|c| c.iterations)
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Area-weighted ARAP energy over components after each iteration (components that stopped
     /// early keep their last value).
     pub fn energies(&self, areas: &[f64]) -> Vec<f64> {

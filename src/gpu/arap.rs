@@ -101,21 +101,7 @@ impl GpuArap {
         let local = LocalStep::new(ctx)?;
         let uv = buffers::storage(ctx, "uv", &uv32)?;
         let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv)?;
-        let spmv = Program::new(
-            ctx,
-            "spmv",
-            spmv::SHADER,
-            &[
-                Bind::Uniform,
-                Bind::Read,
-                Bind::Read,
-                Bind::Read,
-                Bind::Read,
-                Bind::Read,
-                Bind::ReadWrite,
-            ],
-            &["main"],
-        )?;
+        let spmv = spmv::program(ctx)?;
         let rhs = Program::new(
             ctx,
             "rhs",

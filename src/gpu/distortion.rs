@@ -124,20 +124,7 @@ pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<
         ctx,
         &[&params, &tris, &frame, &uvb, &jac, &sv, &flags, &energy],
     )?;
-    let mut enc = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("distortion"),
-        });
-    {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("distortion"),
-            timestamp_writes: None,
-        });
-        prog.dispatch(&mut pass, "main", &group, groups);
-    }
-    ctx.checked("distortion submit", || ctx.queue.submit([enc.finish()]))?;
-    ctx.wait("distortion")?;
+    prog.run_once(ctx, "main", &group, groups)?;
     Ok(DistortionOutputs {
         jac: buffers::read(ctx, &jac, n)?,
         sv: buffers::read(ctx, &sv, n)?,

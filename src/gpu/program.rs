@@ -117,6 +117,30 @@ impl Program {
         })
     }
 
+    /// Records `entry` once in its own submission and waits for it (tests, `unfold compare`).
+    pub fn run_once(
+        &self,
+        ctx: &GpuContext,
+        entry: &str,
+        group: &wgpu::BindGroup,
+        groups: (u32, u32),
+    ) -> Result<()> {
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some(self.label),
+            });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(self.label),
+                timestamp_writes: None,
+            });
+            self.dispatch(&mut pass, entry, group, groups);
+        }
+        ctx.checked(self.label, || ctx.queue.submit([enc.finish()]))?;
+        ctx.wait(self.label)
+    }
+
     /// Records `entry` with `group` over `groups` workgroups.
     pub fn dispatch(
         &self,

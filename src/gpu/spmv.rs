@@ -125,12 +125,10 @@ pub fn mirror(a: &Csr, x: &[[f32; 2]]) -> Vec<[f32; 2]> {
         .collect()
 }
 
-/// Runs the kernel once, `y = A x` on the device, and reads `y` back (tests, `unfold compare`).
-pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Vec<[f32; 2]>> {
-    use super::buffers;
-    use super::program::{Bind, Params, Program};
-    let n = a.n() as u32;
-    let prog = Program::new(
+/// The compiled kernel; bindings: params, row_ptr, col, val, diag, x, y.
+pub fn program(ctx: &super::GpuContext) -> crate::Result<super::program::Program> {
+    use super::program::{Bind, Program};
+    Program::new(
         ctx,
         "spmv",
         SHADER,
@@ -144,7 +142,15 @@ pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Ve
             Bind::ReadWrite,
         ],
         &["main"],
-    )?;
+    )
+}
+
+/// Runs the kernel once, `y = A x` on the device, and reads `y` back (tests, `unfold compare`).
+pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Vec<[f32; 2]>> {
+    use super::buffers;
+    use super::program::Params;
+    let n = a.n() as u32;
+    let prog = program(ctx)?;
     let groups = buffers::dispatch_size(ctx, n, WG);
     let params = buffers::uniform(
         ctx,
@@ -170,19 +176,6 @@ pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Ve
             &params, &bufs[0], &bufs[1], &bufs[2], &bufs[3], &bufs[4], &bufs[5],
         ],
     )?;
-    let mut enc = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("spmv"),
-        });
-    {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("spmv"),
-            timestamp_writes: None,
-        });
-        prog.dispatch(&mut pass, "main", &group, groups);
-    }
-    ctx.checked("spmv submit", || ctx.queue.submit([enc.finish()]))?;
-    ctx.wait("spmv")?;
+    prog.run_once(ctx, "main", &group, groups)?;
     buffers::read(ctx, &bufs[5], a.n())
 }
