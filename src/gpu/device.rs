@@ -200,3 +200,62 @@ impl GpuContext {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(name: &str, ty: wgpu::DeviceType, backend: wgpu::Backend) -> wgpu::AdapterInfo {
+        wgpu::AdapterInfo {
+            name: name.into(),
+            vendor: 0,
+            device: 0,
+            device_type: ty,
+            device_pci_bus_id: String::new(),
+            driver: String::new(),
+            driver_info: String::new(),
+            backend,
+            subgroup_min_size: 0,
+            subgroup_max_size: 0,
+            transient_saves_memory: None,
+            limit_bucket: None,
+        }
+    }
+
+    #[test]
+    fn software_adapters_are_recognised_and_ranked_last() {
+        let lvp = info(
+            "llvmpipe (LLVM 15.0.6, 256 bits)",
+            wgpu::DeviceType::Cpu,
+            wgpu::Backend::Vulkan,
+        );
+        let h100 = info(
+            "NVIDIA H100 80GB HBM3",
+            wgpu::DeviceType::DiscreteGpu,
+            wgpu::Backend::Vulkan,
+        );
+        let gl = info(
+            "NVIDIA H100 80GB HBM3",
+            wgpu::DeviceType::DiscreteGpu,
+            wgpu::Backend::Gl,
+        );
+        let igpu = info(
+            "Intel UHD",
+            wgpu::DeviceType::IntegratedGpu,
+            wgpu::Backend::Vulkan,
+        );
+        assert!(is_software(&lvp));
+        assert!(is_software(&info(
+            "SwiftShader Device",
+            wgpu::DeviceType::Other,
+            wgpu::Backend::Vulkan
+        )));
+        assert!(!is_software(&h100));
+        let mut v = [&lvp, &gl, &igpu, &h100];
+        v.sort_by_key(|i| rank(i));
+        assert_eq!(
+            v.map(|i| (i.device_type, i.backend)),
+            [h100, gl, igpu, lvp].map(|i| (i.device_type, i.backend))
+        );
+    }
+}
