@@ -466,3 +466,37 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
         );
     }
 }
+
+#[test]
+fn gpu_arap_gives_the_same_bits_twice() {
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let Some(ctx) = gpu() else { return };
+    let p = Prepared::new(unfold::mesh::io::load(&dir.join("bff_hemisphere.obj")).unwrap());
+    let start = lscm(&p, None).unwrap().uv;
+    let fixed = p.topo.boundary_loops[0][0];
+    let run = || {
+        let mut g = GpuArap::new(ctx, &p, &start, fixed).unwrap();
+        let mut e = vec![g.local_step().unwrap()];
+        for _ in 0..5 {
+            g.global_step().unwrap();
+            e.push(g.local_step().unwrap());
+        }
+        let mut uv = vec![[0.0; 2]; p.mesh.num_vertices()];
+        g.read_uv(&mut uv).unwrap();
+        (e, uv)
+    };
+    let (a, b) = (run(), run());
+    // Fixed-order reductions: bit-identical energies and UVs on the same adapter.
+    assert_eq!(
+        a.0.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        b.0.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
+    assert!(
+        a.1.iter()
+            .zip(&b.1)
+            .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits())
+    );
+}
