@@ -23,7 +23,7 @@ pub trait LocalGlobal {
     fn local_step(&mut self) -> Result<f64>;
     /// Global step: solves for the UVs that best fit the current rotations.
     fn global_step(&mut self) -> Result<SolveInfo>;
-    /// The energy of the current UVs (runs a local fit without keeping it).
+    /// The energy of the current UVs (a local fit; backends may keep its rotations).
     fn energy(&mut self) -> Result<f64>;
     /// Copies the current UVs out.
     fn read_uv(&mut self, out: &mut [[f64; 2]]) -> Result<()>;
