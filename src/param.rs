@@ -352,7 +352,8 @@ pub fn param(
                     arap_opts.fixed_vertex = xref.iter().position(|&v| v == f).map(|x| x as u32);
                 }
                 let max = opts.arap.iterations;
-                let mut run = |choice: Backend, timings: &mut Timings| -> Result<(Arap, Stop)> {
+                type Run = (Arap, Stop, Vec<[f64; 2]>);
+                let mut run = |choice: Backend, timings: &mut Timings| -> Result<Run> {
                     let t1 = Instant::now();
                     let mut arap = make_arap(&p, &start, arap_opts, choice)?;
                     timings.setup += t1.elapsed().as_secs_f64();
@@ -366,11 +367,13 @@ pub fn param(
                             energy: e,
                         })
                     });
+                    let stop = stop?;
+                    let uv = arap.uv()?;
                     timings.solve += t2.elapsed().as_secs_f64();
-                    Ok((arap, stop?))
+                    Ok((arap, stop, uv))
                 };
                 timings.setup += t1.elapsed().as_secs_f64();
-                let (mut arap, stop) = match run(opts.backend, &mut timings) {
+                let (arap, stop, uv) = match run(opts.backend, &mut timings) {
                     // Auto falls back to the CPU when the GPU fails (lost, out of memory, ...).
                     Err(Error::Gpu(e)) if opts.backend == Backend::Auto => {
                         fallback = Some(format!("the GPU failed ({e}); reran on the CPU"));
@@ -385,7 +388,7 @@ pub fn param(
                 res.iterations = arap.iterations();
                 res.energies = arap.energies().to_vec();
                 res.stop = Some(arap.stop_reason());
-                arap.uv()?
+                uv
             }
         };
         placed.push(local_uv);
