@@ -7,8 +7,9 @@
 // One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
 // update_p. Start: spmv (ap = A x), init_residual, reduce_init (and reduce_bb on b).
 // Stops when, for both columns c, |r_c|^2 <= tol2 |b_c|^2 or the residual is at the f32
-// rounding floor, |r_c| <= eta (||A|| |x_c| + |b_c|) (normwise backward error, Rigal and Gaches
-// 1967; ||A|| = max row sum, |x_c| from the warm start), or after max_iter iterations.
+// rounding floor, |r_c| <= eta (rho |x_c| + |b_c|) (normwise backward error, Rigal and Gaches
+// 1967; rho = RMS absolute row sum of A, |x_c| from the warm start), or after max_iter
+// iterations.
 //
 // CPU mirror: gpu::pcg::mirror.
 

@@ -58,6 +58,7 @@ pub struct GpuArap {
     tol: f32,
     max_iter: u32,
     times: PhaseTimes,
+    /// ρ of the rounding-floor test (RMS absolute row sum).
     anorm: f32,
     _keep: Vec<wgpu::Buffer>,
 }
@@ -230,7 +231,7 @@ impl GpuArap {
             tol: pcg::DEFAULT_TOL,
             max_iter,
             times: PhaseTimes::default(),
-            anorm: csr.inf_norm() as f32,
+            anorm: csr.rms_row_sum() as f32,
             _keep: vec![
                 p64, p256, row_ptr, col, val, diag, r, pb, ap, z, b, invd, partials, cptr, corners,
                 pinned_b, rowv,

@@ -6,10 +6,14 @@ use super::spmv::Csr;
 
 pub const SHADER: &str = include_str!("../../shaders/pcg.wgsl");
 pub const WG: u32 = 256;
-/// Default stopping target: `‖r‖₂ ≤ tol ‖b‖₂` per column (the recurrence residual, in f32).
-pub const DEFAULT_TOL: f32 = 1e-5;
-/// Rounding floor of the stopping test: stop once `‖r‖ ≤ η (‖A‖∞ ‖x‖ + ‖b‖)`, η ≈ 5 u_f32.
-pub const ETA: f32 = 1e-7;
+/// Default stopping target: `‖r‖₂ ≤ tol ‖b‖₂` per column (the recurrence residual, in f32,
+/// confirmed by recomputing the true residual).
+pub const DEFAULT_TOL: f32 = 1e-6;
+/// Rounding floor of the stopping test: stop once `‖r‖ ≤ η (ρ ‖x‖ + ‖b‖)`, with ρ the RMS
+/// absolute row sum ([`super::spmv::Csr::rms_row_sum`]) and η ≈ u_f32 = 6e-8. (With the
+/// largest row sum as ρ and η = 1e-7 the floor was loose enough to let 100 ARAP iterations on
+/// bff_face drift 5e-3 of the diagonal from the CPU; with this one they stay within 6e-4.)
+pub const ETA: f32 = 5e-8;
 /// CG iterations recorded per submit before the status is read back.
 pub const ITERATIONS_PER_SUBMIT: u32 = 16;
 
@@ -25,7 +29,7 @@ pub struct Mail {
     pub tol2: f32,
     pub done: u32,
     pub iters: u32,
-    /// `‖A‖∞` (max absolute row sum), for the rounding-floor test.
+    /// ρ, the RMS absolute row sum, for the rounding-floor test.
     pub anorm: f32,
     /// `x·x` per column at the start (the warm start).
     pub xx: [f32; 2],
@@ -64,7 +68,7 @@ pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u
     let mut rz = dot(&r, &z);
     let mut rr = dot(&r, &r);
     let tol2 = tol * tol;
-    let anorm = a.inf_norm() as f32;
+    let anorm = a.rms_row_sum() as f32;
     let eta2 = ETA * ETA;
     let conv = |rr: [f32; 2]| {
         (0..2).all(|c| {

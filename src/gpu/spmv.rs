@@ -64,6 +64,24 @@ impl Csr {
         self.diag.len()
     }
 
+    /// Root mean square of the absolute row sums: `‖|A| |x|‖₂ / ‖x‖₂` for an `x` spread over
+    /// the mesh, the scale of the rounding floor of `A x` (the largest row sum, `‖A‖∞`, would
+    /// overstate it wherever a few rows are heavy).
+    pub fn rms_row_sum(&self) -> f64 {
+        let n = self.n().max(1) as f64;
+        (0..self.n())
+            .map(|i| {
+                let s = self.diag64[i].abs()
+                    + (self.row_ptr[i]..self.row_ptr[i + 1])
+                        .map(|e| self.val64[e as usize].abs())
+                        .sum::<f64>();
+                s * s
+            })
+            .sum::<f64>()
+            .sqrt()
+            / n.sqrt()
+    }
+
     /// `‖A‖∞`, the largest absolute row sum.
     pub fn inf_norm(&self) -> f64 {
         (0..self.n())
