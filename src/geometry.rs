@@ -113,8 +113,7 @@ pub fn make_psd(c: &mut [f64; 3]) -> bool {
         }
         return changed;
     }
-    if neg == 1 {
-        let k = c.iter().position(|&x| x < 0.0).unwrap();
+    if let (1, Some(k)) = (neg, c.iter().position(|&x| x < 0.0)) {
         let (a, b) = (c[(k + 1) % 3], c[(k + 2) % 3]);
         // A margin of 1e-6 keeps the element strictly definite on non-constant functions.
         let bound = if a + b > 0.0 {

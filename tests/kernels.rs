@@ -308,14 +308,7 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
         // CG: backward error recomputed in f64, ||b − Ax||∞ / (||A||∞ ||x||∞ + ||b||∞) ≤ 1e-6.
         let x64: Vec<[f64; 2]> = x.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
         let ax = csr.apply64(&x64);
-        let a_inf = (0..csr.n())
-            .map(|i| {
-                csr.diag64[i].abs()
-                    + (csr.row_ptr[i]..csr.row_ptr[i + 1])
-                        .map(|e| csr.val64[e as usize].abs())
-                        .sum::<f64>()
-            })
-            .fold(0.0, f64::max);
+        let a_inf = csr.inf_norm();
         for c in 0..2 {
             let res = (0..x.len())
                 .map(|i| (b[i][c] as f64 - ax[i][c]).abs())

@@ -64,67 +64,62 @@ impl Csr {
         self.diag.len()
     }
 
+    /// `Σ_j |a_ij|`, the absolute sum of row `i`.
+    fn row_abs_sum(&self, i: usize) -> f64 {
+        self.diag64[i].abs()
+            + (self.row_ptr[i]..self.row_ptr[i + 1])
+                .map(|e| self.val64[e as usize].abs())
+                .sum::<f64>()
+    }
+
     /// Root mean square of the absolute row sums: `‖|A| |x|‖₂ / ‖x‖₂` for an `x` spread over
     /// the mesh, the scale of the rounding floor of `A x` (the largest row sum, `‖A‖∞`, would
     /// overstate it wherever a few rows are heavy).
     pub fn rms_row_sum(&self) -> f64 {
         let n = self.n().max(1) as f64;
-        (0..self.n())
-            .map(|i| {
-                let s = self.diag64[i].abs()
-                    + (self.row_ptr[i]..self.row_ptr[i + 1])
-                        .map(|e| self.val64[e as usize].abs())
-                        .sum::<f64>();
-                s * s
-            })
+        ((0..self.n())
+            .map(|i| self.row_abs_sum(i).powi(2))
             .sum::<f64>()
+            / n)
             .sqrt()
-            / n.sqrt()
     }
 
     /// `‖A‖∞`, the largest absolute row sum.
     pub fn inf_norm(&self) -> f64 {
         (0..self.n())
-            .map(|i| {
-                self.diag64[i].abs()
-                    + (self.row_ptr[i]..self.row_ptr[i + 1])
-                        .map(|e| self.val64[e as usize].abs())
-                        .sum::<f64>()
-            })
+            .map(|i| self.row_abs_sum(i))
             .fold(0.0, f64::max)
+    }
+
+    /// `y = A x` in f64, or `|A| x` when `abs` (x given already as `|x|` then).
+    fn apply_f64(&self, x: &[[f64; 2]], abs: bool) -> Vec<[f64; 2]> {
+        let v = |a: f64| if abs { a.abs() } else { a };
+        (0..self.n())
+            .map(|i| {
+                let d = v(self.diag64[i]);
+                let mut acc = [d * x[i][0], d * x[i][1]];
+                for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                    let (a, xj) = (v(self.val64[e]), x[self.col[e] as usize]);
+                    acc[0] += a * xj[0];
+                    acc[1] += a * xj[1];
+                }
+                acc
+            })
+            .collect()
     }
 
     /// `(|A| |x|)_i` in f64: the scale of each row's rounding error.
     pub fn abs_product(&self, x: &[[f32; 2]]) -> Vec<[f64; 2]> {
-        (0..self.n())
-            .map(|i| {
-                let mut acc = [
-                    self.diag64[i].abs() * (x[i][0] as f64).abs(),
-                    self.diag64[i].abs() * (x[i][1] as f64).abs(),
-                ];
-                for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
-                    let xj = x[self.col[e] as usize];
-                    acc[0] += self.val64[e].abs() * (xj[0] as f64).abs();
-                    acc[1] += self.val64[e].abs() * (xj[1] as f64).abs();
-                }
-                acc
-            })
-            .collect()
+        let ax: Vec<[f64; 2]> = x
+            .iter()
+            .map(|v| [(v[0] as f64).abs(), (v[1] as f64).abs()])
+            .collect();
+        self.apply_f64(&ax, true)
     }
 
     /// `y = A x` in f64 (for backward errors).
     pub fn apply64(&self, x: &[[f64; 2]]) -> Vec<[f64; 2]> {
-        (0..self.n())
-            .map(|i| {
-                let mut acc = [self.diag64[i] * x[i][0], self.diag64[i] * x[i][1]];
-                for e in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
-                    let xj = x[self.col[e] as usize];
-                    acc[0] += self.val64[e] * xj[0];
-                    acc[1] += self.val64[e] * xj[1];
-                }
-                acc
-            })
-            .collect()
+        self.apply_f64(x, false)
     }
 }
 

@@ -132,7 +132,8 @@ impl Topology {
                     (0..3)
                         .map(|k| 3 * t + k)
                         .find(|&c| tris[t][c % 3] == v)
-                        .unwrap() as u32
+                        // Both triangles contain both ends of their shared edge.
+                        .unwrap_or(3 * t) as u32
                 };
                 for v in [he_from(h1), he_to(h1)] {
                     fans.union(corner(h1, v), corner(h2, v));

@@ -120,7 +120,7 @@ impl Arap {
             return Ok(None);
         }
         // Rotations for the current UVs were fitted by the previous local step.
-        let before = *self.energies.last().unwrap();
+        let before = self.last_energy();
         let solve = self.backend.global_step()?;
         let e = self.backend.local_step()?;
         self.iteration += 1;
@@ -150,7 +150,7 @@ impl Arap {
         for _ in 0..n {
             match self.step()? {
                 Some(s) => {
-                    if !progress(&s, *self.energies.last().unwrap()) {
+                    if !progress(&s, self.last_energy()) {
                         self.stop = Stop::Cancelled;
                         return Ok(Stop::Cancelled);
                     }
@@ -165,12 +165,17 @@ impl Arap {
         })
     }
 
+    /// The latest energy (`energies` always holds the start map's at least).
+    fn last_energy(&self) -> f64 {
+        self.energies.last().copied().unwrap_or(f64::NAN)
+    }
+
     /// Energy after each iteration, starting with the start map's.
     pub fn energies(&self) -> &[f64] {
         &self.energies
     }
     pub fn energy(&self) -> f64 {
-        *self.energies.last().unwrap()
+        self.last_energy()
     }
     pub fn iterations(&self) -> usize {
         self.iteration
