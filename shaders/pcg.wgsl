@@ -5,11 +5,12 @@
 // tree inside each 256-wide workgroup, then one workgroup sums the partials in a fixed order.
 //
 // One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
-// update_p. Start: spmv (ap = A x), init_residual, reduce_init (and reduce_bb on b).
-// Stops when, for both columns c, |r_c|^2 <= tol2 |b_c|^2 or the residual is at the f32
-// rounding floor, |r_c| <= eta (rho |x_c| + |b_c|) (normwise backward error, Rigal and Gaches
-// 1967; rho = RMS absolute row sum of A, |x_c| from the warm start), or after max_iter
-// iterations.
+// update_p. Start: residual.wgsl (r = b - A x in difference form, and its rounding scale S,
+// written into `ap`), dot_bb, reduce_bb, init_residual, reduce_init; a restart from the true
+// residual repeats residual, init_residual, reduce_init.
+// Stops when, for both columns c, |r_c|^2 <= tol2 |b_c|^2 or the residual is at the rounding
+// floor of its evaluation, |r_c| <= eta |S_c| (S_i = sum of the magnitudes of the terms of r_i),
+// or after max_iter iterations.
 //
 // CPU mirror: gpu::pcg::mirror.
 
@@ -29,10 +30,10 @@ struct Mail {
     tol2: f32,
     done: u32,
     iters: u32,
-    anorm: f32,
-    xx: vec2<f32>,
-    eta2: f32,
     _pad0: u32,
+    ss: vec2<f32>,
+    eta2: f32,
+    _pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -63,8 +64,7 @@ fn workgroup_sum(lid: u32, v: vec4<f32>) -> vec4<f32> {
 }
 
 fn converged(rr: vec2<f32>) -> bool {
-    let floor = mail.anorm * sqrt(mail.xx) + sqrt(mail.bb);
-    return all((rr <= mail.tol2 * mail.bb) | (rr <= mail.eta2 * floor * floor));
+    return all((rr <= mail.tol2 * mail.bb) | (rr <= mail.eta2 * mail.ss));
 }
 
 fn row(gid: vec3<u32>) -> u32 {
@@ -75,16 +75,15 @@ fn wg_index(wid: vec3<u32>) -> u32 {
     return wid.x + wid.y * (params.row_stride / WG);
 }
 
-// r = b - A x, z = M^-1 r, p = z; partials of (r.z, r.r).
+// r (the true residual from residual.wgsl), z = M^-1 r, p = z; partials of (r.z, r.r).
 @compute @workgroup_size(256)
 fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
                  @builtin(workgroup_id) wid: vec3<u32>) {
     let i = row(gid);
     var c = vec4<f32>(0.0);
     if (i < params.n) {
-        let ri = b[i] - ap[i];
+        let ri = r[i];
         let zi = inv_diag[i] * ri;
-        r[i] = ri;
         z[i] = zi;
         p[i] = zi;
         c = vec4<f32>(ri * zi, ri * ri);
@@ -95,14 +94,14 @@ fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
     }
 }
 
-// Partials of (b.b, x.x).
+// Partials of (b.b, S.S), S the rounding scale that residual.wgsl left in `ap`.
 @compute @workgroup_size(256)
 fn dot_bb(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
           @builtin(workgroup_id) wid: vec3<u32>) {
     let i = row(gid);
     var c = vec4<f32>(0.0);
     if (i < params.n) {
-        c = vec4<f32>(b[i] * b[i], x[i] * x[i]);
+        c = vec4<f32>(b[i] * b[i], ap[i] * ap[i]);
     }
     let s = workgroup_sum(lid, c);
     if (lid == 0u) {
@@ -151,7 +150,7 @@ fn reduce_bb(@builtin(local_invocation_index) lid: u32) {
     let s = sum_partials(lid);
     if (lid == 0u) {
         mail.bb = s.xy;
-        mail.xx = s.zw;
+        mail.ss = s.zw;
     }
 }
 

@@ -56,6 +56,9 @@ pub enum Command {
         /// Midpoint-subdivide the mesh this many times first (benchmarks of large meshes).
         #[arg(long, default_value_t = 0)]
         subdivide: u32,
+        /// The GPU CG's relative residual target, ‖r‖ ≤ tol ‖b‖ (default 1e-6).
+        #[arg(long, default_value_t = crate::gpu::pcg::DEFAULT_TOL)]
+        cg_tol: f32,
         #[arg(long)]
         json: bool,
     },
@@ -205,9 +208,15 @@ pub fn main() -> i32 {
             mesh,
             iterations,
             subdivide,
+            cg_tol,
             json,
             ..
-        }) => compare_cmd(&mesh, iterations, subdivide, json),
+        }) => compare_cmd(
+            &mesh,
+            &crate::compare::CompareOptions { iterations, cg_tol },
+            subdivide,
+            json,
+        ),
     };
     match r {
         Ok(()) => 0,
@@ -514,7 +523,12 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
     Ok(())
 }
 
-fn compare_cmd(path: &Path, iterations: usize, subdivide: u32, as_json: bool) -> Result<()> {
+fn compare_cmd(
+    path: &Path,
+    opts: &crate::compare::CompareOptions,
+    subdivide: u32,
+    as_json: bool,
+) -> Result<()> {
     let mut mesh = io::load(path)?;
     for _ in 0..subdivide {
         mesh = mesh.subdivide_midpoint()?;
@@ -523,7 +537,7 @@ fn compare_cmd(path: &Path, iterations: usize, subdivide: u32, as_json: bool) ->
     validate(&mesh, &topo)?;
     let ctx = crate::gpu::GpuContext::shared(true)?;
     let p = crate::methods::Prepared::new(mesh);
-    let r = crate::compare::compare(&p, ctx, iterations)?;
+    let r = crate::compare::compare(&p, ctx, opts)?;
     if as_json {
         println!("{}", serde_json::to_string_pretty(&r).unwrap_or_default());
     } else {
@@ -565,8 +579,8 @@ fn compare_cmd(path: &Path, iterations: usize, subdivide: u32, as_json: bool) ->
             r.uv_deviation
         );
         println!(
-            "  time         cpu {:.3} s  gpu {:.3} s",
-            r.time_cpu_s, r.time_gpu_s
+            "  time         cpu {:.3} s  gpu {:.3} s  (setup cpu {:.3} s, gpu {:.3} s; LSCM start {:.3} s)",
+            r.time_cpu_s, r.time_gpu_s, r.setup_cpu_s, r.setup_gpu_s, r.start_s
         );
         let ph = r.gpu_phases;
         let it = r.iterations.max(1) as f64;

@@ -57,8 +57,19 @@ pub struct CompareReport {
     pub uv_deviation: f64,
     pub flipped_cpu: usize,
     pub flipped_gpu: usize,
+    /// Setup plus iterations on each side (the start map not included).
     pub time_cpu_s: f64,
     pub time_gpu_s: f64,
+    /// The LSCM start map, computed once on the CPU for both sides.
+    pub start_s: f64,
+    /// CPU: system assembly and Cholesky factorisation; GPU: assembly, upload and pipelines.
+    pub setup_cpu_s: f64,
+    pub setup_gpu_s: f64,
+    /// The iterations alone (energies of the final map included).
+    pub iterations_cpu_s: f64,
+    pub iterations_gpu_s: f64,
+    /// The CG stopping target the GPU ran with (`‖r‖ ≤ tol ‖b‖`).
+    pub cg_tol: f32,
     /// GPU time per phase over the whole run, and CG iterations.
     pub gpu_phases: crate::gpu::arap::PhaseTimes,
     /// The acceptance test: energy within 0.5% + 1e-7, flips within max(2, 1%), UV
@@ -66,8 +77,31 @@ pub struct CompareReport {
     pub pass: bool,
 }
 
+/// What to compare.
+#[derive(Debug, Clone, Copy)]
+pub struct CompareOptions {
+    /// ARAP iterations on each side.
+    pub iterations: usize,
+    /// The GPU CG's relative residual target ([`crate::gpu::pcg::DEFAULT_TOL`] by default).
+    pub cg_tol: f32,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        CompareOptions {
+            iterations: 100,
+            cg_tol: crate::gpu::pcg::DEFAULT_TOL,
+        }
+    }
+}
+
 /// Runs the comparison on a single-component disk-like mesh.
-pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Result<CompareReport> {
+pub fn compare(
+    p: &Prepared,
+    ctx: &'static GpuContext,
+    opts: &CompareOptions,
+) -> Result<CompareReport> {
+    let iterations = opts.iterations;
     if p.topo.components.len() != 1 {
         return Err(Error::Invalid(format!(
             "compare needs one connected component; the mesh has {}",
@@ -77,7 +111,9 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     if p.topo.boundary_loops.is_empty() {
         return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
     }
+    let t_start = Instant::now();
     let start = lscm(p, None)?.uv;
+    let start_s = t_start.elapsed().as_secs_f64();
     let fixed = p.topo.boundary_loops[0][0];
     let o = start[fixed as usize];
     let shifted: Vec<[f64; 2]> = start.iter().map(|x| [x[0] - o[0], x[1] - o[1]]).collect();
@@ -105,6 +141,7 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     let sys = ArapSystem::new(p, &shifted, fixed)?;
     let dx = opposite_edges(&p.frames);
     let mut gpu = GpuArap::new(ctx, p, &start, fixed)?;
+    gpu.set_tolerance(opts.cg_tol);
     gpu.local_step()?;
     let info = gpu.global_step()?;
     let (b32, x32) = (gpu.read_rhs()?, gpu.read_solution()?);
@@ -158,6 +195,7 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     drop(gpu);
 
     // Full runs.
+    let opts_cg_tol = opts.cg_tol;
     let opts = ArapOptions {
         iterations,
         tol: 0.0,
@@ -165,6 +203,7 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     };
     let t0 = Instant::now();
     let mut cpu = Arap::new(p, &start, opts)?;
+    let setup_cpu_s = t0.elapsed().as_secs_f64();
     cpu.solve(iterations, |_, _| true)?;
     let uv_cpu = cpu.uv()?;
     let time_cpu_s = t0.elapsed().as_secs_f64();
@@ -172,6 +211,8 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
     // The GPU run drives the backend directly (the same order as `Arap::step`) to keep its
     // phase timings.
     let mut g = GpuArap::new(ctx, p, &start, fixed)?;
+    g.set_tolerance(opts_cg_tol);
+    let setup_gpu_s = t1.elapsed().as_secs_f64();
     let mut energy_gpu = vec![g.local_step()?];
     for _ in 0..iterations {
         g.global_step()?;
@@ -210,6 +251,12 @@ pub fn compare(p: &Prepared, ctx: &'static GpuContext, iterations: usize) -> Res
         flipped_gpu: mg.flipped,
         time_cpu_s,
         time_gpu_s,
+        start_s,
+        setup_cpu_s,
+        setup_gpu_s,
+        iterations_cpu_s: time_cpu_s - setup_cpu_s,
+        iterations_gpu_s: time_gpu_s - setup_gpu_s,
+        cg_tol: opts_cg_tol,
         pass,
     })
 }

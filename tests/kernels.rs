@@ -223,6 +223,7 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
 use unfold::backend::LocalGlobal;
 use unfold::backend::cpu::ArapSystem;
 use unfold::gpu::arap::GpuArap;
+use unfold::gpu::residual;
 use unfold::gpu::rhs::{self, Incidence};
 use unfold::gpu::spmv::{self, Csr};
 
@@ -303,6 +304,53 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
                     );
                 }
             }
+        }
+
+        // True residual in difference form (residual.wgsl) on the solution and on random
+        // vectors, against its mirror and against b − A x in f64 (same f32 x and b): each of
+        // a row's ~7 terms rounds twice at u = 6e-8 (difference, product) and the sum once per
+        // term, so |Δr_i| ≤ 1e-6 S_i (≈ 16u S_i; FMA contraction may differ from the mirror),
+        // S_i the sum of the terms' magnitudes. The plain form b − (diag x + Σ a x) rounds at
+        // u (|A||x|)_i instead, 1/h larger on a smooth x: printed for the record.
+        for xv in [&x, &xr] {
+            let bv = if std::ptr::eq(xv, &x) {
+                b.clone()
+            } else {
+                xr.iter().map(|v| [v[1], -v[0]]).collect()
+            };
+            let (rm, sm) = residual::mirror(&csr, xv, &bv);
+            let (rg, sg) = residual::run(ctx, &csr, xv, &bv).unwrap();
+            let x64: Vec<[f64; 2]> = xv.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
+            let ax = csr.apply64(&x64);
+            let plain = spmv::mirror(&csr, xv);
+            let (mut worst, mut worst_plain) = (0.0f64, 0.0f64);
+            for i in 0..xv.len() {
+                for c in 0..2 {
+                    let r64 = bv[i][c] as f64 - ax[i][c];
+                    let s = sm[i][c] as f64;
+                    assert!(
+                        ((rg[i][c] - rm[i][c]) as f64).abs() <= 1e-6 * s + 1e-30
+                            && ((sg[i][c] - sm[i][c]) as f64).abs() <= 1e-6 * s + 1e-30,
+                        "{name} row {i}: residual {:?} vs mirror {:?}",
+                        rg[i],
+                        rm[i]
+                    );
+                    let d = (rg[i][c] as f64 - r64).abs();
+                    assert!(
+                        d <= 1e-6 * s + 1e-30,
+                        "{name} row {i}: residual {} vs f64 {r64} (scale {s})",
+                        rg[i][c]
+                    );
+                    if s > 0.0 {
+                        worst = worst.max(d / s);
+                        let dp = ((bv[i][c] - plain[i][c]) as f64 - r64).abs();
+                        worst_plain = worst_plain.max(dp / s);
+                    }
+                }
+            }
+            eprintln!(
+                "{name}: residual error / S: difference form {worst:.1e}, plain form {worst_plain:.1e}"
+            );
         }
 
         // CG: backward error recomputed in f64, ||b − Ax||∞ / (||A||∞ ||x||∞ + ||b||∞) ≤ 1e-6.

@@ -3,13 +3,16 @@
 //! Jacobi-PCG global solve (warm-started from the previous solution) as WGSL kernels in f32.
 //!
 //! Precision: UVs are stored relative to the fixed vertex (so the pinned term vanishes and
-//! coordinates stay near the origin); the per-triangle energies are summed on the host in f64.
+//! coordinates stay near the origin); the CG's true residual is evaluated in difference form
+//! ([`super::residual`]), so its rounding noise scales with the edge lengths, not with the
+//! coordinates; the per-triangle energies are summed on the host in f64.
 
 use super::GpuContext;
 use super::buffers;
 use super::local_step::{LocalBinding, LocalInputs, LocalStep};
 use super::pcg::{self, Mail};
 use super::program::{Bind, Params, Program};
+use super::residual;
 use super::rhs::{self, Incidence};
 use super::spmv::{self, Csr};
 use crate::backend::cpu::ArapSystem;
@@ -30,14 +33,12 @@ pub struct PhaseTimes {
     pub global_steps: usize,
 }
 
-/// True-residual restarts of the CG after the recurrence reports convergence.
-const MAX_RESTARTS: u32 = 3;
-
 pub struct GpuArap {
     ctx: &'static GpuContext,
     local: LocalStep,
     local_b: LocalBinding,
     spmv: Program,
+    residual: Program,
     rhs: Program,
     pcg: Program,
     uv: wgpu::Buffer,
@@ -45,8 +46,8 @@ pub struct GpuArap {
     b: wgpu::Buffer,
     mail: wgpu::Buffer,
     n_free: usize,
-    spmv_x: wgpu::BindGroup,
     spmv_p: wgpu::BindGroup,
+    residual_g: wgpu::BindGroup,
     rhs_g: wgpu::BindGroup,
     pcg_g: wgpu::BindGroup,
     rows64: (u32, u32),
@@ -58,8 +59,6 @@ pub struct GpuArap {
     tol: f32,
     max_iter: u32,
     times: PhaseTimes,
-    /// ρ of the rounding-floor test (RMS absolute row sum).
-    anorm: f32,
     _keep: Vec<wgpu::Buffer>,
 }
 
@@ -103,6 +102,7 @@ impl GpuArap {
         let uv = buffers::storage(ctx, "uv", &uv32)?;
         let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv)?;
         let spmv = spmv::program(ctx)?;
+        let residual = residual::program(ctx)?;
         let rhs = Program::new(
             ctx,
             "rhs",
@@ -176,6 +176,7 @@ impl GpuArap {
         let col = buffers::storage(ctx, "col", &csr.col)?;
         let val = buffers::storage(ctx, "val", &csr.val)?;
         let diag = buffers::storage(ctx, "diag", &csr.diag)?;
+        let row_sum = buffers::storage(ctx, "row_sum", &csr.row_sum)?;
         let x = buffers::storage(ctx, "x", &x0)?;
         let r = buffers::storage_zeroed::<[f32; 2]>(ctx, "r", nf as usize)?;
         let pb = buffers::storage_zeroed::<[f32; 2]>(ctx, "p", nf as usize)?;
@@ -190,8 +191,12 @@ impl GpuArap {
         let pinned_b = buffers::storage(ctx, "pinned", &pinned)?;
         let rowv = buffers::storage(ctx, "row_vertex", &inc.row_vertex)?;
 
-        let spmv_x = spmv.bind(ctx, &[&p64, &row_ptr, &col, &val, &diag, &x, &ap])?;
         let spmv_p = spmv.bind(ctx, &[&p64, &row_ptr, &col, &val, &diag, &pb, &ap])?;
+        // The residual's rounding scale goes into `ap`, free until the first CG iteration.
+        let residual_g = residual.bind(
+            ctx,
+            &[&p64, &row_ptr, &col, &val, &row_sum, &x, &b, &r, &ap],
+        )?;
         let rhs_g = rhs.bind(
             ctx,
             &[
@@ -207,6 +212,7 @@ impl GpuArap {
             local,
             local_b,
             spmv,
+            residual,
             rhs,
             pcg,
             uv,
@@ -214,8 +220,8 @@ impl GpuArap {
             b: b.clone(),
             mail,
             n_free: nf as usize,
-            spmv_x,
             spmv_p,
+            residual_g,
             rhs_g,
             pcg_g,
             rows64,
@@ -231,10 +237,9 @@ impl GpuArap {
             tol: pcg::DEFAULT_TOL,
             max_iter,
             times: PhaseTimes::default(),
-            anorm: csr.rms_row_sum() as f32,
             _keep: vec![
-                p64, p256, row_ptr, col, val, diag, r, pb, ap, z, b, invd, partials, cptr, corners,
-                pinned_b, rowv,
+                p64, p256, row_ptr, col, val, diag, row_sum, r, pb, ap, z, b, invd, partials, cptr,
+                corners, pinned_b, rowv,
             ],
         })
     }
@@ -286,7 +291,6 @@ impl LocalGlobal for GpuArap {
     fn global_step(&mut self) -> Result<SolveInfo> {
         let mail0 = Mail {
             tol2: self.tol * self.tol,
-            anorm: self.anorm,
             eta2: pcg::ETA * pcg::ETA,
             ..Default::default()
         };
@@ -302,9 +306,9 @@ impl LocalGlobal for GpuArap {
         self.times.rhs += t.elapsed().as_secs_f64();
         let t_cg = std::time::Instant::now();
         self.submit("pcg start", |pass| {
+            self.residual.dispatch(pass, "main", &self.residual_g, r64);
             self.pcg.dispatch(pass, "dot_bb", &self.pcg_g, r256);
             self.pcg.dispatch(pass, "reduce_bb", &self.pcg_g, one);
-            self.spmv.dispatch(pass, "main", &self.spmv_x, r64);
             self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
             self.pcg.dispatch(pass, "reduce_init", &self.pcg_g, one);
         })?;
@@ -333,12 +337,12 @@ impl LocalGlobal for GpuArap {
             total += mail.iters;
             // The f32 recurrence residual drifts from the true one on ill-conditioned systems:
             // recompute r = b − A x and restart from it until the true residual meets the target.
-            if restarts == MAX_RESTARTS || mail.iters >= self.max_iter {
+            if restarts == pcg::MAX_RESTARTS || mail.iters >= self.max_iter {
                 break;
             }
             restarts += 1;
             self.submit("pcg restart", |pass| {
-                self.spmv.dispatch(pass, "main", &self.spmv_x, r64);
+                self.residual.dispatch(pass, "main", &self.residual_g, r64);
                 self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
                 self.pcg.dispatch(pass, "reduce_init", &self.pcg_g, one);
             })?;

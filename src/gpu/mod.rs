@@ -9,6 +9,7 @@ pub mod distortion;
 pub mod local_step;
 pub mod pcg;
 pub mod program;
+pub mod residual;
 pub mod rhs;
 pub mod spmv;
 
@@ -19,6 +20,7 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("distortion.wgsl", distortion::SHADER),
     ("local_step.wgsl", local_step::SHADER),
     ("pcg.wgsl", pcg::SHADER),
+    ("residual.wgsl", residual::SHADER),
     ("rhs.wgsl", rhs::SHADER),
     ("spmv.wgsl", spmv::SHADER),
 ];

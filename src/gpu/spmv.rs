@@ -16,6 +16,9 @@ pub struct Csr {
     /// The same entries in f64, for residuals.
     pub val64: Vec<f64>,
     pub diag64: Vec<f64>,
+    /// `s_i = Σ_j a_ij` (summed in f64): the weight to the eliminated pinned vertex, zero up to
+    /// rounding elsewhere; the difference-form residual ([`super::residual`]) reads it.
+    pub row_sum: Vec<f32>,
 }
 
 impl Csr {
@@ -50,7 +53,16 @@ impl Csr {
             }
             row_ptr.push(col.len() as u32);
         }
+        let row_sum = (0..n)
+            .map(|i| {
+                (diag64[i]
+                    + val64[row_ptr[i] as usize..row_ptr[i + 1] as usize]
+                        .iter()
+                        .sum::<f64>()) as f32
+            })
+            .collect();
         Csr {
+            row_sum,
             row_ptr,
             col,
             val: val64.iter().map(|&v| v as f32).collect(),
