@@ -6,9 +6,12 @@ use super::spmv::Csr;
 pub const SHADER: &str = include_str!("../../shaders/residual.wgsl");
 pub const WG: u32 = 64;
 
+/// `(r, S)`: the residual and its rounding scale, per row.
+pub type Residual = (Vec<[f32; 2]>, Vec<[f32; 2]>);
+
 /// The CPU mirror of the kernel: `r_i = b_i − s_i x_i + Σ_e a_e (x_i − x_j)` in f32, column
 /// order, and `S_i = |b_i| + |s_i x_i| + Σ_e |a_e (x_i − x_j)|`.
-pub fn mirror(a: &Csr, x: &[[f32; 2]], b: &[[f32; 2]]) -> (Vec<[f32; 2]>, Vec<[f32; 2]>) {
+pub fn mirror(a: &Csr, x: &[[f32; 2]], b: &[[f32; 2]]) -> Residual {
     let n = a.n();
     let mut r = vec![[0.0f32; 2]; n];
     let mut s = vec![[0.0f32; 2]; n];
@@ -57,7 +60,7 @@ pub fn run(
     a: &Csr,
     x: &[[f32; 2]],
     b: &[[f32; 2]],
-) -> crate::Result<(Vec<[f32; 2]>, Vec<[f32; 2]>)> {
+) -> crate::Result<Residual> {
     use super::buffers;
     use super::program::Params;
     let n = a.n() as u32;
