@@ -10,11 +10,13 @@
 //
 // CPU mirror: gpu::residual::mirror.
 
+// One dispatch covers rows row0 .. row0 + n; col and val are bound from entry e_base (the
+// arrays split to fit the largest storage binding, gpu::segments); per-row arrays are whole.
 struct Params {
     n: u32,
     row_stride: u32,
-    _pad0: u32,
-    _pad1: u32,
+    row0: u32,
+    e_base: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -29,17 +31,18 @@ struct Params {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x + gid.y * params.row_stride;
-    if (i >= params.n) {
+    let l = gid.x + gid.y * params.row_stride;
+    if (l >= params.n) {
         return;
     }
+    let i = params.row0 + l;
     let xi = x[i];
     let pinned = row_sum[i] * xi;
     var acc = b[i] - pinned;
     var s = abs(b[i]) + abs(pinned);
     for (var e = row_ptr[i]; e < row_ptr[i + 1u]; e++) {
         // val_e = -w_e: r_i -= w_e (x_i - x_j) is r_i += val_e (x_i - x_j).
-        let t = val[e] * (xi - x[col[e]]);
+        let t = val[e - params.e_base] * (xi - x[col[e - params.e_base]]);
         acc += t;
         s += abs(t);
     }

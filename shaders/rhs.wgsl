@@ -5,11 +5,20 @@
 //
 // CPU mirror: gpu::rhs::mirror.
 
+// One dispatch covers rows row0 .. row0 + n and the corners of triangles t0 .. t1: corners
+// is bound from entry e_base and q from triangle t0 (arrays split to fit the largest storage
+// binding, gpu::segments). A row's corners ascend by triangle, so accumulating triangle range
+// after triangle range (first != 0 starts from the pinned term) sums in the same order as one
+// pass. Per-row arrays are whole.
 struct Params {
     n: u32,
     row_stride: u32,
-    _pad0: u32,
-    _pad1: u32,
+    row0: u32,
+    e_base: u32,
+    t0: u32,
+    t1: u32,
+    first: u32,
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -24,14 +33,22 @@ struct Params {
 
 @compute @workgroup_size(64)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let r = gid.x + gid.y * params.row_stride;
-    if (r >= params.n) {
+    let l = gid.x + gid.y * params.row_stride;
+    if (l >= params.n) {
         return;
     }
-    var acc = pinned[r];
+    let r = params.row0 + l;
+    var acc = b[r];
+    if (params.first != 0u) {
+        acc = pinned[r];
+    }
     for (var e = corner_ptr[r]; e < corner_ptr[r + 1u]; e++) {
-        let c = corners[e];
-        let t3 = c - c % 3u;
+        let c = corners[e - params.e_base];
+        let t = c / 3u;
+        if (t < params.t0 || t >= params.t1) {
+            continue;
+        }
+        let t3 = 3u * (t - params.t0);
         let k = c % 3u;
         acc += q[t3 + (k + 1u) % 3u] - q[t3 + (k + 2u) % 3u];
     }
@@ -40,9 +57,10 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let r = gid.x + gid.y * params.row_stride;
-    if (r >= params.n) {
+    let l = gid.x + gid.y * params.row_stride;
+    if (l >= params.n) {
         return;
     }
+    let r = params.row0 + l;
     uv[row_vertex[r]] = x[r];
 }

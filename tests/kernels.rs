@@ -541,3 +541,68 @@ fn gpu_arap_gives_the_same_bits_twice() {
             .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits())
     );
 }
+
+#[test]
+fn split_bindings_give_the_same_bits() {
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let Some(ctx) = gpu() else { return };
+    use unfold::gpu::segments::Limits;
+    // The size requirement, shrunk: a binding limit just above the per-vertex vectors
+    // splits every per-triangle array, the CSR entries and the corners into several ranges.
+    let p = Prepared::new(unfold::mesh::io::load(&dir.join("bff_hemisphere.obj")).unwrap());
+    let (n, nt) = (p.mesh.num_vertices() as u64, p.mesh.num_triangles() as u64);
+    let lim = Limits::of(ctx).lowered((8 * n).div_ceil(256) * 256);
+    assert!(24 * nt > 4 * lim.binding, "the limit must split the arrays");
+    let start = lscm(&p, None).unwrap().uv;
+    let fixed = p.topo.boundary_loops[0][0];
+    let mut whole = GpuArap::new(ctx, &p, &start, fixed).unwrap();
+    let mut split = GpuArap::with_limits(ctx, &p, &start, fixed, &lim).unwrap();
+    let s = split.splits();
+    eprintln!("splits at {} bytes: {s:?}", lim.binding);
+    assert_eq!(whole.splits().gather_dispatches, 1);
+    assert!(s.triangle_ranges >= 4 && s.csr_row_ranges >= 2 && s.gather_dispatches >= 8);
+    // Same arithmetic in the same order: the same bits, iteration by iteration.
+    for it in 0..5 {
+        let (ew, es) = (whole.local_step().unwrap(), split.local_step().unwrap());
+        assert_eq!(
+            ew.to_bits(),
+            es.to_bits(),
+            "iteration {it}: energy {ew} vs {es}"
+        );
+        assert_eq!(whole.read_rhs().unwrap(), split.read_rhs().unwrap());
+        let (iw, is) = (whole.global_step().unwrap(), split.global_step().unwrap());
+        assert_eq!(iw.iterations, is.iterations, "iteration {it}");
+        assert_eq!(
+            whole.read_solution().unwrap(),
+            split.read_solution().unwrap()
+        );
+    }
+    let mut uw = vec![[0.0; 2]; n as usize];
+    let mut us = uw.clone();
+    whole.read_uv(&mut uw).unwrap();
+    split.read_uv(&mut us).unwrap();
+    assert_eq!(uw, us);
+
+    // The distortion kernel split the same way.
+    use unfold::gpu::distortion::{self as gd, DistortionInputs};
+    let inp = DistortionInputs::new(&p.mesh, &p.frames);
+    let uv32: Vec<[f32; 2]> = us.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
+    assert!(16 * nt > 2 * lim.binding);
+    assert_eq!(
+        gd::run(ctx, &inp, &uv32).unwrap(),
+        gd::run_with_limits(ctx, &inp, &uv32, &lim).unwrap()
+    );
+
+    // Below the per-vertex vectors: a typed error that says so, not a panic.
+    let tiny = Limits::of(ctx).lowered(8 * n - 256);
+    match GpuArap::with_limits(ctx, &p, &start, fixed, &tiny) {
+        Err(unfold::Error::Gpu(unfold::error::GpuError::OutOfMemory(m))) => {
+            assert!(m.contains("per-vertex"), "{m}")
+        }
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("a limit below the vertex vectors must fail"),
+    }
+}

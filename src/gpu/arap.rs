@@ -11,14 +11,25 @@ use super::GpuContext;
 use super::buffers;
 use super::local_step::{LocalBinding, LocalInputs, LocalStep};
 use super::pcg::{self, Mail};
+use super::program::Res;
 use super::program::{Bind, Params, Program};
 use super::residual;
 use super::rhs::{self, Incidence};
+use super::segments::Limits;
 use super::spmv::{self, Csr};
 use crate::backend::cpu::ArapSystem;
 use crate::backend::{LocalGlobal, SolveInfo};
 use crate::error::{GpuError, Result};
 use crate::methods::Prepared;
+
+/// How many dispatches one pass of each kernel takes: 1 each unless arrays exceed the largest
+/// storage binding and are bound a range at a time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Splits {
+    pub triangle_ranges: usize,
+    pub csr_row_ranges: usize,
+    pub gather_dispatches: usize,
+}
 
 /// Wall-clock seconds spent per phase (each phase ends with a wait, so they add up).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
@@ -46,11 +57,12 @@ pub struct GpuArap {
     b: wgpu::Buffer,
     mail: wgpu::Buffer,
     n_free: usize,
-    spmv_p: wgpu::BindGroup,
-    residual_g: wgpu::BindGroup,
-    rhs_g: wgpu::BindGroup,
+    spmv_p: Vec<(wgpu::BindGroup, (u32, u32))>,
+    residual_g: Vec<(wgpu::BindGroup, (u32, u32))>,
+    rhs_g: Vec<(wgpu::BindGroup, (u32, u32))>,
+    scatter_g: (wgpu::BindGroup, (u32, u32)),
+    splits: Splits,
     pcg_g: wgpu::BindGroup,
-    rows64: (u32, u32),
     rows256: (u32, u32),
     n_vertices: usize,
     n_tri: usize,
@@ -63,12 +75,25 @@ pub struct GpuArap {
 }
 
 impl GpuArap {
-    /// Uploads the mesh and the start map to `ctx`'s device.
+    /// Uploads the mesh and the start map to `ctx`'s device (binding limits from
+    /// [`Limits::of`]).
     pub fn new(
         ctx: &'static GpuContext,
         p: &Prepared,
         start: &[[f64; 2]],
         fixed: u32,
+    ) -> Result<GpuArap> {
+        GpuArap::with_limits(ctx, p, start, fixed, &Limits::of(ctx))
+    }
+
+    /// As [`GpuArap::new`], with arrays larger than `lim.binding` bytes bound a range at a
+    /// time ([`super::segments`]); the arithmetic and its order do not change.
+    pub fn with_limits(
+        ctx: &'static GpuContext,
+        p: &Prepared,
+        start: &[[f64; 2]],
+        fixed: u32,
+        lim: &Limits,
     ) -> Result<GpuArap> {
         let n = p.mesh.num_vertices();
         if fixed as usize >= n || start.len() != n {
@@ -100,7 +125,9 @@ impl GpuArap {
 
         let local = LocalStep::new(ctx)?;
         let uv = buffers::storage(ctx, "uv", &uv32)?;
-        let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv)?;
+        // Per-vertex and per-row vectors bind whole.
+        lim.check_whole("per-vertex UVs", 8 * n as u64)?;
+        let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv, lim)?;
         let spmv = spmv::program(ctx)?;
         let residual = residual::program(ctx)?;
         let rhs = Program::new(
@@ -152,16 +179,6 @@ impl GpuArap {
         let rows256 = buffers::dispatch_size(ctx, nf, 256);
         let n_partials = rows256.0 * rows256.1;
         let max_iter = 2000u32;
-        let p64 = buffers::uniform(
-            ctx,
-            "params64",
-            &Params {
-                n: nf,
-                row_stride: rows64.0 * 64,
-                a: 0,
-                b: 0,
-            },
-        )?;
         let p256 = buffers::uniform(
             ctx,
             "params256",
@@ -185,28 +202,142 @@ impl GpuArap {
         let b = buffers::storage_zeroed::<[f32; 2]>(ctx, "b", nf as usize)?;
         let invd = buffers::storage(ctx, "inv_diag", &inv_diag)?;
         let partials = buffers::storage_zeroed::<[f32; 4]>(ctx, "partials", n_partials as usize)?;
+        lim.check_whole("CG partial sums", 16 * n_partials as u64)?;
         let mail = buffers::storage(ctx, "mail", &[Mail::default()])?;
         let cptr = buffers::storage(ctx, "corner_ptr", &inc.corner_ptr)?;
         let corners = buffers::storage(ctx, "corners", &inc.corners)?;
         let pinned_b = buffers::storage(ctx, "pinned", &pinned)?;
         let rowv = buffers::storage(ctx, "row_vertex", &inc.row_vertex)?;
+        let mut uniforms = Vec::new();
 
-        let spmv_p = spmv.bind(ctx, &[&p64, &row_ptr, &col, &val, &diag, &pb, &ap])?;
-        // The residual's rounding scale goes into `ap`, free until the first CG iteration.
-        let residual_g = residual.bind(
+        // SpMV and the residual: one dispatch per row range whose CSR entries bind.
+        let (mut spmv_p, mut residual_g) = (Vec::new(), Vec::new());
+        for rr in lim.by_rows(&csr.row_ptr, 4)? {
+            let groups = buffers::dispatch_size(ctx, rr.rows.len() as u32, 64);
+            let params = buffers::uniform(
+                ctx,
+                "rows params",
+                &Params {
+                    n: rr.rows.len() as u32,
+                    row_stride: groups.0 * 64,
+                    a: rr.rows.start,
+                    b: rr.base,
+                },
+            )?;
+            let (colr, valr) = (
+                Res::items(&col, rr.base..rr.end, 4),
+                Res::items(&val, rr.base..rr.end, 4),
+            );
+            use Res::Whole as W;
+            spmv_p.push((
+                spmv.bind_res(
+                    ctx,
+                    &[
+                        W(&params),
+                        W(&row_ptr),
+                        colr,
+                        valr,
+                        W(&diag),
+                        W(&pb),
+                        W(&ap),
+                    ],
+                )?,
+                groups,
+            ));
+            // The residual's rounding scale goes into `ap`, free until the first CG iteration.
+            residual_g.push((
+                residual.bind_res(
+                    ctx,
+                    &[
+                        W(&params),
+                        W(&row_ptr),
+                        colr,
+                        valr,
+                        W(&row_sum),
+                        W(&x),
+                        W(&b),
+                        W(&r),
+                        W(&ap),
+                    ],
+                )?,
+                groups,
+            ));
+            uniforms.push(params);
+        }
+
+        // The gather: one dispatch per (triangle range of q, row range of corners).
+        let q_ranges = lim.by_items(p.mesh.num_triangles() as u32, 24)?;
+        let corner_rows = lim.by_rows(&inc.corner_ptr, 4)?;
+        let rhs_bind =
+            |params: &wgpu::Buffer, cr: &super::segments::RowRange, qr: std::ops::Range<u32>| {
+                use Res::Whole as W;
+                rhs.bind_res(
+                    ctx,
+                    &[
+                        W(params),
+                        W(&cptr),
+                        Res::items(&corners, cr.base..cr.end, 4),
+                        Res::items(&local_b.q, 3 * qr.start..3 * qr.end, 8),
+                        W(&pinned_b),
+                        W(&b),
+                        W(&rowv),
+                        W(&x),
+                        W(&uv),
+                    ],
+                )
+            };
+        let mut rhs_g = Vec::new();
+        for (k, qr) in q_ranges.iter().enumerate() {
+            for cr in &corner_rows {
+                let groups = buffers::dispatch_size(ctx, cr.rows.len() as u32, 64);
+                let params = buffers::uniform(
+                    ctx,
+                    "gather params",
+                    &rhs::GatherParams {
+                        n: cr.rows.len() as u32,
+                        row_stride: groups.0 * 64,
+                        row0: cr.rows.start,
+                        e_base: cr.base,
+                        t0: qr.start,
+                        t1: qr.end,
+                        first: (k == 0) as u32,
+                        _pad: 0,
+                    },
+                )?;
+                rhs_g.push((rhs_bind(&params, cr, qr.clone())?, groups));
+                uniforms.push(params);
+            }
+        }
+        // The scatter reads per-row arrays only; the ranged bindings are any valid ones.
+        let scatter_params = buffers::uniform(
             ctx,
-            &[&p64, &row_ptr, &col, &val, &row_sum, &x, &b, &r, &ap],
+            "scatter params",
+            &rhs::GatherParams {
+                n: nf,
+                row_stride: rows64.0 * 64,
+                ..Default::default()
+            },
         )?;
-        let rhs_g = rhs.bind(
-            ctx,
-            &[
-                &p64, &cptr, &corners, &local_b.q, &pinned_b, &b, &rowv, &x, &uv,
-            ],
-        )?;
+        let scatter_g = (
+            rhs_bind(&scatter_params, &corner_rows[0], q_ranges[0].clone())?,
+            rows64,
+        );
+        uniforms.push(scatter_params);
+        for (label, bytes) in [
+            ("CG vectors", 8 * nf as u64),
+            ("row pointers", 4 * (nf as u64 + 1)),
+        ] {
+            lim.check_whole(label, bytes)?;
+        }
         let pcg_g = pcg.bind(
             ctx,
             &[&p256, &b, &x, &r, &pb, &ap, &z, &invd, &partials, &mail],
         )?;
+        let splits = Splits {
+            triangle_ranges: local_b.segments(),
+            csr_row_ranges: spmv_p.len(),
+            gather_dispatches: rhs_g.len(),
+        };
         Ok(GpuArap {
             ctx,
             local,
@@ -223,8 +354,9 @@ impl GpuArap {
             spmv_p,
             residual_g,
             rhs_g,
+            scatter_g,
+            splits,
             pcg_g,
-            rows64,
             rows256,
             n_vertices: n,
             n_tri: p.mesh.num_triangles(),
@@ -237,11 +369,20 @@ impl GpuArap {
             tol: pcg::DEFAULT_TOL,
             max_iter,
             times: PhaseTimes::default(),
-            _keep: vec![
-                p64, p256, row_ptr, col, val, diag, row_sum, r, pb, ap, z, b, invd, partials, cptr,
-                corners, pinned_b, rowv,
-            ],
+            _keep: [
+                vec![
+                    p256, row_ptr, col, val, diag, row_sum, r, pb, ap, z, b, invd, partials, cptr,
+                    corners, pinned_b, rowv,
+                ],
+                uniforms,
+            ]
+            .concat(),
         })
+    }
+
+    /// Dispatches per kernel pass (more than 1 where arrays were split to fit a binding).
+    pub fn splits(&self) -> Splits {
+        self.splits
     }
 
     /// Time spent per phase so far.
@@ -297,16 +438,16 @@ impl LocalGlobal for GpuArap {
         self.ctx
             .queue
             .write_buffer(&self.mail, 0, bytemuck::bytes_of(&mail0));
-        let (r64, r256, one) = (self.rows64, self.rows256, (1, 1));
+        let (r256, one) = (self.rows256, (1, 1));
         let t = std::time::Instant::now();
         self.submit("rhs", |pass| {
-            self.rhs.dispatch(pass, "gather", &self.rhs_g, r64)
+            self.rhs.dispatch_all(pass, "gather", &self.rhs_g)
         })?;
         self.ctx.wait("rhs")?;
         self.times.rhs += t.elapsed().as_secs_f64();
         let t_cg = std::time::Instant::now();
         self.submit("pcg start", |pass| {
-            self.residual.dispatch(pass, "main", &self.residual_g, r64);
+            self.residual.dispatch_all(pass, "main", &self.residual_g);
             self.pcg.dispatch(pass, "dot_bb", &self.pcg_g, r256);
             self.pcg.dispatch(pass, "reduce_bb", &self.pcg_g, one);
             self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
@@ -320,7 +461,7 @@ impl LocalGlobal for GpuArap {
             while mail.done == 0 {
                 self.submit("pcg iterations", |pass| {
                     for _ in 0..pcg::ITERATIONS_PER_SUBMIT {
-                        self.spmv.dispatch(pass, "main", &self.spmv_p, r64);
+                        self.spmv.dispatch_all(pass, "main", &self.spmv_p);
                         self.pcg.dispatch(pass, "dot_pap", &self.pcg_g, r256);
                         self.pcg.dispatch(pass, "reduce_pap", &self.pcg_g, one);
                         self.pcg.dispatch(pass, "update_xr", &self.pcg_g, r256);
@@ -342,7 +483,7 @@ impl LocalGlobal for GpuArap {
             }
             restarts += 1;
             self.submit("pcg restart", |pass| {
-                self.residual.dispatch(pass, "main", &self.residual_g, r64);
+                self.residual.dispatch_all(pass, "main", &self.residual_g);
                 self.pcg.dispatch(pass, "init_residual", &self.pcg_g, r256);
                 self.pcg.dispatch(pass, "reduce_init", &self.pcg_g, one);
             })?;
@@ -352,7 +493,8 @@ impl LocalGlobal for GpuArap {
             }
         }
         self.submit("scatter", |pass| {
-            self.rhs.dispatch(pass, "scatter", &self.rhs_g, r64)
+            self.rhs
+                .dispatch(pass, "scatter", &self.scatter_g.0, self.scatter_g.1)
         })?;
         self.ctx.wait("scatter")?;
         self.times.cg += t_cg.elapsed().as_secs_f64();

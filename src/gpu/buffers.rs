@@ -6,17 +6,18 @@ use super::GpuContext;
 use crate::error::{GpuError, Result};
 
 /// A storage buffer holding `data` (at least 16 bytes, so empty inputs still bind); fails with
-/// a typed error when it exceeds the adapter's largest storage binding.
+/// a typed error when it exceeds the adapter's largest buffer. (Buffers larger than the largest
+/// storage *binding* are bound a range at a time: [`super::segments`].)
 pub fn storage<T: bytemuck::Pod>(
     ctx: &GpuContext,
     label: &str,
     data: &[T],
 ) -> Result<wgpu::Buffer> {
     let bytes: &[u8] = bytemuck::cast_slice(data);
-    let max = ctx.limits.max_storage_buffer_binding_size;
+    let max = ctx.limits.max_buffer_size;
     if bytes.len() as u64 > max {
         return Err(GpuError::OutOfMemory(format!(
-            "{label}: {} bytes exceed the adapter's largest storage binding ({max} bytes)",
+            "{label}: {} bytes exceed the adapter's largest buffer ({max} bytes)",
             bytes.len()
         ))
         .into());
@@ -47,7 +48,25 @@ pub fn storage_zeroed<T: bytemuck::Pod + bytemuck::Zeroable>(
     label: &str,
     count: usize,
 ) -> Result<wgpu::Buffer> {
-    storage(ctx, label, &vec![T::zeroed(); count])
+    let size = ((count * std::mem::size_of::<T>()) as u64).max(16);
+    let max = ctx.limits.max_buffer_size;
+    if size > max {
+        return Err(GpuError::OutOfMemory(format!(
+            "{label}: {size} bytes exceed the adapter's largest buffer ({max} bytes)"
+        ))
+        .into());
+    }
+    // wgpu zero-initialises new buffers.
+    ctx.checked(label, || {
+        ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    })
 }
 
 /// A uniform buffer holding `value`.

@@ -3,7 +3,7 @@
 
 use super::GpuContext;
 use super::buffers;
-use super::program::{Bind, Params, Program};
+use super::program::{Bind, Params, Program, Res};
 use crate::error::Result;
 
 pub const SHADER: &str = include_str!("../../shaders/distortion.wgsl");
@@ -85,6 +85,16 @@ pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
 
 /// Runs the kernel once and reads everything back.
 pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<DistortionOutputs> {
+    run_with_limits(ctx, inp, uv, &super::segments::Limits::of(ctx))
+}
+
+/// As [`run`], one dispatch per triangle range whose arrays bind within `lim`.
+pub fn run_with_limits(
+    ctx: &GpuContext,
+    inp: &DistortionInputs,
+    uv: &[[f32; 2]],
+    lim: &super::segments::Limits,
+) -> Result<DistortionOutputs> {
     let n = inp.frame.len();
     let prog = Program::new(
         ctx,
@@ -102,17 +112,6 @@ pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<
         ],
         &["main"],
     )?;
-    let groups = buffers::dispatch_size(ctx, n as u32, WG);
-    let params = buffers::uniform(
-        ctx,
-        "distortion params",
-        &Params {
-            n: n as u32,
-            row_stride: groups.0 * WG,
-            a: 0,
-            b: 0,
-        },
-    )?;
     let tris = buffers::storage(ctx, "tris", &inp.tris)?;
     let frame = buffers::storage(ctx, "frame", &inp.frame)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
@@ -120,11 +119,35 @@ pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<
     let sv = buffers::storage_zeroed::<[f32; 2]>(ctx, "sv", n)?;
     let flags = buffers::storage_zeroed::<u32>(ctx, "flags", n)?;
     let energy = buffers::storage_zeroed::<f32>(ctx, "energy", n)?;
-    let group = prog.bind(
-        ctx,
-        &[&params, &tris, &frame, &uvb, &jac, &sv, &flags, &energy],
-    )?;
-    prog.run_once(ctx, "main", &group, groups)?;
+    lim.check_whole("per-vertex UVs", 8 * uv.len() as u64)?;
+    // One dispatch per triangle range whose arrays (16 bytes a triangle at most) bind.
+    for r in lim.by_items(n as u32, 16)? {
+        let groups = buffers::dispatch_size(ctx, r.end - r.start, WG);
+        let params = buffers::uniform(
+            ctx,
+            "distortion params",
+            &Params {
+                n: r.end - r.start,
+                row_stride: groups.0 * WG,
+                a: 0,
+                b: 0,
+            },
+        )?;
+        let group = prog.bind_res(
+            ctx,
+            &[
+                Res::Whole(&params),
+                Res::items(&tris, r.clone(), 12),
+                Res::items(&frame, r.clone(), 16),
+                Res::Whole(&uvb),
+                Res::items(&jac, r.clone(), 16),
+                Res::items(&sv, r.clone(), 8),
+                Res::items(&flags, r.clone(), 4),
+                Res::items(&energy, r.clone(), 4),
+            ],
+        )?;
+        prog.run_once(ctx, "main", &group, groups)?;
+    }
     Ok(DistortionOutputs {
         jac: buffers::read(ctx, &jac, n)?,
         sv: buffers::read(ctx, &sv, n)?,

@@ -3,6 +3,8 @@
 
 use super::GpuContext;
 use super::buffers;
+use super::program::{Res, bind_group};
+use super::segments::Limits;
 use crate::error::Result;
 
 pub const SHADER: &str = include_str!("../../shaders/local_step.wgsl");
@@ -171,79 +173,93 @@ impl LocalStep {
         })
     }
 
-    /// Device buffers for one mesh: inputs uploaded, outputs allocated.
+    /// Device buffers for one mesh: inputs uploaded, outputs allocated; the per-triangle
+    /// arrays bound a triangle range at a time when they exceed `lim`'s binding size.
     pub fn bind(
         &self,
         ctx: &GpuContext,
         inp: &LocalInputs,
         uv: &wgpu::Buffer,
+        lim: &Limits,
     ) -> Result<LocalBinding> {
         let n = (inp.tris.len() / 3) as u32;
-        let (gx, gy) = buffers::dispatch_size(ctx, n, WG);
-        let params = buffers::uniform(
-            ctx,
-            "local_step params",
-            &Params {
-                n_tri: n,
-                row_stride: gx * WG,
-                _pad: [0; 2],
-            },
-        )?;
         let tris = buffers::storage(ctx, "tris", &inp.tris)?;
         let dx = buffers::storage(ctx, "dx", &inp.dx)?;
         let w = buffers::storage(ctx, "w", &inp.w)?;
         let rot = buffers::storage_zeroed::<[f32; 2]>(ctx, "rot", n as usize)?;
         let energy = buffers::storage_zeroed::<f32>(ctx, "tri energy", n as usize)?;
         let q = buffers::storage_zeroed::<[f32; 2]>(ctx, "q", 3 * n as usize)?;
-        let group = ctx.checked("local_step bind group", || {
-            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("local_step"),
-                layout: &self.layout,
-                entries: &[&params, &tris, &dx, &w, uv, &rot, &energy, &q]
-                    .iter()
-                    .enumerate()
-                    .map(|(i, b)| wgpu::BindGroupEntry {
-                        binding: i as u32,
-                        resource: b.as_entire_binding(),
-                    })
-                    .collect::<Vec<_>>(),
-            })
-        })?;
+        let mut segments = Vec::new();
+        let mut params_keep = Vec::new();
+        // The widest per-triangle arrays (dx, q) take 24 bytes a triangle.
+        for r in lim.by_items(n, 24)? {
+            let (gx, gy) = buffers::dispatch_size(ctx, r.end - r.start, WG);
+            let params = buffers::uniform(
+                ctx,
+                "local_step params",
+                &Params {
+                    n_tri: r.end - r.start,
+                    row_stride: gx * WG,
+                    _pad: [0; 2],
+                },
+            )?;
+            let res = [
+                Res::Whole(&params),
+                Res::items(&tris, r.clone(), 12),
+                Res::items(&dx, r.clone(), 24),
+                Res::items(&w, r.clone(), 12),
+                Res::Whole(uv),
+                Res::items(&rot, r.clone(), 8),
+                Res::items(&energy, r.clone(), 4),
+                Res::items(&q, r.clone(), 24),
+            ];
+            segments.push((bind_group(ctx, "local_step", &self.layout, &res)?, (gx, gy)));
+            params_keep.push(params);
+        }
         Ok(LocalBinding {
-            group,
+            segments,
             n,
-            groups: (gx, gy),
             rot,
             energy,
             q,
-            _keep: [params, tris, dx, w],
+            _keep: [tris, dx, w],
+            _params: params_keep,
         })
     }
 
-    /// Records one local step into `pass`.
+    /// Records one local step into `pass` (one dispatch per triangle range).
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, b: &LocalBinding) {
         pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &b.group, &[]);
-        pass.dispatch_workgroups(b.groups.0, b.groups.1, 1);
+        for (group, (gx, gy)) in &b.segments {
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(*gx, *gy, 1);
+        }
     }
 }
 
 /// A mesh bound to the local-step kernel.
 pub struct LocalBinding {
-    group: wgpu::BindGroup,
+    segments: Vec<(wgpu::BindGroup, (u32, u32))>,
     pub n: u32,
-    groups: (u32, u32),
     pub rot: wgpu::Buffer,
     pub energy: wgpu::Buffer,
     pub q: wgpu::Buffer,
-    _keep: [wgpu::Buffer; 4],
+    _keep: [wgpu::Buffer; 3],
+    _params: Vec<wgpu::Buffer>,
+}
+
+impl LocalBinding {
+    /// Triangle ranges the kernel is dispatched over (1 unless the arrays were split).
+    pub fn segments(&self) -> usize {
+        self.segments.len()
+    }
 }
 
 /// Runs the kernel once on `uv` and reads everything back (for tests and `unfold compare`).
 pub fn run(ctx: &GpuContext, inp: &LocalInputs, uv: &[[f32; 2]]) -> Result<LocalOutputs> {
     let k = LocalStep::new(ctx)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
-    let b = k.bind(ctx, inp, &uvb)?;
+    let b = k.bind(ctx, inp, &uvb, &Limits::of(ctx))?;
     let mut enc = ctx
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {

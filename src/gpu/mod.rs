@@ -11,6 +11,7 @@ pub mod pcg;
 pub mod program;
 pub mod residual;
 pub mod rhs;
+pub mod segments;
 pub mod spmv;
 
 pub use device::GpuContext;

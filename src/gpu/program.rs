@@ -100,21 +100,13 @@ impl Program {
 
     /// A bind group with `buffers` at bindings 0, 1, ...
     pub fn bind(&self, ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<wgpu::BindGroup> {
-        ctx.checked(self.label, || {
-            let entries: Vec<wgpu::BindGroupEntry> = buffers
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(self.label),
-                layout: &self.layout,
-                entries: &entries,
-            })
-        })
+        let res: Vec<Res> = buffers.iter().map(|b| Res::Whole(b)).collect();
+        self.bind_res(ctx, &res)
+    }
+
+    /// A bind group with whole buffers or byte ranges of them at bindings 0, 1, ...
+    pub fn bind_res(&self, ctx: &GpuContext, res: &[Res<'_>]) -> Result<wgpu::BindGroup> {
+        bind_group(ctx, self.label, &self.layout, res)
     }
 
     /// Records `entry` once in its own submission and waits for it (tests, `unfold compare`).
@@ -141,6 +133,20 @@ impl Program {
         ctx.wait(self.label)
     }
 
+    /// Records `entry` once per `(group, workgroups)` segment, in order.
+    pub fn dispatch_all(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        entry: &str,
+        segments: &[(wgpu::BindGroup, (u32, u32))],
+    ) {
+        pass.set_pipeline(self.pipeline(entry));
+        for (group, groups) in segments {
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(groups.0, groups.1, 1);
+        }
+    }
+
     /// Records `entry` with `group` over `groups` workgroups.
     pub fn dispatch(
         &self,
@@ -163,4 +169,52 @@ pub struct Params {
     pub row_stride: u32,
     pub a: u32,
     pub b: u32,
+}
+
+/// A binding: a whole buffer, or `(buffer, offset, size)` in bytes.
+#[derive(Clone, Copy)]
+pub enum Res<'a> {
+    Whole(&'a wgpu::Buffer),
+    Part(&'a wgpu::Buffer, u64, u64),
+}
+
+impl<'a> Res<'a> {
+    /// Items `r` of `item_bytes` each of `buf` (see [`super::segments::byte_range`]).
+    pub fn items(buf: &'a wgpu::Buffer, r: std::ops::Range<u32>, item_bytes: u64) -> Res<'a> {
+        let (off, size) = super::segments::byte_range(r, item_bytes, buf.size());
+        Res::Part(buf, off, size)
+    }
+}
+
+/// A bind group of `res` at bindings 0, 1, ... on `layout`.
+pub fn bind_group(
+    ctx: &GpuContext,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    res: &[Res<'_>],
+) -> Result<wgpu::BindGroup> {
+    ctx.checked(label, || {
+        let entries: Vec<wgpu::BindGroupEntry> = res
+            .iter()
+            .enumerate()
+            .map(|(i, r)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: match *r {
+                    Res::Whole(b) => b.as_entire_binding(),
+                    Res::Part(b, offset, size) => {
+                        wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: b,
+                            offset,
+                            size: std::num::NonZeroU64::new(size),
+                        })
+                    }
+                },
+            })
+            .collect();
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout,
+            entries: &entries,
+        })
+    })
 }

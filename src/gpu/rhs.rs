@@ -4,6 +4,20 @@
 pub const SHADER: &str = include_str!("../../shaders/rhs.wgsl");
 pub const WG: u32 = 64;
 
+/// The gather's uniform (`rhs.wgsl`'s `Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GatherParams {
+    pub n: u32,
+    pub row_stride: u32,
+    pub row0: u32,
+    pub e_base: u32,
+    pub t0: u32,
+    pub t1: u32,
+    pub first: u32,
+    pub _pad: u32,
+}
+
 /// Row → (triangle, corner) incidence for the gather.
 #[derive(Debug, Clone)]
 pub struct Incidence {
@@ -19,8 +33,11 @@ impl Incidence {
         let mut corners = Vec::new();
         for &v in &sys.free_vertex {
             let v = v as usize;
+            let start = corners.len();
             corners
                 .extend_from_slice(&sys.vt_idx[sys.vt_off[v] as usize..sys.vt_off[v + 1] as usize]);
+            // Ascending by triangle, so a gather split into triangle ranges sums in this order.
+            corners[start..].sort_unstable();
             corner_ptr.push(corners.len() as u32);
         }
         Incidence {
