@@ -579,6 +579,10 @@ fn compare_cmd(
             r.uv_deviation
         );
         println!(
+            "  conditioning: the CPU from the f32-rounded start deviates {:.2e}",
+            r.cpu_f32_start_deviation
+        );
+        println!(
             "  time         cpu {:.3} s  gpu {:.3} s  (setup cpu {:.3} s, gpu {:.3} s; LSCM start {:.3} s)",
             r.time_cpu_s, r.time_gpu_s, r.setup_cpu_s, r.setup_gpu_s, r.start_s
         );

@@ -55,6 +55,10 @@ pub struct CompareReport {
     pub energy_rel_diff: f64,
     /// Final UV deviation after rigid alignment over the bounding-box diagonal.
     pub uv_deviation: f64,
+    /// Conditioning of the run itself: the same CPU run from the start map rounded to f32 (what
+    /// the GPU starts from), its UV deviation from the CPU run after rigid alignment over the
+    /// diagonal. A GPU deviation near this figure is at the limit f32 inputs allow.
+    pub cpu_f32_start_deviation: f64,
     pub flipped_cpu: usize,
     pub flipped_gpu: usize,
     /// Setup plus iterations on each side (the start map not included).
@@ -70,6 +74,8 @@ pub struct CompareReport {
     pub iterations_gpu_s: f64,
     /// The CG stopping target the GPU ran with (`‖r‖ ≤ tol ‖b‖`).
     pub cg_tol: f32,
+    /// Dispatches per kernel pass (above 1 where arrays exceed the largest storage binding).
+    pub gpu_splits: crate::gpu::arap::Splits,
     /// GPU time per phase over the whole run, and CG iterations.
     pub gpu_phases: crate::gpu::arap::PhaseTimes,
     /// The acceptance test: energy within 0.5% + 1e-7, flips within max(2, 1%), UV
@@ -222,8 +228,18 @@ pub fn compare(
     let mut uv_gpu = vec![[0.0; 2]; p.mesh.num_vertices()];
     g.read_uv(&mut uv_gpu)?;
     let mut gpu_phases = g.times();
+    let gpu_splits = g.splits();
     gpu_phases.readback += t_read.elapsed().as_secs_f64();
     let time_gpu_s = t1.elapsed().as_secs_f64();
+    // The CPU again, from the start rounded as the GPU stores it (relative to the fixed vertex).
+    let rounded: Vec<[f64; 2]> = uv32
+        .iter()
+        .map(|x| [x[0] as f64 + o[0], x[1] as f64 + o[1]])
+        .collect();
+    let mut cpu32 = Arap::new(p, &rounded, opts)?;
+    cpu32.solve(iterations, |_, _| true)?;
+    let cpu_f32_start_deviation = align(&cpu32.uv()?, &uv_cpu, Fit::Rigid).max_deviation
+        / bbox_diagonal(&uv_cpu).max(f64::MIN_POSITIVE);
     let mc = metrics(&p.mesh, &p.topo, &p.frames, &uv_cpu);
     let mg = metrics(&p.mesh, &p.topo, &p.frames, &uv_gpu);
     let uv_deviation = align(&uv_gpu, &uv_cpu, Fit::Rigid).max_deviation
@@ -247,6 +263,7 @@ pub fn compare(
         gpu_phases,
         energy_rel_diff,
         uv_deviation,
+        cpu_f32_start_deviation,
         flipped_cpu: mc.flipped,
         flipped_gpu: mg.flipped,
         time_cpu_s,
@@ -257,6 +274,7 @@ pub fn compare(
         iterations_cpu_s: time_cpu_s - setup_cpu_s,
         iterations_gpu_s: time_gpu_s - setup_gpu_s,
         cg_tol: opts_cg_tol,
+        gpu_splits,
         pass,
     })
 }

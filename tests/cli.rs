@@ -279,6 +279,29 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     assert_eq!(v["pass"], true);
     assert_eq!(v["energy_gpu"].as_array().unwrap().len(), 11);
     assert!(v["uv_deviation"].as_f64().unwrap() < 1e-3);
+    assert!(v["cpu_f32_start_deviation"].as_f64().unwrap() < 1e-3);
+    assert_eq!(v["gpu_splits"]["triangle_ranges"], 1);
+    // A binding limit below the per-triangle arrays (248 triangles × 24 bytes) but above the
+    // vertex vectors splits the dispatches and gives the same energies, bit for bit.
+    let split = unfold()
+        .env("UNFOLD_GPU_MAX_BINDING", "2048")
+        .arg("compare")
+        .arg(&mesh)
+        .args(["--iterations", "10", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        split.status.success(),
+        "{}",
+        String::from_utf8_lossy(&split.stderr)
+    );
+    let w: serde_json::Value = serde_json::from_slice(&split.stdout).unwrap();
+    assert!(
+        w["gpu_splits"]["triangle_ranges"].as_u64().unwrap() >= 3,
+        "{}",
+        w["gpu_splits"]
+    );
+    assert_eq!(w["energy_gpu"], v["energy_gpu"]);
     // --backend gpu runs ARAP on the GPU and names the adapter.
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("o.obj");
