@@ -5,20 +5,22 @@
 // the triangle is flipped. The matrix is scaled by a power of two first, so no overflow.
 // Degenerate 3D triangles (y2 <= 1e-12 l or l = 0) get J = 0, s = 0 and the flag bit 2, with
 // bit 1 set from the sign of the UV area. ARAP energy per triangle: A ((s1-1)^2 + (s2-1)^2).
+// The UVs are 64-bit fixed point (fixed.wgsl, prepended): u1 - u0, u2 - u0 are exact
+// differences rounded once, so small triangles far from the origin keep full precision.
 //
 // CPU mirror: gpu::distortion::mirror.
 
 struct Params {
     n_tri: u32,
     row_stride: u32,
-    _pad0: u32,
+    inv_scale: f32, // 2^-F of the fixed-point UVs
     _pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> tris: array<u32>;
 @group(0) @binding(2) var<storage, read> frame: array<vec4<f32>>;   // (l, x2, y2, area)
-@group(0) @binding(3) var<storage, read> uv: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read> uv: array<vec4<u32>>;    // fixed point
 @group(0) @binding(4) var<storage, read_write> jac: array<vec4<f32>>; // (a, b, c, d)
 @group(0) @binding(5) var<storage, read_write> sv: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> flags: array<u32>;     // 1 flipped, 2 degenerate
@@ -37,9 +39,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (t >= params.n_tri) {
         return;
     }
-    let i0 = tris[3u * t];
-    let du1 = uv[tris[3u * t + 1u]] - uv[i0];
-    let du2 = uv[tris[3u * t + 2u]] - uv[i0];
+    let u0 = uv[tris[3u * t]];
+    let u1 = uv[tris[3u * t + 1u]];
+    let u2 = uv[tris[3u * t + 2u]];
+    let s = params.inv_scale;
+    let du1 = vec2<f32>(fx_to_f32(fx_sub(u1.xy, u0.xy), s), fx_to_f32(fx_sub(u1.zw, u0.zw), s));
+    let du2 = vec2<f32>(fx_to_f32(fx_sub(u2.xy, u0.xy), s), fx_to_f32(fx_sub(u2.zw, u0.zw), s));
     let fr = frame[t];
     let l = fr.x;
     let x2 = fr.y;
@@ -77,8 +82,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let h = 0.5 * (cs - bs);
     let s1 = sqrt(e * e + h * h) + sqrt(f * f + g * g);
     let s2 = clamp(det2(as_, bs, cs, ds) / s1, -s1, s1);
-    let s = vec2<f32>(ldexp(s1, k), ldexp(s2, k));
-    sv[t] = s;
-    flags[t] = select(0u, 1u, s.y < 0.0);
-    energy[t] = fr.w * ((s.x - 1.0) * (s.x - 1.0) + (s.y - 1.0) * (s.y - 1.0));
+    let sg = vec2<f32>(ldexp(s1, k), ldexp(s2, k));
+    sv[t] = sg;
+    flags[t] = select(0u, 1u, sg.y < 0.0);
+    energy[t] = fr.w * ((sg.x - 1.0) * (sg.x - 1.0) + (sg.y - 1.0) * (sg.y - 1.0));
 }

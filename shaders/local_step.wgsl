@@ -5,14 +5,15 @@
 // maximising tr(R^T S): theta = atan2(S10 - S01, S00 + S11), i.e. the rotation factor U V^T of
 // the signed SVD of S. Near-degenerate triangles (S = 0 or non-finite) fall back to the identity.
 // Outputs the rotation (cos, sin), the triangle's energy sum_k c_k/2 |du_k - R dx_k|^2 and the
-// rotated weighted edges q_k = c_k R dx_k that the right-hand side gathers.
+// rotated weighted edges q_k = c_k R dx_k that the right-hand side gathers. The UVs are 64-bit
+// fixed point (fixed.wgsl, prepended): each du_k is an exact difference rounded once.
 //
 // CPU mirror: gpu::local_step::mirror.
 
 struct Params {
     n_tri: u32,
     row_stride: u32,
-    _pad0: u32,
+    inv_scale: f32, // 2^-F of the fixed-point UVs
     _pad1: u32,
 }
 
@@ -20,7 +21,7 @@ struct Params {
 @group(0) @binding(1) var<storage, read> tris: array<u32>;        // 3 per triangle
 @group(0) @binding(2) var<storage, read> dx: array<vec2<f32>>;    // 3 per triangle
 @group(0) @binding(3) var<storage, read> w: array<f32>;           // 3 per triangle
-@group(0) @binding(4) var<storage, read> uv: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read> uv: array<vec4<u32>>;   // fixed point
 @group(0) @binding(5) var<storage, read_write> rot: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> energy: array<f32>;
 @group(0) @binding(7) var<storage, read_write> q: array<vec2<f32>>; // 3 per triangle
@@ -32,14 +33,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let b = 3u * t;
-    var u = array<vec2<f32>, 3>(uv[tris[b]], uv[tris[b + 1u]], uv[tris[b + 2u]]);
+    var u = array<vec4<u32>, 3>(uv[tris[b]], uv[tris[b + 1u]], uv[tris[b + 2u]]);
     var du: array<vec2<f32>, 3>;
     var s00 = 0.0;
     var s01 = 0.0;
     var s10 = 0.0;
     var s11 = 0.0;
     for (var k = 0u; k < 3u; k++) {
-        let d = u[(k + 2u) % 3u] - u[(k + 1u) % 3u];
+        let c2 = u[(k + 2u) % 3u];
+        let c1 = u[(k + 1u) % 3u];
+        let d = vec2<f32>(fx_to_f32(fx_sub(c2.xy, c1.xy), params.inv_scale),
+                          fx_to_f32(fx_sub(c2.zw, c1.zw), params.inv_scale));
         du[k] = d;
         let e = dx[b + k];
         let c = w[b + k];

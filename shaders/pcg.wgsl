@@ -1,5 +1,7 @@
 // Jacobi-preconditioned conjugate gradient (Hestenes and Stiefel 1952) for the ARAP global
-// step, u and v solved together as vec2<f32> with separate scalars per column. The scalars live
+// step, u and v solved together as vec2<f32> with separate scalars per column. It solves for
+// the correction x = d of the fixed-point solution (residual.wgsl: r = b - A u, then u += d
+// after each round), starting from d = 0: iterative refinement, warm-started by u. The scalars live
 // in the `mail` buffer and never leave the GPU during the iteration: the host records K
 // iterations per submit and reads the mail back once. Reductions are deterministic: a fixed
 // tree inside each 256-wide workgroup, then one workgroup sums the partials in a fixed order.
@@ -75,7 +77,7 @@ fn wg_index(wid: vec3<u32>) -> u32 {
     return wid.x + wid.y * (params.row_stride / WG);
 }
 
-// r (the true residual from residual.wgsl), z = M^-1 r, p = z; partials of (r.z, r.r).
+// d = 0, r (the true residual from residual.wgsl), z = M^-1 r, p = z; partials of (r.z, r.r).
 @compute @workgroup_size(256)
 fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
                  @builtin(workgroup_id) wid: vec3<u32>) {
@@ -84,6 +86,7 @@ fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
     if (i < params.n) {
         let ri = r[i];
         let zi = inv_diag[i] * ri;
+        x[i] = vec2<f32>(0.0);
         z[i] = zi;
         p[i] = zi;
         c = vec4<f32>(ri * zi, ri * ri);

@@ -1,7 +1,6 @@
 // ARAP right-hand side as a per-vertex gather (no scatter, no float atomics):
 // b_r = pinned_r + sum over the corners (t, k) of row r's vertex of q_{t,k+1} - q_{t,k+2},
-// where q_{t,k} = c_k R_t dx_k comes from the local step. Entry `scatter` copies the solution
-// of the free rows back into the per-vertex UVs.
+// where q_{t,k} = c_k R_t dx_k comes from the local step.
 //
 // CPU mirror: gpu::rhs::mirror.
 
@@ -27,9 +26,6 @@ struct Params {
 @group(0) @binding(3) var<storage, read> q: array<vec2<f32>>;      // 3 per triangle
 @group(0) @binding(4) var<storage, read> pinned: array<vec2<f32>>; // per row
 @group(0) @binding(5) var<storage, read_write> b: array<vec2<f32>>;
-@group(0) @binding(6) var<storage, read> row_vertex: array<u32>;
-@group(0) @binding(7) var<storage, read> x: array<vec2<f32>>;
-@group(0) @binding(8) var<storage, read_write> uv: array<vec2<f32>>;
 
 @compute @workgroup_size(64)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -53,14 +49,4 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
         acc += q[t3 + (k + 1u) % 3u] - q[t3 + (k + 2u) % 3u];
     }
     b[r] = acc;
-}
-
-@compute @workgroup_size(64)
-fn scatter(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let l = gid.x + gid.y * params.row_stride;
-    if (l >= params.n) {
-        return;
-    }
-    let r = params.row0 + l;
-    uv[row_vertex[r]] = x[r];
 }

@@ -55,9 +55,9 @@ pub struct CompareReport {
     pub energy_rel_diff: f64,
     /// Final UV deviation after rigid alignment over the bounding-box diagonal.
     pub uv_deviation: f64,
-    /// Conditioning of the run itself: the same CPU run from the start map rounded to f32 (what
-    /// the GPU starts from), its UV deviation from the CPU run after rigid alignment over the
-    /// diagonal. A GPU deviation near this figure is at the limit f32 inputs allow.
+    /// Conditioning of the run itself: the same CPU run from the start map rounded to f32, its
+    /// UV deviation from the CPU run after rigid alignment over the diagonal. A GPU deviation
+    /// near this figure is at the limit an f32-sized perturbation allows.
     pub cpu_f32_start_deviation: f64,
     pub flipped_cpu: usize,
     pub flipped_gpu: usize,
@@ -128,7 +128,19 @@ pub fn compare(
 
     // Stage 1: Jacobians.
     let mut jacobians = Diff::default();
-    let g = gd::run(ctx, &DistortionInputs::new(&p.mesh, &p.frames), &uv32)?;
+    let fx = crate::gpu::fixed::Fixed::for_extent(
+        shifted
+            .iter()
+            .map(|x| x[0].abs().max(x[1].abs()))
+            .fold(0.0, f64::max),
+    );
+    let g = gd::run_with_limits(
+        ctx,
+        &DistortionInputs::new(&p.mesh, &p.frames),
+        &fx.encode_uv(&shifted),
+        fx,
+        &crate::gpu::segments::Limits::of(ctx),
+    )?;
     for (t, tri) in p.mesh.triangles.iter().enumerate() {
         let Some(j) = jacobian(&p.frames, t, tri.map(|v| shifted[v as usize])) else {
             continue;
@@ -150,13 +162,15 @@ pub fn compare(
     gpu.set_tolerance(opts.cg_tol);
     gpu.local_step()?;
     let info = gpu.global_step()?;
-    let (b32, x32) = (gpu.read_rhs()?, gpu.read_solution()?);
+    let (b32, x_gpu) = (gpu.read_rhs()?, gpu.read_solution()?);
     let mut rotations = Diff::default();
     let mut q64 = vec![[[0.0; 2]; 3]; nt];
-    let rot_gpu = crate::gpu::local_step::run(
+    // The local step as the ARAP path runs it: on the fixed-point start.
+    let rot_gpu = crate::gpu::local_step::run_fixed(
         ctx,
         &crate::gpu::local_step::LocalInputs::from_prepared(p),
-        &uv32,
+        &gpu.fixed().encode_uv(&shifted),
+        gpu.fixed(),
     )?;
     for (t, tri) in p.mesh.triangles.iter().enumerate() {
         let (r, _, q) = CpuArap::fit_reference(*tri, &dx[t], &p.cot.w[t], &shifted);
@@ -194,7 +208,7 @@ pub fn compare(
     let mut solve = Diff::default();
     for r in 0..sys.layout.free {
         solve.add(
-            (b64[(r, 0)] - x32[r][0] as f64).hypot(b64[(r, 1)] - x32[r][1] as f64),
+            (b64[(r, 0)] - x_gpu[r][0]).hypot(b64[(r, 1)] - x_gpu[r][1]),
             diag,
         );
     }
@@ -231,7 +245,8 @@ pub fn compare(
     let gpu_splits = g.splits();
     gpu_phases.readback += t_read.elapsed().as_secs_f64();
     let time_gpu_s = t1.elapsed().as_secs_f64();
-    // The CPU again, from the start rounded as the GPU stores it (relative to the fixed vertex).
+    // The CPU again, from the start rounded to f32 (relative to the fixed vertex): how far an
+    // f32-sized perturbation of the input moves the result.
     let rounded: Vec<[f64; 2]> = uv32
         .iter()
         .map(|x| [x[0] as f64 + o[0], x[1] as f64 + o[1]])

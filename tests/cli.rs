@@ -284,7 +284,7 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     // A binding limit below the per-triangle arrays (248 triangles × 24 bytes) but above the
     // vertex vectors splits the dispatches and gives the same energies, bit for bit.
     let split = unfold()
-        .env("UNFOLD_GPU_MAX_BINDING", "2048")
+        .env("UNFOLD_GPU_MAX_BINDING", "4096")
         .arg("compare")
         .arg(&mesh)
         .args(["--iterations", "10", "--json"])
@@ -297,7 +297,7 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     );
     let w: serde_json::Value = serde_json::from_slice(&split.stdout).unwrap();
     assert!(
-        w["gpu_splits"]["triangle_ranges"].as_u64().unwrap() >= 3,
+        w["gpu_splits"]["triangle_ranges"].as_u64().unwrap() >= 2,
         "{}",
         w["gpu_splits"]
     );

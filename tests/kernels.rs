@@ -167,18 +167,23 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
         let p = Prepared::new(unfold::mesh::io::load(&dir.join(name)).unwrap());
         let uv64 = lscm(&p, None).unwrap().uv;
         let uv: Vec<[f32; 2]> = uv64.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
-        let inp = LocalInputs::from_prepared(&p);
-        let g = local_step::run(ctx, &inp, &uv).unwrap();
-        check(&inp, &uv, &g, &local_step::mirror(&inp, &uv));
-        // Against the f64 reference. Rounding the UVs to f32 moves each Δu by up to
-        // 2u·max|uv| (u = 2⁻²⁴), which for small triangles far from the origin dominates; dx and w
-        // round with relative u. So δS ≤ Σ_k |c_k| (2u·max|uv|·|Δx_k| + 3u·|Δu_k||Δx_k|) and the
-        // angle moves by at most ~δS/r (r as above); the test allows 10 δS/r + 1e-6.
-        let u32_ = f32::EPSILON as f64 / 2.0;
         let umax = uv64
             .iter()
             .map(|x| x[0].abs().max(x[1].abs()))
             .fold(0.0, f64::max);
+        // The kernel reads fixed-point UVs (encoded from f64, resolution q = 2⁻ᶠ ≈ 2e-13 umax).
+        let f = unfold::gpu::fixed::Fixed::for_extent(umax);
+        let uf = f.encode_uv(&uv64);
+        let q = 2f64.powi(-f.frac_bits);
+        let inp = LocalInputs::from_prepared(&p);
+        let g = local_step::run_fixed(ctx, &inp, &uf, f).unwrap();
+        check(&inp, &uv, &g, &local_step::mirror_fixed(&inp, &uf, f));
+        // Against the f64 reference. Each Δu is an exact fixed-point difference rounded once
+        // to f32 (relative u = 2⁻²⁴), off the f64 Δu by at most 2q; dx and w round with relative
+        // u. So δS ≤ Σ_k |c_k| (2q·|Δx_k| + 3u·|Δu_k||Δx_k|), independent of how far the
+        // triangle is from the origin (f32 UVs add 2u·max|uv|·|Δx_k| here), and the angle moves
+        // by at most ~δS/r (r as above); the test allows 10 δS/r + 1e-6.
+        let u32_ = f32::EPSILON as f64 / 2.0;
         let dx = unfold::backend::cpu::opposite_edges(&p.frames);
         let (mut e64, mut e32) = (0.0f64, 0.0f64);
         for (t, tri) in p.mesh.triangles.iter().enumerate() {
@@ -197,7 +202,7 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
                 let du = [b[0] - a[0], b[1] - a[1]];
                 let c = p.cot.w[t][k];
                 let lx = dx[t][k][0].hypot(dx[t][k][1]);
-                ds += c.abs() * (2.0 * u32_ * umax * lx + 3.0 * u32_ * du[0].hypot(du[1]) * lx);
+                ds += c.abs() * (2.0 * q * lx + 3.0 * u32_ * du[0].hypot(du[1]) * lx);
                 for i in 0..2 {
                     for j in 0..2 {
                         s[i][j] += c * du[i] * dx[t][k][j];
@@ -255,7 +260,9 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
         g.local_step().unwrap();
         let info = g.global_step().unwrap();
         let b = g.read_rhs().unwrap();
-        let x = g.read_solution().unwrap();
+        let x64 = g.read_solution().unwrap();
+        let x: Vec<[f32; 2]> = x64.iter().map(|v| [v[0] as f32, v[1] as f32]).collect();
+        let fx = g.fixed();
 
         // Right-hand side: the gather against its mirror on the GPU's own q. Each row sums
         // 2·(corners) f32 terms: |Δb| ≤ 1e-6 Σ|terms| (u = 6e-8 times a few dozen terms).
@@ -318,10 +325,18 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
             } else {
                 xr.iter().map(|v| [v[1], -v[0]]).collect()
             };
-            let (rm, sm) = residual::mirror(&csr, xv, &bv);
-            let (rg, sg) = residual::run(ctx, &csr, xv, &bv).unwrap();
-            let x64: Vec<[f64; 2]> = xv.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
-            let ax = csr.apply64(&x64);
+            // The kernel reads fixed-point UVs; the f64 reference the same values exactly.
+            let xf: Vec<[i64; 2]> = xv
+                .iter()
+                .map(|v| [fx.encode(v[0] as f64), fx.encode(v[1] as f64)])
+                .collect();
+            let xe: Vec<[f64; 2]> = xf
+                .iter()
+                .map(|v| [fx.decode(v[0]), fx.decode(v[1])])
+                .collect();
+            let (rm, sm) = residual::mirror(&csr, &xf, &bv, fx);
+            let (rg, sg) = residual::run(ctx, &csr, &xf, &bv, fx).unwrap();
+            let ax = csr.apply64(&xe);
             let plain = spmv::mirror(&csr, xv);
             let (mut worst, mut worst_plain) = (0.0f64, 0.0f64);
             for i in 0..xv.len() {
@@ -354,7 +369,6 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
         }
 
         // CG: backward error recomputed in f64, ||b − Ax||∞ / (||A||∞ ||x||∞ + ||b||∞) ≤ 1e-6.
-        let x64: Vec<[f64; 2]> = x.iter().map(|v| [v[0] as f64, v[1] as f64]).collect();
         let ax = csr.apply64(&x64);
         let a_inf = csr.inf_norm();
         for c in 0..2 {
@@ -371,17 +385,22 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
             assert!(be <= 1e-6, "{name} column {c}: backward error {be}");
         }
         // The mirror converges to the same solution (both stop at the same residual target).
-        let mut xm: Vec<[f32; 2]> = sys
+        let mut xm: Vec<[i64; 2]> = sys
             .free_vertex
             .iter()
-            .map(|&v| [start[v as usize][0] as f32, start[v as usize][1] as f32])
+            .map(|&v| {
+                [
+                    fx.encode(start[v as usize][0]),
+                    fx.encode(start[v as usize][1]),
+                ]
+            })
             .collect();
-        unfold::gpu::pcg::mirror(&csr, &b, &mut xm, unfold::gpu::pcg::DEFAULT_TOL, 2000);
+        unfold::gpu::pcg::mirror(&csr, &b, &mut xm, fx, unfold::gpu::pcg::DEFAULT_TOL, 2000);
         let diag = unfold::align::bbox_diagonal(&x64);
-        let dev = x
+        let dev = x64
             .iter()
             .zip(&xm)
-            .map(|(a, b)| ((a[0] - b[0]) as f64).hypot((a[1] - b[1]) as f64))
+            .map(|(a, b)| (a[0] - fx.decode(b[0])).hypot(a[1] - fx.decode(b[1])))
             .fold(0.0, f64::max);
         assert!(
             dev <= 1e-3 * diag,
@@ -455,8 +474,17 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
         let uv64 = a.uv().unwrap();
         let uv: Vec<[f32; 2]> = uv64.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
         let inp = DistortionInputs::new(&p.mesh, &p.frames);
-        let g = gd::run(ctx, &inp, &uv).unwrap();
-        let m = gd::mirror(&inp, &uv);
+        // The kernel reads fixed-point UVs, encoded from the f64 map (resolution ~2e-13 of it).
+        let umax = uv64
+            .iter()
+            .map(|x| x[0].abs().max(x[1].abs()))
+            .fold(0.0, f64::max);
+        let f = unfold::gpu::fixed::Fixed::for_extent(umax);
+        let uf = f.encode_uv(&uv64);
+        let lim = unfold::gpu::segments::Limits::of(ctx);
+        let g = gd::run_with_limits(ctx, &inp, &uf, f, &lim).unwrap();
+        let m = gd::mirror_fixed(&inp, &uf, f);
+        assert_eq!(gd::run(ctx, &inp, &uv).unwrap().flags.len(), g.flags.len());
         let f64d = unfold::distortion::triangle_distortion(&p.mesh, &p.frames, &uv64);
         let mut flips = (0, 0);
         for t in 0..inp.frame.len() {
@@ -486,11 +514,13 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
                     g.sv[t],
                     m.sv[t]
                 );
-                // Against f64: the f32 UVs round the edge vectors by ~u·max|uv|, relative to
-                // small triangles up to 1e-3 on these meshes; 1e-3 s1 + 1e-6.
+                // Against f64: each edge vector is an exact fixed-point difference rounded
+                // once (u = 6e-8), the frame rounds at u, the closed-form SVD adds a few u:
+                // 1e-5 s1 + 1e-9. (f32 UVs would round the edges by u·max|uv|, up to 1e-3
+                // relative on the small triangles of these meshes.)
                 if !f64d.degenerate[t] {
                     assert!(
-                        ((g.sv[t][k] as f64) - f64d.s[t][k]).abs() <= 1e-3 * s1 + 1e-6,
+                        ((g.sv[t][k] as f64) - f64d.s[t][k]).abs() <= 1e-5 * s1 + 1e-9,
                         "{name} t {t}: s {:?} vs f64 {:?}",
                         g.sv[t],
                         f64d.s[t]
@@ -550,12 +580,13 @@ fn split_bindings_give_the_same_bits() {
     };
     let Some(ctx) = gpu() else { return };
     use unfold::gpu::segments::Limits;
-    // The size requirement, shrunk: a binding limit just above the per-vertex vectors
+    // The size requirement, shrunk: a binding limit just above the per-vertex UVs (16
+    // bytes a vertex in fixed point)
     // splits every per-triangle array, the CSR entries and the corners into several ranges.
     let p = Prepared::new(unfold::mesh::io::load(&dir.join("bff_hemisphere.obj")).unwrap());
     let (n, nt) = (p.mesh.num_vertices() as u64, p.mesh.num_triangles() as u64);
-    let lim = Limits::of(ctx).lowered((8 * n).div_ceil(256) * 256);
-    assert!(24 * nt > 4 * lim.binding, "the limit must split the arrays");
+    let lim = Limits::of(ctx).lowered((16 * n).div_ceil(256) * 256);
+    assert!(24 * nt > 2 * lim.binding, "the limit must split the arrays");
     let start = lscm(&p, None).unwrap().uv;
     let fixed = p.topo.boundary_loops[0][0];
     let mut whole = GpuArap::new(ctx, &p, &start, fixed).unwrap();
@@ -563,7 +594,7 @@ fn split_bindings_give_the_same_bits() {
     let s = split.splits();
     eprintln!("splits at {} bytes: {s:?}", lim.binding);
     assert_eq!(whole.splits().gather_dispatches, 1);
-    assert!(s.triangle_ranges >= 4 && s.csr_row_ranges >= 2 && s.gather_dispatches >= 8);
+    assert!(s.triangle_ranges >= 3 && s.csr_row_ranges >= 2 && s.gather_dispatches >= 6);
     // Same arithmetic in the same order: the same bits, iteration by iteration.
     for it in 0..5 {
         let (ew, es) = (whole.local_step().unwrap(), split.local_step().unwrap());
@@ -590,14 +621,16 @@ fn split_bindings_give_the_same_bits() {
     use unfold::gpu::distortion::{self as gd, DistortionInputs};
     let inp = DistortionInputs::new(&p.mesh, &p.frames);
     let uv32: Vec<[f32; 2]> = us.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
-    assert!(16 * nt > 2 * lim.binding);
+    // Its per-triangle arrays take up to 16 bytes a triangle.
+    assert!(16 * nt > lim.binding);
+    let (f, uf) = unfold::gpu::local_step::to_fixed(&uv32);
     assert_eq!(
         gd::run(ctx, &inp, &uv32).unwrap(),
-        gd::run_with_limits(ctx, &inp, &uv32, &lim).unwrap()
+        gd::run_with_limits(ctx, &inp, &uf, f, &lim).unwrap()
     );
 
     // Below the per-vertex vectors: a typed error that says so, not a panic.
-    let tiny = Limits::of(ctx).lowered(8 * n - 256);
+    let tiny = Limits::of(ctx).lowered(16 * n - 256);
     match GpuArap::with_limits(ctx, &p, &start, fixed, &tiny) {
         Err(unfold::Error::Gpu(unfold::error::GpuError::OutOfMemory(m))) => {
             assert!(m.contains("per-vertex"), "{m}")

@@ -9,11 +9,13 @@
 
 use super::GpuContext;
 use super::buffers;
+use super::fixed::Fixed;
 use super::local_step::{LocalBinding, LocalInputs, LocalStep};
 use super::pcg::{self, Mail};
 use super::program::Res;
 use super::program::{Bind, Params, Program};
 use super::residual;
+use super::residual::ResidualParams;
 use super::rhs::{self, Incidence};
 use super::segments::Limits;
 use super::spmv::{self, Csr};
@@ -53,14 +55,18 @@ pub struct GpuArap {
     rhs: Program,
     pcg: Program,
     uv: wgpu::Buffer,
-    x: wgpu::Buffer,
+    /// The CG's correction `d` (bound in the groups; kept for clarity of ownership).
+    _d: wgpu::Buffer,
     b: wgpu::Buffer,
     mail: wgpu::Buffer,
     n_free: usize,
     spmv_p: Vec<(wgpu::BindGroup, (u32, u32))>,
     residual_g: Vec<(wgpu::BindGroup, (u32, u32))>,
     rhs_g: Vec<(wgpu::BindGroup, (u32, u32))>,
-    scatter_g: (wgpu::BindGroup, (u32, u32)),
+    apply_g: (wgpu::BindGroup, (u32, u32)),
+    fixed: Fixed,
+    /// Vertex of each free row.
+    row_vertex: Vec<u32>,
     splits: Splits,
     pcg_g: wgpu::BindGroup,
     rows256: (u32, u32),
@@ -110,8 +116,12 @@ impl GpuArap {
         let csr = Csr::from_lower(sys.matrix.as_ref());
         let inc = Incidence::new(&sys);
         let nf = sys.layout.free as u32;
-        let uv32: Vec<[f32; 2]> = shifted.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
-        let x0: Vec<[f32; 2]> = sys.free_vertex.iter().map(|&v| uv32[v as usize]).collect();
+        // Fixed point for UVs up to 2^20 times the start map's or the surface's extent.
+        let extent = shifted
+            .iter()
+            .map(|x| x[0].abs().max(x[1].abs()))
+            .fold(bbox_extent(&p.mesh.positions), f64::max);
+        let fx = Fixed::for_extent(extent);
         let pinned: Vec<[f32; 2]> = sys
             .pinned_rhs
             .iter()
@@ -124,10 +134,10 @@ impl GpuArap {
             .collect();
 
         let local = LocalStep::new(ctx)?;
-        let uv = buffers::storage(ctx, "uv", &uv32)?;
+        let uv = buffers::storage(ctx, "uv", &fx.encode_uv(&shifted))?;
         // Per-vertex and per-row vectors bind whole.
-        lim.check_whole("per-vertex UVs", 8 * n as u64)?;
-        let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv, lim)?;
+        lim.check_whole("per-vertex UVs", 16 * n as u64)?;
+        let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv, fx, lim)?;
         let spmv = spmv::program(ctx)?;
         let residual = residual::program(ctx)?;
         let rhs = Program::new(
@@ -141,11 +151,8 @@ impl GpuArap {
                 Bind::Read,
                 Bind::Read,
                 Bind::ReadWrite,
-                Bind::Read,
-                Bind::Read,
-                Bind::ReadWrite,
             ],
-            &["gather", "scatter"],
+            &["gather"],
         )?;
         let pcg = Program::new(
             ctx,
@@ -194,7 +201,7 @@ impl GpuArap {
         let val = buffers::storage(ctx, "val", &csr.val)?;
         let diag = buffers::storage(ctx, "diag", &csr.diag)?;
         let row_sum = buffers::storage(ctx, "row_sum", &csr.row_sum)?;
-        let x = buffers::storage(ctx, "x", &x0)?;
+        let x = buffers::storage_zeroed::<[f32; 2]>(ctx, "d", nf as usize)?;
         let r = buffers::storage_zeroed::<[f32; 2]>(ctx, "r", nf as usize)?;
         let pb = buffers::storage_zeroed::<[f32; 2]>(ctx, "p", nf as usize)?;
         let ap = buffers::storage_zeroed::<[f32; 2]>(ctx, "ap", nf as usize)?;
@@ -207,23 +214,25 @@ impl GpuArap {
         let cptr = buffers::storage(ctx, "corner_ptr", &inc.corner_ptr)?;
         let corners = buffers::storage(ctx, "corners", &inc.corners)?;
         let pinned_b = buffers::storage(ctx, "pinned", &pinned)?;
-        let rowv = buffers::storage(ctx, "row_vertex", &inc.row_vertex)?;
         let mut uniforms = Vec::new();
 
         // SpMV and the residual: one dispatch per row range whose CSR entries bind.
         let (mut spmv_p, mut residual_g) = (Vec::new(), Vec::new());
-        for rr in lim.by_rows(&csr.row_ptr, 4)? {
+        let csr_ranges = lim.by_rows(&csr.row_ptr, 4)?;
+        for rr in &csr_ranges {
             let groups = buffers::dispatch_size(ctx, rr.rows.len() as u32, 64);
-            let params = buffers::uniform(
-                ctx,
-                "rows params",
-                &Params {
-                    n: rr.rows.len() as u32,
-                    row_stride: groups.0 * 64,
-                    a: rr.rows.start,
-                    b: rr.base,
-                },
-            )?;
+            let rp = ResidualParams {
+                n: rr.rows.len() as u32,
+                row_stride: groups.0 * 64,
+                row0: rr.rows.start,
+                e_base: rr.base,
+                fixed_vertex: fixed,
+                inv_scale: fx.inv_scale(),
+                scale: fx.scale(),
+                _pad: 0,
+            };
+            // spmv.wgsl reads the first four fields of the same uniform.
+            let params = buffers::uniform(ctx, "rows params", &rp)?;
             let (colr, valr) = (
                 Res::items(&col, rr.base..rr.end, 4),
                 Res::items(&val, rr.base..rr.end, 4),
@@ -254,10 +263,11 @@ impl GpuArap {
                         colr,
                         valr,
                         W(&row_sum),
-                        W(&x),
+                        W(&uv),
                         W(&b),
                         W(&r),
                         W(&ap),
+                        W(&x),
                     ],
                 )?,
                 groups,
@@ -280,9 +290,6 @@ impl GpuArap {
                         Res::items(&local_b.q, 3 * qr.start..3 * qr.end, 8),
                         W(&pinned_b),
                         W(&b),
-                        W(&rowv),
-                        W(&x),
-                        W(&uv),
                     ],
                 )
             };
@@ -308,21 +315,39 @@ impl GpuArap {
                 uniforms.push(params);
             }
         }
-        // The scatter reads per-row arrays only; the ranged bindings are any valid ones.
-        let scatter_params = buffers::uniform(
+        // `apply` reads per-row arrays only; its ranged bindings are any valid ones.
+        let first = &csr_ranges[0];
+        let apply_params = buffers::uniform(
             ctx,
-            "scatter params",
-            &rhs::GatherParams {
+            "apply params",
+            &ResidualParams {
                 n: nf,
                 row_stride: rows64.0 * 64,
+                fixed_vertex: fixed,
+                inv_scale: fx.inv_scale(),
+                scale: fx.scale(),
                 ..Default::default()
             },
         )?;
-        let scatter_g = (
-            rhs_bind(&scatter_params, &corner_rows[0], q_ranges[0].clone())?,
+        let apply_g = (
+            residual.bind_res(
+                ctx,
+                &[
+                    Res::Whole(&apply_params),
+                    Res::Whole(&row_ptr),
+                    Res::items(&col, first.base..first.end, 4),
+                    Res::items(&val, first.base..first.end, 4),
+                    Res::Whole(&row_sum),
+                    Res::Whole(&uv),
+                    Res::Whole(&b),
+                    Res::Whole(&r),
+                    Res::Whole(&ap),
+                    Res::Whole(&x),
+                ],
+            )?,
             rows64,
         );
-        uniforms.push(scatter_params);
+        uniforms.push(apply_params);
         for (label, bytes) in [
             ("CG vectors", 8 * nf as u64),
             ("row pointers", 4 * (nf as u64 + 1)),
@@ -347,15 +372,17 @@ impl GpuArap {
             rhs,
             pcg,
             uv,
-            x,
+            _d: x,
             b: b.clone(),
             mail,
             n_free: nf as usize,
             spmv_p,
             residual_g,
             rhs_g,
-            scatter_g,
+            apply_g,
             splits,
+            fixed: fx,
+            row_vertex: inc.row_vertex.clone(),
             pcg_g,
             rows256,
             n_vertices: n,
@@ -372,7 +399,7 @@ impl GpuArap {
             _keep: [
                 vec![
                     p256, row_ptr, col, val, diag, row_sum, r, pb, ap, z, b, invd, partials, cptr,
-                    corners, pinned_b, rowv,
+                    corners, pinned_b,
                 ],
                 uniforms,
             ]
@@ -476,8 +503,13 @@ impl LocalGlobal for GpuArap {
                 }
             }
             total += mail.iters;
-            // The f32 recurrence residual drifts from the true one on ill-conditioned systems:
-            // recompute r = b − A x and restart from it until the true residual meets the target.
+            // u += d in fixed point. The f32 recurrence residual drifts from the true one on
+            // ill-conditioned systems: recompute r = b − A u and solve for a further correction
+            // until the true residual meets the target (iterative refinement).
+            self.submit("pcg apply", |pass| {
+                self.residual
+                    .dispatch(pass, "apply", &self.apply_g.0, self.apply_g.1)
+            })?;
             if restarts == pcg::MAX_RESTARTS || mail.iters >= self.max_iter {
                 break;
             }
@@ -492,11 +524,7 @@ impl LocalGlobal for GpuArap {
                 break;
             }
         }
-        self.submit("scatter", |pass| {
-            self.rhs
-                .dispatch(pass, "scatter", &self.scatter_g.0, self.scatter_g.1)
-        })?;
-        self.ctx.wait("scatter")?;
+        self.ctx.wait("pcg apply")?;
         self.times.cg += t_cg.elapsed().as_secs_f64();
         self.times.cg_iterations += total as usize;
         self.times.global_steps += 1;
@@ -518,9 +546,9 @@ impl LocalGlobal for GpuArap {
     }
 
     fn read_uv(&mut self, out: &mut [[f64; 2]]) -> Result<()> {
-        let uv: Vec<[f32; 2]> = buffers::read(self.ctx, &self.uv, self.n_vertices)?;
-        for (o, u) in out.iter_mut().zip(uv) {
-            *o = [u[0] as f64 + self.origin[0], u[1] as f64 + self.origin[1]];
+        let uv: Vec<[u32; 4]> = buffers::read(self.ctx, &self.uv, self.n_vertices)?;
+        for (o, u) in out.iter_mut().zip(self.fixed.decode_uv(&uv)) {
+            *o = [u[0] + self.origin[0], u[1] + self.origin[1]];
         }
         Ok(())
     }
@@ -531,9 +559,17 @@ impl LocalGlobal for GpuArap {
 }
 
 impl GpuArap {
-    /// The current CG solution of the free rows (relative to the fixed vertex).
-    pub fn read_solution(&self) -> Result<Vec<[f32; 2]>> {
-        buffers::read(self.ctx, &self.x, self.n_free)
+    /// The current solution of the free rows (relative to the fixed vertex), from the
+    /// fixed-point UVs.
+    pub fn read_solution(&self) -> Result<Vec<[f64; 2]>> {
+        let uv: Vec<[u32; 4]> = buffers::read(self.ctx, &self.uv, self.n_vertices)?;
+        let uv = self.fixed.decode_uv(&uv);
+        Ok(self.row_vertex.iter().map(|&v| uv[v as usize]).collect())
+    }
+
+    /// The fixed-point format of the UVs.
+    pub fn fixed(&self) -> Fixed {
+        self.fixed
     }
     /// The right-hand side of the last global step.
     pub fn read_rhs(&self) -> Result<Vec<[f32; 2]>> {
@@ -543,4 +579,19 @@ impl GpuArap {
     pub fn read_q(&self) -> Result<Vec<[f32; 2]>> {
         buffers::read(self.ctx, &self.local_b.q, 3 * self.n_tri)
     }
+}
+
+/// Largest absolute coordinate of `pos` (the scale of an isometric flattening).
+fn bbox_extent(pos: &[[f64; 3]]) -> f64 {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for x in pos {
+        for c in 0..3 {
+            lo[c] = lo[c].min(x[c]);
+            hi[c] = hi[c].max(x[c]);
+        }
+    }
+    (0..3)
+        .map(|c| hi[c] - lo[c])
+        .filter(|d| d.is_finite())
+        .fold(0.0, f64::max)
 }

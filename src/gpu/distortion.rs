@@ -3,10 +3,14 @@
 
 use super::GpuContext;
 use super::buffers;
+use super::fixed::{Fixed, diff_f32, unpack};
 use super::program::{Bind, Params, Program, Res};
 use crate::error::Result;
 
-pub const SHADER: &str = include_str!("../../shaders/distortion.wgsl");
+pub const SHADER: &str = concat!(
+    include_str!("../../shaders/fixed.wgsl"),
+    include_str!("../../shaders/distortion.wgsl")
+);
 const WG: u32 = 64;
 
 /// Kernel inputs: corners and frames `(l, x2, y2, area)` in f32.
@@ -47,8 +51,17 @@ pub struct DistortionOutputs {
     pub energy: Vec<f32>,
 }
 
-/// The CPU mirror: the same formulas in f32 ([`crate::distortion::signed_svd2_f32`]).
+/// The CPU mirror on f32 UVs (converted to fixed point as [`run`] converts them).
 pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
+    let (f, u) = super::local_step::to_fixed(uv);
+    mirror_fixed(inp, &u, f)
+}
+
+/// The CPU mirror: the same formulas in f32 ([`crate::distortion::signed_svd2_f32`]) on
+/// fixed-point UVs.
+pub fn mirror_fixed(inp: &DistortionInputs, uv: &[[u32; 4]], f: Fixed) -> DistortionOutputs {
+    let s = f.inv_scale();
+    let d = |a: [i64; 2], b: [i64; 2]| [diff_f32(a[0], b[0], s), diff_f32(a[1], b[1], s)];
     let n = inp.frame.len();
     let mut o = DistortionOutputs {
         jac: vec![[0.0; 4]; n],
@@ -57,13 +70,12 @@ pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
         energy: vec![0.0; n],
     };
     for t in 0..n {
-        let u0 = uv[inp.tris[3 * t] as usize];
+        let u0 = unpack(uv[inp.tris[3 * t] as usize]);
         let (u1, u2) = (
-            uv[inp.tris[3 * t + 1] as usize],
-            uv[inp.tris[3 * t + 2] as usize],
+            unpack(uv[inp.tris[3 * t + 1] as usize]),
+            unpack(uv[inp.tris[3 * t + 2] as usize]),
         );
-        let du1 = [u1[0] - u0[0], u1[1] - u0[1]];
-        let du2 = [u2[0] - u0[0], u2[1] - u0[1]];
+        let (du1, du2) = (d(u1, u0), d(u2, u0));
         let [l, x2, y2, area] = inp.frame[t];
         if !(l > 0.0) || !(y2 > 1e-12 * l) {
             let a = du1[0] * du2[1] - du2[0] * du1[1];
@@ -83,16 +95,19 @@ pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
     o
 }
 
-/// Runs the kernel once and reads everything back.
+/// Runs the kernel once on f32 UVs (converted to fixed point) and reads everything back.
 pub fn run(ctx: &GpuContext, inp: &DistortionInputs, uv: &[[f32; 2]]) -> Result<DistortionOutputs> {
-    run_with_limits(ctx, inp, uv, &super::segments::Limits::of(ctx))
+    let (f, u) = super::local_step::to_fixed(uv);
+    run_with_limits(ctx, inp, &u, f, &super::segments::Limits::of(ctx))
 }
 
-/// As [`run`], one dispatch per triangle range whose arrays bind within `lim`.
+/// Runs the kernel once on fixed-point UVs, one dispatch per triangle range whose arrays bind
+/// within `lim`.
 pub fn run_with_limits(
     ctx: &GpuContext,
     inp: &DistortionInputs,
-    uv: &[[f32; 2]],
+    uv: &[[u32; 4]],
+    f: Fixed,
     lim: &super::segments::Limits,
 ) -> Result<DistortionOutputs> {
     let n = inp.frame.len();
@@ -119,7 +134,7 @@ pub fn run_with_limits(
     let sv = buffers::storage_zeroed::<[f32; 2]>(ctx, "sv", n)?;
     let flags = buffers::storage_zeroed::<u32>(ctx, "flags", n)?;
     let energy = buffers::storage_zeroed::<f32>(ctx, "energy", n)?;
-    lim.check_whole("per-vertex UVs", 8 * uv.len() as u64)?;
+    lim.check_whole("per-vertex UVs", 16 * uv.len() as u64)?;
     // One dispatch per triangle range whose arrays (16 bytes a triangle at most) bind.
     for r in lim.by_items(n as u32, 16)? {
         let groups = buffers::dispatch_size(ctx, r.end - r.start, WG);
@@ -129,7 +144,7 @@ pub fn run_with_limits(
             &Params {
                 n: r.end - r.start,
                 row_stride: groups.0 * WG,
-                a: 0,
+                a: f.inv_scale().to_bits(),
                 b: 0,
             },
         )?;

@@ -3,11 +3,15 @@
 
 use super::GpuContext;
 use super::buffers;
+use super::fixed::{Fixed, diff_f32, unpack};
 use super::program::{Res, bind_group};
 use super::segments::Limits;
 use crate::error::Result;
 
-pub const SHADER: &str = include_str!("../../shaders/local_step.wgsl");
+pub const SHADER: &str = concat!(
+    include_str!("../../shaders/fixed.wgsl"),
+    include_str!("../../shaders/local_step.wgsl")
+);
 const WG: u32 = 64;
 
 #[repr(C)]
@@ -15,7 +19,8 @@ const WG: u32 = 64;
 struct Params {
     n_tri: u32,
     row_stride: u32,
-    _pad: [u32; 2],
+    inv_scale: f32,
+    _pad: u32,
 }
 
 /// Per-triangle inputs in the layout the kernel reads.
@@ -56,8 +61,26 @@ pub struct LocalOutputs {
     pub q: Vec<[f32; 2]>,
 }
 
-/// The CPU mirror of the kernel: the same loop in f32, in the same order.
+/// f32 UVs in fixed point (the format of [`Fixed::for_extent`] their largest magnitude).
+pub fn to_fixed(uv: &[[f32; 2]]) -> (Fixed, Vec<[u32; 4]>) {
+    let ext = uv
+        .iter()
+        .map(|x| x[0].abs().max(x[1].abs()) as f64)
+        .fold(0.0, f64::max);
+    let f = Fixed::for_extent(ext);
+    let uv64: Vec<[f64; 2]> = uv.iter().map(|x| [x[0] as f64, x[1] as f64]).collect();
+    (f, f.encode_uv(&uv64))
+}
+
+/// The CPU mirror on f32 UVs (converted as [`run`] converts them).
 pub fn mirror(inp: &LocalInputs, uv: &[[f32; 2]]) -> LocalOutputs {
+    let (f, u) = to_fixed(uv);
+    mirror_fixed(inp, &u, f)
+}
+
+/// The CPU mirror of the kernel: the same loop in f32, in the same order, on fixed-point UVs.
+pub fn mirror_fixed(inp: &LocalInputs, uv: &[[u32; 4]], f: Fixed) -> LocalOutputs {
+    let s = f.inv_scale();
     let n = inp.tris.len() / 3;
     let mut out = LocalOutputs {
         rot: vec![[0.0; 2]; n],
@@ -67,15 +90,15 @@ pub fn mirror(inp: &LocalInputs, uv: &[[f32; 2]]) -> LocalOutputs {
     for t in 0..n {
         let b = 3 * t;
         let u = [
-            uv[inp.tris[b] as usize],
-            uv[inp.tris[b + 1] as usize],
-            uv[inp.tris[b + 2] as usize],
+            unpack(uv[inp.tris[b] as usize]),
+            unpack(uv[inp.tris[b + 1] as usize]),
+            unpack(uv[inp.tris[b + 2] as usize]),
         ];
         let mut du = [[0.0f32; 2]; 3];
         let (mut s00, mut s01, mut s10, mut s11) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
         for k in 0..3 {
             let (a, c2) = (u[(k + 1) % 3], u[(k + 2) % 3]);
-            let d = [c2[0] - a[0], c2[1] - a[1]];
+            let d = [diff_f32(c2[0], a[0], s), diff_f32(c2[1], a[1], s)];
             du[k] = d;
             let e = inp.dx[b + k];
             let c = inp.w[b + k];
@@ -180,6 +203,7 @@ impl LocalStep {
         ctx: &GpuContext,
         inp: &LocalInputs,
         uv: &wgpu::Buffer,
+        fixed: Fixed,
         lim: &Limits,
     ) -> Result<LocalBinding> {
         let n = (inp.tris.len() / 3) as u32;
@@ -200,7 +224,8 @@ impl LocalStep {
                 &Params {
                     n_tri: r.end - r.start,
                     row_stride: gx * WG,
-                    _pad: [0; 2],
+                    inv_scale: fixed.inv_scale(),
+                    _pad: 0,
                 },
             )?;
             let res = [
@@ -255,11 +280,23 @@ impl LocalBinding {
     }
 }
 
-/// Runs the kernel once on `uv` and reads everything back (for tests and `unfold compare`).
+/// Runs the kernel once on f32 `uv` (converted to fixed point as [`mirror`] does) and reads
+/// everything back (for tests and `unfold compare`).
 pub fn run(ctx: &GpuContext, inp: &LocalInputs, uv: &[[f32; 2]]) -> Result<LocalOutputs> {
+    let (f, u) = to_fixed(uv);
+    run_fixed(ctx, inp, &u, f)
+}
+
+/// Runs the kernel once on fixed-point UVs and reads everything back.
+pub fn run_fixed(
+    ctx: &GpuContext,
+    inp: &LocalInputs,
+    uv: &[[u32; 4]],
+    fixed: Fixed,
+) -> Result<LocalOutputs> {
     let k = LocalStep::new(ctx)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
-    let b = k.bind(ctx, inp, &uvb, &Limits::of(ctx))?;
+    let b = k.bind(ctx, inp, &uvb, fixed, &Limits::of(ctx))?;
     let mut enc = ctx
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {

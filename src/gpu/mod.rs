@@ -6,6 +6,7 @@ pub mod arap;
 pub mod buffers;
 pub mod device;
 pub mod distortion;
+pub mod fixed;
 pub mod local_step;
 pub mod pcg;
 pub mod program;
@@ -16,7 +17,8 @@ pub mod spmv;
 
 pub use device::GpuContext;
 
-/// WGSL sources of every kernel, by file name (validated by naga in a unit test).
+/// WGSL sources of every kernel, by file name, as compiled (libraries such as `fixed.wgsl`
+/// prepended; validated by naga in a unit test).
 pub const SHADERS: &[(&str, &str)] = &[
     ("distortion.wgsl", distortion::SHADER),
     ("local_step.wgsl", local_step::SHADER),
@@ -25,6 +27,9 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("rhs.wgsl", rhs::SHADER),
     ("spmv.wgsl", spmv::SHADER),
 ];
+
+/// WGSL libraries: functions only, prepended to the kernels that use them.
+pub const LIBRARIES: &[(&str, &str)] = &[("fixed.wgsl", fixed::SOURCE)];
 
 #[cfg(test)]
 mod tests {
@@ -39,25 +44,46 @@ mod tests {
             .collect();
         files.sort();
         assert!(!files.is_empty());
-        for f in &files {
-            let src = std::fs::read_to_string(f).unwrap();
+        // Every file parses and validates alone, and every kernel as compiled.
+        let sources = files
+            .iter()
+            .map(|f| {
+                let name = f.file_name().unwrap().to_str().unwrap().to_string();
+                (name, std::fs::read_to_string(f).unwrap())
+            })
+            .filter(|(n, _)| super::LIBRARIES.iter().any(|(l, _)| l == n));
+        let compiled = super::SHADERS
+            .iter()
+            .map(|(n, s)| (n.to_string(), s.to_string()));
+        for (name, src) in sources.chain(compiled) {
             let module = naga::front::wgsl::parse_str(&src)
-                .unwrap_or_else(|e| panic!("{}: {}", f.display(), e.emit_to_string(&src)));
+                .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
             naga::valid::Validator::new(
                 naga::valid::ValidationFlags::all(),
                 naga::valid::Capabilities::default(),
             )
             .validate(&module)
-            .unwrap_or_else(|e| panic!("{}: {}", f.display(), e.emit_to_string(&src)));
+            .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
         }
         // Every file on disk is registered, and the other way round.
         for f in &files {
             let name = f.file_name().unwrap().to_str().unwrap();
             assert!(
-                super::SHADERS.iter().any(|(n, _)| *n == name),
-                "{name} not in gpu::SHADERS"
+                super::SHADERS
+                    .iter()
+                    .chain(super::LIBRARIES)
+                    .any(|(n, _)| *n == name),
+                "{name} not in gpu::SHADERS or gpu::LIBRARIES"
             );
         }
-        assert_eq!(files.len(), super::SHADERS.len());
+        assert_eq!(files.len(), super::SHADERS.len() + super::LIBRARIES.len());
+        // Each kernel source ends with its own file (the libraries come first).
+        for (name, src) in super::SHADERS {
+            let own = std::fs::read_to_string(std::path::Path::new(dir).join(name)).unwrap();
+            assert!(
+                src.ends_with(&own),
+                "{name}: compiled source is not the file"
+            );
+        }
     }
 }

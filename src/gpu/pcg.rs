@@ -2,6 +2,7 @@
 //! (scalars stay on the device; K iterations per submit, then one 64-byte status readback),
 //! and its f32 CPU mirror.
 
+use super::fixed::Fixed;
 use super::spmv::Csr;
 
 pub const SHADER: &str = include_str!("../../shaders/pcg.wgsl");
@@ -39,10 +40,18 @@ pub struct Mail {
     pub _pad1: u32,
 }
 
-/// The CPU mirror: the same preconditioned CG in f32 with the same true-residual restarts (sums
-/// in f64, so it is the reference the GPU's f32 tree sums are compared with). Returns the
-/// iterations run.
-pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u32) -> u32 {
+/// The CPU mirror: the same preconditioned CG in f32 on the correction of the fixed-point rows
+/// `x`, with the same true-residual restarts (sums in f64, so it is the reference the GPU's
+/// f32 tree sums are compared with). Returns the iterations run.
+pub fn mirror(
+    a: &Csr,
+    b: &[[f32; 2]],
+    x: &mut [[i64; 2]],
+    f: Fixed,
+    tol: f32,
+    max_iter: u32,
+) -> u32 {
+    use super::residual;
     let n = a.n();
     let inv: Vec<f32> = a
         .diag
@@ -57,17 +66,19 @@ pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u
         }
         [s[0] as f32, s[1] as f32]
     };
-    let (mut r, scale) = super::residual::mirror(a, x, b);
+    let (mut r, scale) = residual::mirror(a, x, b, f);
     let bb = dot(b, b);
     let ss = dot(&scale, &scale);
     let (tol2, eta2) = (tol * tol, ETA * ETA);
     let conv = |rr: [f32; 2]| (0..2).all(|c| rr[c] <= tol2 * bb[c] || rr[c] <= eta2 * ss[c]);
     let div = |a: f32, d: f32| if d != 0.0 { a / d } else { 0.0 };
     let mut it = 0;
+    let mut d = vec![[0.0f32; 2]; n];
     for restart in 0..=MAX_RESTARTS {
         if restart > 0 {
-            r = super::residual::mirror(a, x, b).0;
+            r = residual::mirror(a, x, b, f).0;
         }
+        d.iter_mut().for_each(|v| *v = [0.0; 2]);
         let mut z: Vec<[f32; 2]> = (0..n)
             .map(|i| [inv[i] * r[i][0], inv[i] * r[i][1]])
             .collect();
@@ -85,7 +96,7 @@ pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u
             let alpha = [div(rz[0], pap[0]), div(rz[1], pap[1])];
             for i in 0..n {
                 for c in 0..2 {
-                    x[i][c] += alpha[c] * p[i][c];
+                    d[i][c] += alpha[c] * p[i][c];
                     r[i][c] -= alpha[c] * ap[i][c];
                     z[i][c] = inv[i] * r[i][c];
                 }
@@ -104,6 +115,7 @@ pub fn mirror(a: &Csr, b: &[[f32; 2]], x: &mut [[f32; 2]], tol: f32, max_iter: u
             }
             rz = rz_new;
         }
+        residual::apply_mirror(x, &d, f);
         it += k;
         if k >= max_iter {
             break;

@@ -1,5 +1,4 @@
-//! Host side of `shaders/rhs.wgsl`: the right-hand-side gather and the UV scatter, with the f32
-//! mirror of the gather.
+//! Host side of `shaders/rhs.wgsl`: the right-hand-side gather, with its f32 mirror.
 
 pub const SHADER: &str = include_str!("../../shaders/rhs.wgsl");
 pub const WG: u32 = 64;
