@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod align;
+pub mod atlas;
 pub mod backend;
 pub mod cli;
 pub mod compare;

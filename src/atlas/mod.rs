@@ -1,0 +1,4 @@
+//! Texture atlases: charts laid out on one page. So far: the packer ([`pack`]); chart
+//! segmentation and cutting to a disk build on it.
+
+pub mod pack;

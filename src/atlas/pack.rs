@@ -1,0 +1,744 @@
+//! Raster ("Tetris") chart packing (Lévy, Petitjean, Ray and Maillot 2002; as in xatlas).
+//!
+//! Charts are scaled to one texel density, each turned by its minimum-area bounding rectangle
+//! (rotating calipers over its convex hull, Toussaint 1983) plus 90° steps — never mirrored —
+//! rasterised conservatively into bit-row masks dilated by the padding, and placed largest
+//! first (ties by chart id) at the first fit in scanline order, with the collision test done a
+//! 64-bit word at a time. The density is binary-searched so that everything fits one page.
+//! Single-threaded and free of hashing: the same input gives the same bytes.
+
+use crate::error::{Error, Result};
+
+/// One chart: UVs at any scale and triangles over them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChartUv {
+    pub uv: Vec<[f64; 2]>,
+    pub tris: Vec<[u32; 3]>,
+}
+
+/// Page and padding, in texels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackOptions {
+    /// Texels along the page's longer side.
+    pub resolution: u32,
+    /// Empty texels kept around every chart (so two charts are at least this far apart).
+    pub padding: u32,
+    /// Page width over height.
+    pub aspect: f64,
+    /// Steps of the density's binary search.
+    pub search_steps: u32,
+}
+
+impl Default for PackOptions {
+    fn default() -> Self {
+        PackOptions {
+            resolution: 1024,
+            padding: 2,
+            aspect: 1.0,
+            search_steps: 16,
+        }
+    }
+}
+
+/// Where one chart went.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Rotation applied to the chart's UVs, radians.
+    pub angle: f64,
+    /// Texel position of the chart's mask corner.
+    pub texel: [u32; 2],
+}
+
+/// A packed atlas.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Packing {
+    /// Per chart, the UVs on the page: texel coordinates over the page's longer side, so the
+    /// page is `[0, 1] × [0, h/w]` (or the transpose) and the scale is uniform.
+    pub uv: Vec<Vec<[f64; 2]>>,
+    pub placements: Vec<Placement>,
+    pub width: u32,
+    pub height: u32,
+    /// Texels per input UV unit.
+    pub density: f64,
+    /// Summed UV triangle area over the area of the bounding box of all packed UVs.
+    pub efficiency: f64,
+}
+
+/// Packs `charts` on one page.
+pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
+    validate(charts, opts)?;
+    let (width, height) = page(opts);
+    let angles: Vec<f64> = charts.iter().map(|c| min_area_angle(&c.uv)).collect();
+    let areas: Vec<f64> = charts.iter().map(chart_area).collect();
+    let total: f64 = areas.iter().sum();
+    let mut order: Vec<usize> = (0..charts.len()).collect();
+    // Largest first, ties by chart id (a stable sort keeps the id order).
+    order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]));
+    // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
+    let hi = if total > 0.0 {
+        ((width as f64 * height as f64) / total).sqrt()
+    } else {
+        1.0
+    };
+    let mut lo = hi;
+    let mut best = None;
+    // Find a density that fits, halving from `hi`.
+    for _ in 0..40 {
+        if let Some(p) = try_pack(charts, &angles, &order, lo, width, height, opts.padding) {
+            best = Some((lo, p));
+            break;
+        }
+        lo *= 0.5;
+    }
+    let Some((mut d_ok, mut placed)) = best else {
+        return Err(Error::Invalid(format!(
+            "{} charts do not fit a {width}×{height} page with padding {} at any density",
+            charts.len(),
+            opts.padding
+        )));
+    };
+    // Binary search between the density that fits and the smallest known not to.
+    let mut d_bad = if d_ok == hi { hi * 1.0001 } else { d_ok * 2.0 };
+    for _ in 0..opts.search_steps {
+        let mid = 0.5 * (d_ok + d_bad);
+        match try_pack(charts, &angles, &order, mid, width, height, opts.padding) {
+            Some(p) => {
+                d_ok = mid;
+                placed = p;
+            }
+            None => d_bad = mid,
+        }
+    }
+    let side = width.max(height) as f64;
+    let mut uv = Vec::with_capacity(charts.len());
+    let mut placements = Vec::with_capacity(charts.len());
+    for (i, (c, &(k, texel))) in charts.iter().zip(&placed).enumerate() {
+        let angle = angles[i] + k as f64 * std::f64::consts::FRAC_PI_2;
+        let t = Transform::new(&c.uv, angle, d_ok, opts.padding);
+        uv.push(
+            c.uv.iter()
+                .map(|&p| {
+                    let q = t.apply(p);
+                    [
+                        (q[0] + texel[0] as f64) / side,
+                        (q[1] + texel[1] as f64) / side,
+                    ]
+                })
+                .collect(),
+        );
+        placements.push(Placement { angle, texel });
+    }
+    let efficiency = packing_efficiency(charts, &uv);
+    Ok(Packing {
+        uv,
+        placements,
+        width,
+        height,
+        density: d_ok,
+        efficiency,
+    })
+}
+
+/// Summed UV triangle area over the area of the bounding box of `uv` (all charts).
+pub fn packing_efficiency(charts: &[ChartUv], uv: &[Vec<[f64; 2]>]) -> f64 {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let mut area = 0.0;
+    for (c, u) in charts.iter().zip(uv) {
+        for p in u {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        area += chart_area(&ChartUv {
+            uv: u.clone(),
+            tris: c.tris.clone(),
+        });
+    }
+    let bbox = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+    if bbox > 0.0 { area / bbox } else { 0.0 }
+}
+
+fn validate(charts: &[ChartUv], opts: &PackOptions) -> Result<()> {
+    if opts.resolution == 0 || !(opts.aspect > 0.0 && opts.aspect.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "packing needs a resolution > 0 and a finite aspect > 0 (got {} and {})",
+            opts.resolution, opts.aspect
+        )));
+    }
+    for (i, c) in charts.iter().enumerate() {
+        if let Some(v) =
+            c.uv.iter()
+                .position(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
+            return Err(Error::Invalid(format!("chart {i}: UV {v} is not finite")));
+        }
+        if let Some(t) = c
+            .tris
+            .iter()
+            .position(|t| t.iter().any(|&v| v as usize >= c.uv.len()))
+        {
+            return Err(Error::Invalid(format!(
+                "chart {i}: triangle {t} has a vertex index out of range ({} UVs)",
+                c.uv.len()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Page size in texels: `resolution` along the longer side.
+fn page(opts: &PackOptions) -> (u32, u32) {
+    let r = opts.resolution;
+    if opts.aspect >= 1.0 {
+        (r, ((r as f64 / opts.aspect).round() as u32).max(1))
+    } else {
+        (((r as f64 * opts.aspect).round() as u32).max(1), r)
+    }
+}
+
+/// Summed unsigned triangle area.
+fn chart_area(c: &ChartUv) -> f64 {
+    c.tris
+        .iter()
+        .map(|t| {
+            let (a, b, d) = (
+                c.uv[t[0] as usize],
+                c.uv[t[1] as usize],
+                c.uv[t[2] as usize],
+            );
+            0.5 * ((b[0] - a[0]) * (d[1] - a[1]) - (d[0] - a[0]) * (b[1] - a[1])).abs()
+        })
+        .sum()
+}
+
+/// Convex hull, counter-clockwise, without collinear points (Andrew's monotone chain).
+pub fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut p: Vec<[f64; 2]> = points.to_vec();
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let pts: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in pts {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// The rotation (radians) that turns the minimum-area bounding rectangle of `points` axis-
+/// aligned: rotating calipers over the convex hull (the optimal rectangle has a side on a hull
+/// edge, Freeman and Shapira 1975), O(h) after the hull.
+pub fn min_area_angle(points: &[[f64; 2]]) -> f64 {
+    let h = convex_hull(points);
+    let n = h.len();
+    if n < 3 {
+        return match n {
+            2 => -(h[1][1] - h[0][1]).atan2(h[1][0] - h[0][0]),
+            _ => 0.0,
+        };
+    }
+    let dot = |a: [f64; 2], e: [f64; 2]| a[0] * e[0] + a[1] * e[1];
+    let (mut j, mut k, mut l) = (1usize, 1usize, 1usize);
+    let (mut best, mut best_angle) = (f64::INFINITY, 0.0);
+    for i in 0..n {
+        let (a, b) = (h[i], h[(i + 1) % n]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if len == 0.0 {
+            continue;
+        }
+        let e = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        let nrm = [-e[1], e[0]];
+        // Each caliper moves forward only, at most n steps in all.
+        for _ in 0..n {
+            if dot(h[(j + 1) % n], e) > dot(h[j], e) {
+                j = (j + 1) % n;
+            } else {
+                break;
+            }
+        }
+        if i == 0 {
+            k = j;
+        }
+        for _ in 0..n {
+            if dot(h[(k + 1) % n], nrm) > dot(h[k], nrm) {
+                k = (k + 1) % n;
+            } else {
+                break;
+            }
+        }
+        if i == 0 {
+            l = k;
+        }
+        for _ in 0..n {
+            if dot(h[(l + 1) % n], e) < dot(h[l], e) {
+                l = (l + 1) % n;
+            } else {
+                break;
+            }
+        }
+        let w = dot(h[j], e) - dot(h[l], e);
+        let ht = dot(h[k], nrm) - dot(a, nrm);
+        let area = w * ht;
+        if area < best {
+            best = area;
+            best_angle = -e[1].atan2(e[0]);
+        }
+    }
+    best_angle
+}
+
+/// Chart UV → texel coordinates of its mask: rotate, scale by the density, shift so the
+/// minimum sits at `(padding, padding)`.
+struct Transform {
+    cos: f64,
+    sin: f64,
+    d: f64,
+    shift: [f64; 2],
+    size: [u32; 2],
+}
+
+impl Transform {
+    fn new(uv: &[[f64; 2]], angle: f64, d: f64, padding: u32) -> Transform {
+        let (sin, cos) = angle.sin_cos();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in uv {
+            let q = [cos * p[0] - sin * p[1], sin * p[0] + cos * p[1]];
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k] * d);
+                hi[k] = hi[k].max(q[k] * d);
+            }
+        }
+        if uv.is_empty() {
+            lo = [0.0; 2];
+            hi = [0.0; 2];
+        }
+        let pad = padding as f64;
+        let size = [
+            ((hi[0] - lo[0]).ceil() as u32).max(1) + 2 * padding,
+            ((hi[1] - lo[1]).ceil() as u32).max(1) + 2 * padding,
+        ];
+        Transform {
+            cos,
+            sin,
+            d,
+            shift: [pad - lo[0], pad - lo[1]],
+            size,
+        }
+    }
+
+    fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            (self.cos * p[0] - self.sin * p[1]) * self.d + self.shift[0],
+            (self.sin * p[0] + self.cos * p[1]) * self.d + self.shift[1],
+        ]
+    }
+}
+
+/// A bit-row mask: `rows` rows of `words` 64-bit words, bit `x` of row `y` = texel `(x, y)`.
+#[derive(Debug, Clone, PartialEq)]
+struct Mask {
+    width: u32,
+    rows: u32,
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl Mask {
+    fn new(width: u32, rows: u32) -> Mask {
+        let words = (width as usize).div_ceil(64);
+        Mask {
+            width,
+            rows,
+            words,
+            bits: vec![0; words * rows as usize],
+        }
+    }
+
+    fn set(&mut self, x: u32, y: u32) {
+        self.bits[y as usize * self.words + x as usize / 64] |= 1u64 << (x % 64);
+    }
+
+    fn row(&self, y: u32) -> &[u64] {
+        &self.bits[y as usize * self.words..(y as usize + 1) * self.words]
+    }
+
+    /// Every texel within `r` (Chebyshev distance) of a set texel, clipped to the mask.
+    fn dilate(&self, r: u32) -> Mask {
+        if r == 0 {
+            return self.clone();
+        }
+        // Horizontally: OR of the row shifted by −r..=r bits, a word at a time.
+        let mut h = self.clone();
+        for y in 0..self.rows {
+            let row = self.row(y).to_vec();
+            let out = &mut h.bits[y as usize * self.words..(y as usize + 1) * self.words];
+            for s in 1..=r.min(63) {
+                for w in 0..self.words {
+                    let mut up = row[w] << s;
+                    let mut down = row[w] >> s;
+                    if w > 0 {
+                        up |= row[w - 1] >> (64 - s);
+                    }
+                    if w + 1 < self.words {
+                        down |= row[w + 1] << (64 - s);
+                    }
+                    out[w] |= up | down;
+                }
+            }
+            // Clip the bits past the width.
+            if !self.width.is_multiple_of(64) {
+                out[self.words - 1] &= (1u64 << (self.width % 64)) - 1;
+            }
+        }
+        // Vertically.
+        let mut out = Mask::new(self.width, self.rows);
+        for y in 0..self.rows {
+            let lo = y.saturating_sub(r);
+            let hi = (y + r).min(self.rows - 1);
+            for w in 0..self.words {
+                let mut acc = 0u64;
+                for s in lo..=hi {
+                    acc |= h.row(s)[w];
+                }
+                out.bits[y as usize * self.words + w] = acc;
+            }
+        }
+        out
+    }
+
+    /// Whether `m` placed with its corner at `(x, y)` overlaps a set bit (`m` inside `self`).
+    fn collides(&self, m: &Mask, x: u32, y: u32) -> bool {
+        let (wo, sh) = (x as usize / 64, x % 64);
+        for r in 0..m.rows {
+            let page = self.row(y + r);
+            let row = m.row(r);
+            for (k, &bits) in row.iter().enumerate() {
+                if bits == 0 {
+                    continue;
+                }
+                let lo = bits << sh;
+                if page[wo + k] & lo != 0 {
+                    return true;
+                }
+                if sh != 0 {
+                    let hi = bits >> (64 - sh);
+                    if hi != 0 && wo + k + 1 < page.len() && page[wo + k + 1] & hi != 0 {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// Sets the bits of `m` placed at `(x, y)`.
+    fn stamp(&mut self, m: &Mask, x: u32, y: u32) {
+        let (wo, sh) = (x as usize / 64, x % 64);
+        for r in 0..m.rows {
+            let base = (y + r) as usize * self.words;
+            for k in 0..m.words {
+                let bits = m.bits[r as usize * m.words + k];
+                self.bits[base + wo + k] |= bits << sh;
+                if sh != 0 && wo + k + 1 < self.words {
+                    self.bits[base + wo + k + 1] |= bits >> (64 - sh);
+                }
+            }
+        }
+    }
+}
+
+/// Texels of the mask a chart covers: every texel whose square meets a triangle (conservative).
+fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
+    let mut m = Mask::new(t.size[0], t.size[1]);
+    let p: Vec<[f64; 2]> = c.uv.iter().map(|&q| t.apply(q)).collect();
+    for tri in &c.tris {
+        let v = tri.map(|i| p[i as usize]);
+        let cross = |a: [f64; 2], b: [f64; 2], q: [f64; 2]| {
+            (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
+        };
+        let area = cross(v[0], v[1], v[2]);
+        let x0 = v
+            .iter()
+            .map(|q| q[0])
+            .fold(f64::INFINITY, f64::min)
+            .floor()
+            .max(0.0) as u32;
+        let y0 = v
+            .iter()
+            .map(|q| q[1])
+            .fold(f64::INFINITY, f64::min)
+            .floor()
+            .max(0.0) as u32;
+        let x1 = (v
+            .iter()
+            .map(|q| q[0])
+            .fold(f64::NEG_INFINITY, f64::max)
+            .floor() as u32)
+            .min(t.size[0] - 1);
+        let y1 = (v
+            .iter()
+            .map(|q| q[1])
+            .fold(f64::NEG_INFINITY, f64::max)
+            .floor() as u32)
+            .min(t.size[1] - 1);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                // Separating axis: the cell is outside when all four corners lie strictly on the
+                // outer side of one edge (the bounding boxes already overlap). Degenerate
+                // triangles keep their whole bounding box (still conservative).
+                let corners = [
+                    [x as f64, y as f64],
+                    [x as f64 + 1.0, y as f64],
+                    [x as f64, y as f64 + 1.0],
+                    [x as f64 + 1.0, y as f64 + 1.0],
+                ];
+                let outside = area != 0.0
+                    && (0..3).any(|e| {
+                        let (a, b) = (v[e], v[(e + 1) % 3]);
+                        corners.iter().all(|&q| cross(a, b, q) * area < 0.0)
+                    });
+                if !outside {
+                    m.set(x, y);
+                }
+            }
+        }
+    }
+    m
+}
+
+/// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or `None`
+/// when something does not fit.
+fn try_pack(
+    charts: &[ChartUv],
+    angles: &[f64],
+    order: &[usize],
+    d: f64,
+    width: u32,
+    height: u32,
+    padding: u32,
+) -> Option<Vec<(u32, [u32; 2])>> {
+    let mut page = Mask::new(width, height);
+    let mut out = vec![(0u32, [0u32; 2]); charts.len()];
+    for &c in order {
+        // The dilated mask is tested against the charts placed so far, the chart's own texels
+        // are stamped: charts end up at least `padding` texels apart (and from the page edge,
+        // as each mask has a `padding` margin).
+        let mut best: Option<(u64, u32, [u32; 2], Mask)> = None;
+        for k in 0..4u32 {
+            let angle = angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
+            let t = Transform::new(&charts[c].uv, angle, d, padding);
+            if t.size[0] > width || t.size[1] > height {
+                continue;
+            }
+            let m = rasterize(&charts[c], &t);
+            let grown = m.dilate(padding);
+            let limit = best.as_ref().map_or(u64::MAX, |b| b.0);
+            if let Some((x, y)) = first_fit(&page, &grown, limit) {
+                let key = y as u64 * width as u64 + x as u64;
+                if key < limit {
+                    best = Some((key, k, [x, y], m));
+                }
+            }
+        }
+        let (_, k, pos, m) = best?;
+        page.stamp(&m, pos[0], pos[1]);
+        out[c] = (k, pos);
+    }
+    Some(out)
+}
+
+/// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
+fn first_fit(page: &Mask, m: &Mask, limit: u64) -> Option<(u32, u32)> {
+    if m.width > page.width || m.rows > page.rows {
+        return None;
+    }
+    for y in 0..=page.rows - m.rows {
+        for x in 0..=page.width - m.width {
+            if y as u64 * page.width as u64 + x as u64 >= limit {
+                return None;
+            }
+            if !page.collides(m, x, y) {
+                return Some((x, y));
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(cx: f64, cy: f64, s: f64, angle: f64) -> ChartUv {
+        let (sn, cs) = angle.sin_cos();
+        let c = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]];
+        ChartUv {
+            uv: c
+                .iter()
+                .map(|p| {
+                    [
+                        cx + s * (cs * p[0] - sn * p[1]),
+                        cy + s * (sn * p[0] + cs * p[1]),
+                    ]
+                })
+                .collect(),
+            tris: vec![[0, 1, 2], [0, 2, 3]],
+        }
+    }
+
+    /// Exact orientation of three points (Shewchuk's adaptive predicate).
+    fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+        robust::orient2d(
+            robust::Coord { x: a[0], y: a[1] },
+            robust::Coord { x: b[0], y: b[1] },
+            robust::Coord { x: c[0], y: c[1] },
+        )
+    }
+
+    /// Whether two triangles' closed sets intersect (separating axis with exact predicates).
+    fn touch(t: [[f64; 2]; 3], u: [[f64; 2]; 3]) -> bool {
+        let sep = |a: [[f64; 2]; 3], b: [[f64; 2]; 3]| {
+            let s = orient(a[0], a[1], a[2]).signum();
+            (0..3).any(|e| b.iter().all(|&q| orient(a[e], a[(e + 1) % 3], q) * s < 0.0))
+        };
+        !(sep(t, u) || sep(u, t))
+    }
+
+    #[test]
+    fn hull_and_min_area_rectangle_of_a_turned_rectangle() {
+        // A 4 × 1 rectangle turned by 30°: the minimum-area rectangle is the rectangle itself.
+        let th = 30f64.to_radians();
+        let (s, c) = th.sin_cos();
+        let pts: Vec<[f64; 2]> = [[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0], [2.0, 0.5]]
+            .iter()
+            .map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]])
+            .collect();
+        assert_eq!(convex_hull(&pts).len(), 4);
+        let a = min_area_angle(&pts);
+        // Undoing the turn, modulo 90°.
+        let r = (a + th).rem_euclid(std::f64::consts::FRAC_PI_2);
+        assert!(r.min(std::f64::consts::FRAC_PI_2 - r) < 1e-12, "angle {a}");
+    }
+
+    #[test]
+    fn packed_charts_are_disjoint_padded_inside_the_page_and_deterministic() {
+        let mut charts = Vec::new();
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..25 {
+            let (s, a) = (0.2 + 2.0 * rnd(), 6.0 * rnd());
+            charts.push(square(100.0 * rnd(), -50.0 * rnd(), s, a));
+        }
+        // A thin triangle fan too.
+        charts.push(ChartUv {
+            uv: vec![[0.0, 0.0], [5.0, 0.1], [5.0, 0.3], [0.2, 0.4]],
+            tris: vec![[0, 1, 2], [0, 2, 3]],
+        });
+        let opts = PackOptions {
+            resolution: 128,
+            padding: 2,
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        assert_eq!(p, pack(&charts, &opts).unwrap(), "deterministic");
+        let side = 128.0;
+        let pad = 2.0 / side;
+        for (i, u) in p.uv.iter().enumerate() {
+            for q in u {
+                assert!(
+                    (0.0..=1.0).contains(&q[0]) && (0.0..=1.0).contains(&q[1]),
+                    "{q:?}"
+                );
+            }
+            // Shapes are kept: areas scale by the density squared, never mirrored.
+            let a0: f64 = chart_area(&charts[i]);
+            let a1: f64 = chart_area(&ChartUv {
+                uv: u.clone(),
+                tris: charts[i].tris.clone(),
+            });
+            let s = p.density / side;
+            assert!((a1 - a0 * s * s).abs() <= 1e-9 * a1.max(1e-30), "chart {i}");
+            for t in &charts[i].tris {
+                let o0 = orient(
+                    charts[i].uv[t[0] as usize],
+                    charts[i].uv[t[1] as usize],
+                    charts[i].uv[t[2] as usize],
+                );
+                let o1 = orient(u[t[0] as usize], u[t[1] as usize], u[t[2] as usize]);
+                assert_eq!(o0.signum(), o1.signum(), "chart {i} mirrored");
+            }
+        }
+        // No two charts meet, even grown by the padding (checked on triangles and on
+        // triangles shifted by ±padding: a chart nearer than the padding would touch).
+        for i in 0..charts.len() {
+            for j in i + 1..charts.len() {
+                for ti in &charts[i].tris {
+                    let a = ti.map(|v| p.uv[i][v as usize]);
+                    for tj in &charts[j].tris {
+                        let b = tj.map(|v| p.uv[j][v as usize]);
+                        for (dx, dy) in
+                            [(0.0, 0.0), (pad, 0.0), (-pad, 0.0), (0.0, pad), (0.0, -pad)]
+                        {
+                            let bs = b.map(|q| [q[0] + dx * 0.99, q[1] + dy * 0.99]);
+                            assert!(!touch(a, bs), "charts {i} and {j} closer than the padding");
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("efficiency {:.3}, density {:.3}", p.efficiency, p.density);
+        assert!(p.efficiency > 0.3, "efficiency {}", p.efficiency);
+    }
+
+    #[test]
+    fn equal_squares_pack_tightly_and_bad_input_is_an_error() {
+        // 16 unit squares on a 64-texel page with padding 1: each takes (s + 2)² texels, so
+        // the best density has 4 × 4 of them, s + 2 ≈ 16 texels: efficiency ≥ (14/16)².
+        let charts: Vec<ChartUv> = (0..16)
+            .map(|i| square(i as f64 * 3.0, 0.0, 1.0, 0.3))
+            .collect();
+        let p = pack(
+            &charts,
+            &PackOptions {
+                resolution: 64,
+                padding: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(p.efficiency >= 0.7, "efficiency {}", p.efficiency);
+        let bad = vec![ChartUv {
+            uv: vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]],
+            tris: vec![[0, 1, 2]],
+        }];
+        let e = pack(&bad, &PackOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("chart 0") && e.contains("UV 1"), "{e}");
+        let bad = vec![ChartUv {
+            uv: vec![[0.0, 0.0]],
+            tris: vec![[0, 1, 2]],
+        }];
+        assert!(pack(&bad, &PackOptions::default()).is_err());
+    }
+}
