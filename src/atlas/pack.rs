@@ -35,7 +35,7 @@ impl Default for PackOptions {
             resolution: 1024,
             padding: 2,
             aspect: 1.0,
-            search_steps: 16,
+            search_steps: 10,
         }
     }
 }
@@ -423,6 +423,51 @@ impl Mask {
         out
     }
 
+    /// Longest run of clear bits in row `y`.
+    fn free_run(&self, y: u32) -> u32 {
+        let (mut best, mut run) = (0u32, 0u32);
+        for (w, &bits) in self.row(y).iter().enumerate() {
+            let valid = (self.width - 64 * w as u32).min(64);
+            if bits == 0 {
+                run += valid;
+            } else {
+                for i in 0..valid {
+                    if bits >> i & 1 == 0 {
+                        run += 1;
+                        best = best.max(run);
+                    } else {
+                        run = 0;
+                    }
+                }
+            }
+            best = best.max(run);
+        }
+        best
+    }
+
+    fn get(&self, x: u32, y: u32) -> bool {
+        self.bits[y as usize * self.words + x as usize / 64] >> (x % 64) & 1 == 1
+    }
+
+    /// Per row, the span from the first to the last set bit (0 for an empty row).
+    fn spans(&self) -> Vec<u32> {
+        (0..self.rows)
+            .map(|y| {
+                let row = self.row(y);
+                let first = row.iter().position(|&b| b != 0);
+                let last = row.iter().rposition(|&b| b != 0);
+                match (first, last) {
+                    (Some(f), Some(l)) => {
+                        let lo = 64 * f as u32 + row[f].trailing_zeros();
+                        let hi = 64 * l as u32 + 63 - row[l].leading_zeros();
+                        hi - lo + 1
+                    }
+                    _ => 0,
+                }
+            })
+            .collect()
+    }
+
     /// Whether `m` placed with its corner at `(x, y)` overlaps a set bit (`m` inside `self`).
     fn collides(&self, m: &Mask, x: u32, y: u32) -> bool {
         let (wo, sh) = (x as usize / 64, x % 64);
@@ -535,6 +580,7 @@ fn try_pack(
     padding: u32,
 ) -> Option<Vec<(u32, [u32; 2])>> {
     let mut page = Mask::new(width, height);
+    let mut free = vec![width; height as usize];
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];
     for &c in order {
         // The dilated mask is tested against the charts placed so far, the chart's own texels
@@ -550,7 +596,7 @@ fn try_pack(
             let m = rasterize(&charts[c], &t);
             let grown = m.dilate(padding);
             let limit = best.as_ref().map_or(u64::MAX, |b| b.0);
-            if let Some((x, y)) = first_fit(&page, &grown, limit) {
+            if let Some((x, y)) = first_fit(&page, &free, &grown, limit) {
                 let key = y as u64 * width as u64 + x as u64;
                 if key < limit {
                     best = Some((key, k, [x, y], m));
@@ -559,20 +605,43 @@ fn try_pack(
         }
         let (_, k, pos, m) = best?;
         page.stamp(&m, pos[0], pos[1]);
+        for y in pos[1]..pos[1] + m.rows {
+            free[y as usize] = page.free_run(y);
+        }
         out[c] = (k, pos);
     }
     Some(out)
 }
 
 /// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
-fn first_fit(page: &Mask, m: &Mask, limit: u64) -> Option<(u32, u32)> {
+/// Rows `y` where some mask row's span exceeds the page row's longest free run (`free`) are
+/// skipped whole; the rest are tested a word at a time.
+fn first_fit(page: &Mask, free: &[u32], m: &Mask, limit: u64) -> Option<(u32, u32)> {
     if m.width > page.width || m.rows > page.rows {
         return None;
     }
+    let spans = m.spans();
+    // A probe texel of the mask (the first set bit of its middle row), tested before the rest.
+    let probe = {
+        let r = m.rows / 2;
+        let row = m.row(r);
+        row.iter()
+            .position(|&b| b != 0)
+            .map(|w| (64 * w as u32 + row[w].trailing_zeros(), r))
+    };
     for y in 0..=page.rows - m.rows {
+        if y as u64 * page.width as u64 >= limit {
+            return None;
+        }
+        if (0..m.rows).any(|r| spans[r as usize] > free[(y + r) as usize]) {
+            continue;
+        }
         for x in 0..=page.width - m.width {
             if y as u64 * page.width as u64 + x as u64 >= limit {
                 return None;
+            }
+            if probe.is_some_and(|(px, py)| page.get(x + px, y + py)) {
+                continue;
             }
             if !page.collides(m, x, y) {
                 return Some((x, y));
@@ -619,6 +688,37 @@ mod tests {
             (0..3).any(|e| b.iter().all(|&q| orient(a[e], a[(e + 1) % 3], q) * s < 0.0))
         };
         !(sep(t, u) || sep(u, t))
+    }
+
+    #[test]
+    fn mask_runs_spans_and_collisions_match_a_bit_by_bit_count() {
+        let mut m = Mask::new(150, 3);
+        for x in [0, 5, 6, 63, 64, 100, 149] {
+            m.set(x, 0);
+        }
+        for x in 10..140 {
+            m.set(x, 1);
+        }
+        let naive = |m: &Mask, y: u32| {
+            let (mut best, mut run) = (0, 0);
+            for x in 0..m.width {
+                run = if m.get(x, y) { 0 } else { run + 1 };
+                best = best.max(run);
+            }
+            best
+        };
+        for y in 0..3 {
+            assert_eq!(m.free_run(y), naive(&m, y), "row {y}");
+        }
+        assert_eq!(m.spans(), vec![150, 130, 0]);
+        let mut small = Mask::new(3, 1);
+        small.set(0, 0);
+        small.set(2, 0);
+        // At x = 62 the bits land on 62 and 64: 64 is set.
+        assert!(m.collides(&small, 62, 0));
+        assert!(!m.collides(&small, 65, 0));
+        let g = small.dilate(1);
+        assert_eq!((0..3).filter(|&x| g.get(x, 0)).count(), 3);
     }
 
     #[test]
