@@ -16,9 +16,19 @@ pub struct ChartUv {
     pub tris: Vec<[u32; 3]>,
 }
 
+/// How charts are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PackMethod {
+    /// Bit masks of the charts' texels, first fit in scanline order (tight, slower).
+    Raster,
+    /// Bounding rectangles by MaxRects (Jylänki 2010), best short side fit (fast, looser).
+    MaxRects,
+}
+
 /// Page and padding, in texels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PackOptions {
+    pub method: PackMethod,
     /// Texels along the page's longer side.
     pub resolution: u32,
     /// Empty texels kept around every chart (so two charts are at least this far apart).
@@ -32,6 +42,7 @@ pub struct PackOptions {
 impl Default for PackOptions {
     fn default() -> Self {
         PackOptions {
+            method: PackMethod::Raster,
             resolution: 1024,
             padding: 2,
             aspect: 1.0,
@@ -84,7 +95,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut best = None;
     // Find a density that fits, halving from `hi`.
     for _ in 0..40 {
-        if let Some(p) = try_pack(charts, &angles, &order, lo, width, height, opts.padding) {
+        if let Some(p) = place(charts, &angles, &order, lo, width, height, opts) {
             best = Some((lo, p));
             break;
         }
@@ -101,7 +112,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut d_bad = if d_ok == hi { hi * 1.0001 } else { d_ok * 2.0 };
     for _ in 0..opts.search_steps {
         let mid = 0.5 * (d_ok + d_bad);
-        match try_pack(charts, &angles, &order, mid, width, height, opts.padding) {
+        match place(charts, &angles, &order, mid, width, height, opts) {
             Some(p) => {
                 d_ok = mid;
                 placed = p;
@@ -568,6 +579,103 @@ fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
     m
 }
 
+/// Packs at density `d` with `opts.method`.
+fn place(
+    charts: &[ChartUv],
+    angles: &[f64],
+    order: &[usize],
+    d: f64,
+    width: u32,
+    height: u32,
+    opts: &PackOptions,
+) -> Option<Vec<(u32, [u32; 2])>> {
+    match opts.method {
+        PackMethod::Raster => try_pack(charts, angles, order, d, width, height, opts.padding),
+        PackMethod::MaxRects => max_rects(charts, angles, order, d, width, height, opts.padding),
+    }
+}
+
+/// MaxRects (Jylänki 2010) on each chart's padded bounding rectangle in its min-area
+/// orientation or turned 90°, best short side fit, free rectangles split and pruned after each
+/// placement. Rectangles carry the padding on every side, so charts end up at least twice the
+/// padding apart.
+fn max_rects(
+    charts: &[ChartUv],
+    angles: &[f64],
+    order: &[usize],
+    d: f64,
+    width: u32,
+    height: u32,
+    padding: u32,
+) -> Option<Vec<(u32, [u32; 2])>> {
+    // Free rectangles as [x, y, w, h].
+    let mut free: Vec<[u32; 4]> = vec![[0, 0, width, height]];
+    let mut out = vec![(0u32, [0u32; 2]); charts.len()];
+    for &c in order {
+        let mut best: Option<(u32, u32, u32, [u32; 4])> = None; // (short, long, k, rect)
+        for k in 0..2u32 {
+            let t = Transform::new(
+                &charts[c].uv,
+                angles[c] + k as f64 * std::f64::consts::FRAC_PI_2,
+                d,
+                padding,
+            );
+            let (w, h) = (t.size[0], t.size[1]);
+            for f in &free {
+                if w <= f[2] && h <= f[3] {
+                    let (dw, dh) = (f[2] - w, f[3] - h);
+                    let key = (dw.min(dh), dw.max(dh));
+                    if best.is_none_or(|b| key < (b.0, b.1)) {
+                        best = Some((key.0, key.1, k, [f[0], f[1], w, h]));
+                    }
+                }
+            }
+        }
+        let (_, _, k, r) = best?;
+        out[c] = (k, [r[0], r[1]]);
+        // Split every free rectangle the placed one overlaps into up to four maximal parts.
+        let mut next = Vec::with_capacity(free.len() + 4);
+        for f in &free {
+            let overlaps = r[0] < f[0] + f[2]
+                && f[0] < r[0] + r[2]
+                && r[1] < f[1] + f[3]
+                && f[1] < r[1] + r[3];
+            if !overlaps {
+                next.push(*f);
+                continue;
+            }
+            if r[0] > f[0] {
+                next.push([f[0], f[1], r[0] - f[0], f[3]]);
+            }
+            if r[0] + r[2] < f[0] + f[2] {
+                next.push([r[0] + r[2], f[1], f[0] + f[2] - r[0] - r[2], f[3]]);
+            }
+            if r[1] > f[1] {
+                next.push([f[0], f[1], f[2], r[1] - f[1]]);
+            }
+            if r[1] + r[3] < f[1] + f[3] {
+                next.push([f[0], r[1] + r[3], f[2], f[1] + f[3] - r[1] - r[3]]);
+            }
+        }
+        // Drop rectangles contained in another (keep the first of equal ones).
+        let contains = |a: &[u32; 4], b: &[u32; 4]| {
+            a[0] <= b[0] && a[1] <= b[1] && a[0] + a[2] >= b[0] + b[2] && a[1] + a[3] >= b[1] + b[3]
+        };
+        free = next
+            .iter()
+            .enumerate()
+            .filter(|&(i, f)| {
+                !next
+                    .iter()
+                    .enumerate()
+                    .any(|(j, g)| j != i && contains(g, f) && (g != f || j < i))
+            })
+            .map(|(_, f)| *f)
+            .collect();
+    }
+    Some(out)
+}
+
 /// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or `None`
 /// when something does not fit.
 fn try_pack(
@@ -810,6 +918,56 @@ mod tests {
         }
         eprintln!("efficiency {:.3}, density {:.3}", p.efficiency, p.density);
         assert!(p.efficiency > 0.3, "efficiency {}", p.efficiency);
+    }
+
+    #[test]
+    fn max_rects_places_padded_rectangles_apart_inside_the_page() {
+        let charts: Vec<ChartUv> = (0..30)
+            .map(|i| square(i as f64, 0.0, 0.3 + (i % 7) as f64 * 0.4, i as f64))
+            .collect();
+        let opts = PackOptions {
+            method: PackMethod::MaxRects,
+            resolution: 256,
+            padding: 2,
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        // Axis-aligned bounding boxes of the packed charts: pairwise at least the padding
+        // apart (MaxRects keeps twice that), all inside the page.
+        let bb: Vec<[f64; 4]> =
+            p.uv.iter()
+                .map(|u| {
+                    u.iter().fold(
+                        [
+                            f64::INFINITY,
+                            f64::INFINITY,
+                            f64::NEG_INFINITY,
+                            f64::NEG_INFINITY,
+                        ],
+                        |b, q| {
+                            [
+                                b[0].min(q[0]),
+                                b[1].min(q[1]),
+                                b[2].max(q[0]),
+                                b[3].max(q[1]),
+                            ]
+                        },
+                    )
+                })
+                .collect();
+        let pad = 2.0 / 256.0;
+        for (i, a) in bb.iter().enumerate() {
+            assert!(a[0] >= 0.0 && a[1] >= 0.0 && a[2] <= 1.0 && a[3] <= 1.0);
+            for b in &bb[i + 1..] {
+                let apart = a[2] + pad <= b[0]
+                    || b[2] + pad <= a[0]
+                    || a[3] + pad <= b[1]
+                    || b[3] + pad <= a[1];
+                assert!(apart, "boxes {a:?} and {b:?}");
+            }
+        }
+        eprintln!("max rects efficiency {:.3}", p.efficiency);
+        assert!(p.efficiency > 0.3);
     }
 
     #[test]
