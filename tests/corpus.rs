@@ -400,3 +400,67 @@ fn closed_and_higher_genus_meshes_say_a_cut_is_needed() {
         }
     }
 }
+
+/// Every component of a cut is a topological disk (one boundary loop, Euler characteristic 1),
+/// over the input's triangles (through `xref`), with as many components as the input.
+fn assert_cut_to_disks(name: &str, mesh: &unfold::Mesh, cut: &unfold::mesh::cut::Cut) {
+    use unfold::mesh::Topology;
+    let m = unfold::Mesh::from_triangles(cut.positions(mesh), cut.triangles.clone()).unwrap();
+    let t = Topology::new(&m);
+    let topo = Topology::new(mesh);
+    // Vertices where several fans meet are split, and edges between inconsistently oriented
+    // faces are open: either may split a component.
+    if topo.non_manifold_vertices.is_empty() && topo.orientation_flips.is_empty() {
+        assert_eq!(
+            t.components.len(),
+            topo.components.len(),
+            "{name}: components"
+        );
+    } else {
+        assert!(t.components.len() >= topo.components.len(), "{name}");
+    }
+    for (i, c) in t.components.iter().enumerate() {
+        assert_eq!(c.boundary_loops.len(), 1, "{name} component {i}: {c:?}");
+        assert_eq!(c.euler, 1, "{name} component {i}: {c:?}");
+    }
+    assert_eq!(cut.triangles.len(), topo.triangles.len(), "{name}: faces");
+    for (a, b) in cut.triangles.iter().zip(&topo.triangles) {
+        assert_eq!(a.map(|v| cut.xref[v as usize]), *b, "{name}");
+    }
+}
+
+#[test]
+fn every_mesh_cuts_to_disks_or_names_its_defect() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    use unfold::mesh::{Topology, cut::cut_to_disk};
+    for row in common::manifest(&dir) {
+        let path = dir.join(&row.file);
+        let Ok(mesh) = unfold::mesh::io::load(&path) else {
+            assert_eq!(row.category, 'E', "{}: A–D meshes load", row.file);
+            continue;
+        };
+        let topo = Topology::new(&mesh);
+        match cut_to_disk(&mesh, &topo) {
+            Ok(cut) => {
+                assert_cut_to_disks(&row.file, &mesh, &cut);
+                // Components that are not disks (closed, or several loops) need a cut (edges
+                // between inconsistently oriented faces are open already).
+                if topo.orientation_flips.is_empty()
+                    && topo.non_manifold_vertices.is_empty()
+                    && topo.components.iter().any(|c| c.boundary_loops.len() != 1)
+                {
+                    assert!(!cut.seams.is_empty(), "{}: a cut is needed", row.file);
+                }
+                if row.category == 'A' {
+                    assert!(cut.seams.is_empty(), "{}: a disk needs no cut", row.file);
+                }
+            }
+            Err(e) => {
+                assert_eq!(row.category, 'E', "{}: {e}", row.file);
+                assert!(e.to_string().contains("non-manifold"), "{}: {e}", row.file);
+            }
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! Mesh types, file I/O, topology and validation.
 
+pub mod cut;
 pub mod io;
 pub mod topology;
 pub mod types;
