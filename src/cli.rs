@@ -92,6 +92,14 @@ pub enum InitArg {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CutArg {
+    /// Components must be disks already.
+    None,
+    /// Cut every component to a disk first (closed, higher genus, several boundary loops).
+    Auto,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BackendArg {
     /// The f64 reference.
     Cpu,
@@ -134,6 +142,9 @@ pub struct ParamArgs {
     /// Where ARAP iterations run.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
+    /// Cut components that are not disks to disks first (seams duplicate UVs only).
+    #[arg(long, value_enum, default_value_t = CutArg::None)]
+    pub cut: CutArg,
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -191,6 +202,10 @@ impl ParamArgs {
                 BackendArg::Cpu => Backend::Cpu,
                 BackendArg::Gpu => Backend::Gpu,
                 BackendArg::Auto => Backend::Auto,
+            },
+            cut: match self.cut {
+                CutArg::None => crate::param::CutMode::None,
+                CutArg::Auto => crate::param::CutMode::Auto,
             },
         }
     }
@@ -268,14 +283,16 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let topo = Topology::new(&mesh);
-    let frames = Frames::new(&mesh);
-    let m = distortion::metrics(&mesh, &topo, &frames, &res.uv);
+    // After a cut the UVs belong to the cut mesh (same triangles, seam vertices doubled).
+    let uv_mesh = res.cut_mesh.as_ref().unwrap_or(&mesh);
+    let topo = Topology::new(uv_mesh);
+    let frames = Frames::new(uv_mesh);
+    let m = distortion::metrics(uv_mesh, &topo, &frames, &res.uv);
     let t_write = Instant::now();
-    io::write_obj_with_uv(&mesh, &res.uv, &a.output)?;
+    io::write_obj_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(r) = &a.report {
-        let areas = component_areas(&mesh, &topo, &frames);
+        let areas = component_areas(uv_mesh, &topo, &frames);
         let report = json!({
             "input": a.input,
             "output": a.output,
@@ -287,7 +304,10 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
                 "faces": mesh.num_faces(),
                 "triangles": mesh.num_triangles(),
                 "components": res.components.len(),
+                "uv_vertices": res.uv.len(),
             },
+            // Input vertex of every UV vertex (`vt` line order): the identity without a cut.
+            "xref": res.xref,
             "validation": res.validation,
             "timings": { "load": load, "prepare": res.timings.prepare, "setup": res.timings.setup, "solve": res.timings.solve, "write": write },
             "iterations": res.components.iter().map(|c| c.iterations).max().unwrap_or(0),
@@ -385,6 +405,7 @@ fn demo() -> Result<()> {
         report: None,
         quiet: true,
         backend: BackendArg::Auto,
+        cut: CutArg::None,
     };
     let r = run_param(&args);
     let _ = std::fs::remove_dir_all(&dir);

@@ -111,11 +111,11 @@ impl std::fmt::Display for MeshError {
             }
             Closed => write!(
                 f,
-                "component is closed (no boundary): it needs a cut to a disk first (`--cut`, a later feature)"
+                "component is closed (no boundary): it needs a cut to a disk first (`--cut auto`)"
             )?,
             HigherGenus { genus } => write!(
                 f,
-                "component has genus {genus} (handles): it needs a cut to a disk first (`--cut`, a later feature)"
+                "component has genus {genus} (handles): it needs a cut to a disk first (`--cut auto`)"
             )?,
             SeveralBoundaryLoops { loops } => write!(
                 f,

@@ -43,6 +43,20 @@ pub struct ParamOptions {
     pub pins: Option<(u32, u32)>,
     /// Where iterative methods run.
     pub backend: Backend,
+    /// Whether components that are not disks are cut to disks first ([`crate::mesh::cut`]).
+    pub cut: CutMode,
+}
+
+/// Cutting to disks before parameterizing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CutMode {
+    /// Components must be disks already (a typed error names one that is not).
+    #[default]
+    None,
+    /// Every component is cut to a disk (closed, higher-genus and several-loop ones get seams,
+    /// vertices where several fans meet are split); seams duplicate UV vertices only.
+    Auto,
 }
 
 /// Where the hot loops of iterative methods run.
@@ -93,6 +107,7 @@ impl Default for ParamOptions {
             arap: ArapOptions::default(),
             pins: None,
             backend: Backend::Auto,
+            cut: CutMode::None,
         }
     }
 }
@@ -138,8 +153,15 @@ pub struct Timings {
 /// The result of [`param`].
 #[derive(Debug, Clone)]
 pub struct ParamResult {
-    /// One UV per input vertex; unreferenced vertices get (0, 0).
+    /// One UV per UV vertex: the input's vertices (unreferenced ones get (0, 0)), then, after a
+    /// cut, the extra copies of seam vertices.
     pub uv: Vec<[f64; 2]>,
+    /// Input vertex of each UV vertex (the identity without a cut).
+    pub xref: Vec<u32>,
+    /// After a cut: the UV vertex of every input polygon corner (in `face_vertices` order).
+    pub corner_uv: Option<Vec<u32>>,
+    /// After a cut: the mesh the UVs belong to (the input's triangles over the UV vertices).
+    pub cut_mesh: Option<Mesh>,
     pub components: Vec<ComponentResult>,
     pub validation: Validation,
     pub timings: Timings,
@@ -249,6 +271,9 @@ pub fn param(
     opts: &ParamOptions,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<ParamResult> {
+    if opts.cut == CutMode::Auto {
+        return param_cut(mesh, opts, progress);
+    }
     let t0 = Instant::now();
     let topo = Topology::new(mesh);
     let validation = validate(mesh, &topo)?;
@@ -428,11 +453,84 @@ pub fn param(
         cursor += (hi[0] - lo[0]) + gap_frac * max_h.max(hi[0] - lo[0]);
     }
     Ok(ParamResult {
+        xref: (0..uv.len() as u32).collect(),
         uv,
+        corner_uv: None,
+        cut_mesh: None,
         components: results.into_iter().map(|(r, _)| r).collect(),
         validation,
         timings,
         backend,
         fallback,
     })
+}
+
+/// [`param`] after cutting every component to a disk.
+fn param_cut(
+    mesh: &Mesh,
+    opts: &ParamOptions,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<ParamResult> {
+    let t0 = Instant::now();
+    let topo = Topology::new(mesh);
+    // The defects a cut cannot mend are reported on the input.
+    let validation = match validate(mesh, &topo) {
+        Ok(v) => v,
+        Err(Error::Mesh(e))
+            if matches!(
+                e.kind,
+                MeshErrorKind::NonManifoldVertex { .. }
+                    | MeshErrorKind::InconsistentOrientation { .. }
+            ) =>
+        {
+            Validation::default()
+        }
+        Err(e) => return Err(e),
+    };
+    let cut = crate::mesh::cut::cut_to_disk(mesh, &topo)?;
+    let mut cm = Mesh::from_triangles(cut.positions(mesh), cut.triangles.clone())?;
+    cm.source = mesh.source.clone();
+    cm.face_line = mesh
+        .tri_face
+        .iter()
+        .map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0))
+        .collect();
+    cm.vertex_line = cut
+        .xref
+        .iter()
+        .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+        .collect();
+    let prepare = t0.elapsed().as_secs_f64();
+    let inner = ParamOptions {
+        cut: CutMode::None,
+        // Pins and the fixed vertex name input vertices: their first copies keep the index.
+        ..opts.clone()
+    };
+    let mut res = param(&cm, &inner, progress)?;
+    res.timings.prepare += prepare;
+    res.validation = validation;
+    // Every polygon corner's UV vertex: its vertex's copy in any triangle of the polygon (the
+    // polygon's diagonals are never cut, so they agree).
+    let mut corner = vec![u32::MAX; mesh.face_vertices.len()];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let f = mesh.tri_face[t] as usize;
+        let (lo, hi) = (
+            mesh.face_offsets[f] as usize,
+            mesh.face_offsets[f + 1] as usize,
+        );
+        for k in 0..3 {
+            if let Some(j) = (lo..hi).find(|&j| mesh.face_vertices[j] == tri[k]) {
+                corner[j] = cut.triangles[t][k];
+            }
+        }
+    }
+    for (j, c) in corner.iter_mut().enumerate() {
+        if *c == u32::MAX {
+            *c = mesh.face_vertices[j];
+        }
+    }
+    res.xref = cut.xref;
+    res.corner_uv = Some(corner);
+    res.cut_mesh = Some(cm);
+    Ok(res)
 }

@@ -326,3 +326,72 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
         .success();
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("unfold: backend: cpu"));
 }
+
+#[test]
+fn cut_auto_unwraps_closed_and_higher_genus_meshes() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    // Without a cut a closed mesh is refused, and the message names the option.
+    let a = unfold()
+        .arg("param")
+        .arg(dir.join("c3d_spot.obj"))
+        .arg("-o")
+        .arg(d.path().join("no.obj"))
+        .args(["--method", "lscm"])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("--cut auto"), "{err}");
+    assert!(!d.path().join("no.obj").exists());
+    // Closed genus 0, genus 1, and 27 holes.
+    for name in ["c3d_spot.obj", "os_torus.obj", "os_plane_holes.obj"] {
+        let out = d.path().join(name);
+        let rep = d.path().join(format!("{name}.json"));
+        unfold()
+            .arg("param")
+            .arg(dir.join(name))
+            .arg("-o")
+            .arg(&out)
+            .args([
+                "--method",
+                "lscm",
+                "--cut",
+                "auto",
+                "--backend",
+                "cpu",
+                "--quiet",
+            ])
+            .arg("--report")
+            .arg(&rep)
+            .assert()
+            .success();
+        // Read back: per-corner UVs whose mesh is one disk, no flipped triangle, every face.
+        let back = unfold::mesh::io::load(&out).unwrap();
+        let uvm = unfold::mesh::io::load_uv_mesh(&back).unwrap();
+        let input = unfold::mesh::io::load(&dir.join(name)).unwrap();
+        assert_eq!(uvm.mesh.num_triangles(), input.num_triangles(), "{name}");
+        let topo = unfold::mesh::Topology::new(&uvm.mesh);
+        assert_eq!(topo.components.len(), 1, "{name}");
+        assert_eq!(topo.boundary_loops.len(), 1, "{name}");
+        assert_eq!(topo.euler(), 1, "{name}");
+        let frames = unfold::geometry::Frames::new(&uvm.mesh);
+        let m = unfold::distortion::metrics(&uvm.mesh, &topo, &frames, &uvm.uv);
+        assert_eq!(m.flipped, 0, "{name}");
+        // The report's xref maps every UV vertex to an input vertex, the first copies to
+        // themselves.
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+        let xref: Vec<u64> = r["xref"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        let nv = input.num_vertices();
+        assert!(xref.len() > nv, "{name}: seams add UV vertices");
+        assert!(xref[..nv].iter().enumerate().all(|(i, &v)| v == i as u64));
+        assert!(xref.iter().all(|&v| (v as usize) < nv));
+    }
+}

@@ -1115,12 +1115,36 @@ fn face_corners(mesh: &Mesh, f: usize) -> Result<&[u32]> {
 /// `mesh` (`v`, `vt`, `f v/vt ...`, polygons kept). Numbers use `{}` (shortest round trip).
 /// The output is written atomically ([`atomic_write`]); `out` must not be the mesh's source.
 pub fn write_obj_with_uv(mesh: &Mesh, uv: &[[f64; 2]], out: &Path) -> Result<()> {
-    if uv.len() != mesh.num_vertices() {
-        return Err(Error::Invalid(format!(
-            "{} UVs given for a mesh with {} vertices",
-            uv.len(),
-            mesh.num_vertices()
-        )));
+    write_obj_with_uv_corners(mesh, uv, None, out)
+}
+
+/// As [`write_obj_with_uv`], with `corner[j]` the `vt` (0-based) of polygon corner `j` (in
+/// `face_vertices` order) when given: UVs cut along seams, positions and faces as in the input.
+pub fn write_obj_with_uv_corners(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+) -> Result<()> {
+    match corner {
+        None if uv.len() != mesh.num_vertices() => {
+            return Err(Error::Invalid(format!(
+                "{} UVs given for a mesh with {} vertices",
+                uv.len(),
+                mesh.num_vertices()
+            )));
+        }
+        Some(c)
+            if c.len() != mesh.face_vertices.len() || c.iter().any(|&i| i as usize >= uv.len()) =>
+        {
+            return Err(Error::Invalid(format!(
+                "{} corner UV indices for {} corners and {} UVs",
+                c.len(),
+                mesh.face_vertices.len(),
+                uv.len()
+            )));
+        }
+        _ => {}
     }
     if let Some(src) = &mesh.source
         && same_file(src, out)
@@ -1134,9 +1158,9 @@ pub fn write_obj_with_uv(mesh: &Mesh, uv: &[[f64; 2]], out: &Path) -> Result<()>
         (Some(src), Format::Obj) => {
             let file = File::open(src).map_err(|e| Error::io(src, e))?;
             let reader = BufReader::with_capacity(1 << 16, file);
-            atomic_write(out, |w| stream_obj(mesh, uv, src, reader, w, out))
+            atomic_write(out, |w| stream_obj(mesh, uv, corner, src, reader, w, out))
         }
-        _ => atomic_write(out, |w| write_fresh_obj(mesh, uv, w, out)),
+        _ => atomic_write(out, |w| write_fresh_obj(mesh, uv, corner, w, out)),
     }
 }
 
@@ -1148,13 +1172,20 @@ fn write_vts(w: &mut impl Write, uv: &[[f64; 2]], eol: &[u8]) -> std::io::Result
     Ok(())
 }
 
-fn write_fresh_obj(mesh: &Mesh, uv: &[[f64; 2]], w: &mut impl Write, out: &Path) -> Result<()> {
+fn write_fresh_obj(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    w: &mut impl Write,
+    out: &Path,
+) -> Result<()> {
     let io = |e| Error::io(out, e);
     let nv = mesh.num_vertices();
     writeln!(
         w,
-        "# written by unfold: {nv} vertices, {} faces, one UV (vt) per vertex",
-        mesh.num_faces()
+        "# written by unfold: {nv} vertices, {} faces, {} UVs (vt)",
+        mesh.num_faces(),
+        uv.len()
     )
     .map_err(io)?;
     for p in &mesh.positions {
@@ -1163,8 +1194,9 @@ fn write_fresh_obj(mesh: &Mesh, uv: &[[f64; 2]], w: &mut impl Write, out: &Path)
     write_vts(w, uv, b"\n").map_err(io)?;
     for f in 0..mesh.num_faces() {
         let corners = face_corners(mesh, f)?;
+        let base = mesh.face_offsets[f] as usize;
         w.write_all(b"f").map_err(io)?;
-        for &v in corners {
+        for (k, &v) in corners.iter().enumerate() {
             if v as usize >= nv {
                 return Err(MeshError::new(MeshErrorKind::IndexOutOfRange {
                     index: v as i64,
@@ -1173,7 +1205,8 @@ fn write_fresh_obj(mesh: &Mesh, uv: &[[f64; 2]], w: &mut impl Write, out: &Path)
                 .face(f)
                 .into());
             }
-            write!(w, " {0}/{0}", v as u64 + 1).map_err(io)?;
+            let t = corner.map_or(v, |c| c[base + k]);
+            write!(w, " {}/{}", v as u64 + 1, t as u64 + 1).map_err(io)?;
         }
         w.write_all(b"\n").map_err(io)?;
     }
@@ -1184,6 +1217,7 @@ fn write_fresh_obj(mesh: &Mesh, uv: &[[f64; 2]], w: &mut impl Write, out: &Path)
 fn stream_obj(
     mesh: &Mesh,
     uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
     src: &Path,
     mut r: impl BufRead,
     w: &mut impl Write,
@@ -1257,7 +1291,9 @@ fn stream_obj(
                     let g = vs.parse::<i64>().ok().and_then(|i| resolve(i, nv));
                     match g {
                         Some(g) if face.get(k) == Some(&(g as u32)) => {
-                            write!(w, " {vs}/{}", g + 1).map_err(io)?;
+                            let t = corner
+                                .map_or(g, |c| c[mesh.face_offsets[fi] as usize + k] as usize);
+                            write!(w, " {vs}/{}", t + 1).map_err(io)?;
                             if let Some(n) = vn {
                                 write!(w, "/{n}").map_err(io)?;
                             }
