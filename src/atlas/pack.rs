@@ -276,34 +276,27 @@ pub fn min_area_angle(points: &[[f64; 2]]) -> f64 {
         }
         let e = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
         let nrm = [-e[1], e[0]];
-        // Each caliper moves forward only, at most n steps in all.
-        for _ in 0..n {
-            if dot(h[(j + 1) % n], e) > dot(h[j], e) {
-                j = (j + 1) % n;
-            } else {
-                break;
+        // Each caliper moves forward while that increases its projection on `dir` (times
+        // `sign`), at most n steps.
+        let advance = |mut p: usize, dir: [f64; 2], sign: f64| {
+            for _ in 0..n {
+                if sign * dot(h[(p + 1) % n], dir) > sign * dot(h[p], dir) {
+                    p = (p + 1) % n;
+                } else {
+                    break;
+                }
             }
-        }
+            p
+        };
+        j = advance(j, e, 1.0);
         if i == 0 {
             k = j;
         }
-        for _ in 0..n {
-            if dot(h[(k + 1) % n], nrm) > dot(h[k], nrm) {
-                k = (k + 1) % n;
-            } else {
-                break;
-            }
-        }
+        k = advance(k, nrm, 1.0);
         if i == 0 {
             l = k;
         }
-        for _ in 0..n {
-            if dot(h[(l + 1) % n], e) < dot(h[l], e) {
-                l = (l + 1) % n;
-            } else {
-                break;
-            }
-        }
+        l = advance(l, e, -1.0);
         let w = dot(h[j], e) - dot(h[l], e);
         let ht = dot(h[k], nrm) - dot(a, nrm);
         let area = w * ht;

@@ -11,8 +11,8 @@
 //! Seams are duplicated in UV vertices only: the output keeps the input's triangles, with
 //! vertex `v` keeping index `v` for its first wedge and the other wedges appended (`xref`).
 
-use crate::error::{MeshErrorKind, Result};
-use crate::mesh::topology::NONE;
+use crate::error::Result;
+use crate::mesh::topology::{Dsu, NONE};
 use crate::mesh::{Mesh, Topology};
 
 /// A mesh cut to disks.
@@ -36,45 +36,10 @@ impl Cut {
     }
 }
 
-struct Dsu(Vec<u32>);
-
-impl Dsu {
-    fn new(n: usize) -> Dsu {
-        Dsu((0..n as u32).collect())
-    }
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    /// Joins the sets of `a` and `b`; false if they were one already.
-    fn union(&mut self, a: u32, b: u32) -> bool {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra == rb {
-            return false;
-        }
-        // The smaller root wins, so the result does not depend on the call order's details.
-        let (lo, hi) = (ra.min(rb), ra.max(rb));
-        self.0[hi as usize] = lo;
-        true
-    }
-}
-
 /// Cuts every component of `mesh` to a disk. Non-manifold edges are a typed error; vertices
 /// where several fans meet are split into one vertex per fan.
 pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
-    if let Some(&(a, b, count, t)) = topo.non_manifold_edges.first() {
-        let mut e = mesh.error_at_triangle(
-            MeshErrorKind::NonManifoldEdge {
-                other_vertex: b as usize,
-                faces: count,
-            },
-            t as usize,
-        );
-        e.vertex = Some(a as usize);
+    if let Some(e) = crate::mesh::validate::non_manifold_edge(mesh, topo) {
         return Err(e.into());
     }
     let tris = &topo.triangles;

@@ -50,12 +50,14 @@ pub struct Component {
     pub genus: f64,
 }
 
-struct Dsu(Vec<u32>);
+/// Disjoint sets over `0..n` (path halving; the smaller root wins, so results do not depend on
+/// the order of unions beyond their sets).
+pub(crate) struct Dsu(Vec<u32>);
 impl Dsu {
-    fn new(n: usize) -> Dsu {
+    pub(crate) fn new(n: usize) -> Dsu {
         Dsu((0..n as u32).collect())
     }
-    fn find(&mut self, mut x: u32) -> u32 {
+    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
         while self.0[x as usize] != x {
             let p = self.0[x as usize];
             self.0[x as usize] = self.0[p as usize];
@@ -63,12 +65,15 @@ impl Dsu {
         }
         x
     }
-    fn union(&mut self, a: u32, b: u32) {
+    /// Joins the sets of `a` and `b`; false when they were one already.
+    pub(crate) fn union(&mut self, a: u32, b: u32) -> bool {
         let (a, b) = (self.find(a), self.find(b));
-        if a != b {
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            self.0[hi as usize] = lo;
+        if a == b {
+            return false;
         }
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        self.0[hi as usize] = lo;
+        true
     }
 }
 

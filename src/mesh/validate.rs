@@ -40,15 +40,7 @@ pub fn validate(mesh: &Mesh, topo: &Topology) -> Result<Validation> {
             }
         }
     }
-    if let Some(&(a, b, count, t)) = topo.non_manifold_edges.first() {
-        let mut e = mesh.error_at_triangle(
-            MeshErrorKind::NonManifoldEdge {
-                other_vertex: b as usize,
-                faces: count,
-            },
-            t as usize,
-        );
-        e.vertex = Some(a as usize);
+    if let Some(e) = non_manifold_edge(mesh, topo) {
         return Err(e.into());
     }
     if let Some(&(v, fans)) = topo.non_manifold_vertices.first() {
@@ -78,6 +70,21 @@ pub fn validate(mesh: &Mesh, topo: &Topology) -> Result<Validation> {
         polygons_triangulated: mesh.num_polygons_triangulated(),
         zero_area_triangles,
     })
+}
+
+/// The first edge of `topo` shared by three or more triangles, as an error naming its face,
+/// line and vertices.
+pub fn non_manifold_edge(mesh: &Mesh, topo: &Topology) -> Option<crate::error::MeshError> {
+    let &(a, b, count, t) = topo.non_manifold_edges.first()?;
+    let mut e = mesh.error_at_triangle(
+        MeshErrorKind::NonManifoldEdge {
+            other_vertex: b as usize,
+            faces: count,
+        },
+        t as usize,
+    );
+    e.vertex = Some(a as usize);
+    Some(e)
 }
 
 #[cfg(test)]
