@@ -464,3 +464,57 @@ fn every_mesh_cuts_to_disks_or_names_its_defect() {
         }
     }
 }
+
+#[test]
+fn charts_cover_every_face_once_and_are_connected() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    use unfold::atlas::charts::{ChartOptions, segment};
+    use unfold::mesh::Topology;
+    for row in common::manifest(&dir) {
+        if !matches!(row.category, 'B' | 'C' | 'D') {
+            continue;
+        }
+        let mesh = unfold::mesh::io::load(&dir.join(&row.file)).unwrap();
+        let topo = Topology::new(&mesh);
+        let opts = ChartOptions::default();
+        let c = segment(&mesh, &topo, &opts);
+        assert_eq!(
+            c,
+            segment(&mesh, &topo, &opts),
+            "{}: deterministic",
+            row.file
+        );
+        assert_eq!(c.len(), mesh.num_triangles());
+        let n = *c.iter().max().unwrap() as usize + 1;
+        // Each chart is connected across manifold edges, and at least min_faces large (or a
+        // whole component).
+        let mut seen = vec![false; c.len()];
+        let mut count = vec![0usize; n];
+        for start in 0..c.len() {
+            if seen[start] {
+                continue;
+            }
+            let id = c[start] as usize;
+            assert_eq!(count[id], 0, "{}: chart {id} is not connected", row.file);
+            let mut stack = vec![start];
+            seen[start] = true;
+            while let Some(t) = stack.pop() {
+                count[id] += 1;
+                for k in 0..3 {
+                    let th = topo.twin[3 * t + k];
+                    if th != unfold::mesh::topology::NONE {
+                        let u = th as usize / 3;
+                        if !seen[u] && c[u] as usize == id {
+                            seen[u] = true;
+                            stack.push(u);
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("{}: {} charts for {} triangles", row.file, n, c.len());
+        assert!(count.iter().all(|&k| k >= opts.min_faces), "{}", row.file);
+    }
+}

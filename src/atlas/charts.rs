@@ -1,0 +1,265 @@
+//! Chart segmentation by region growing under a normal-cone bound (in the spirit of D-Charts,
+//! Julius, Kraevoy and Sheffer 2005, and of xatlas): a chart grows from a seed across manifold
+//! edges, best-aligned face first, while every face it takes stays within `max_angle` of the
+//! chart's area-weighted mean normal; charts smaller than `min_faces` are merged into the
+//! neighbour whose normal is closest. Deterministic (ties by triangle index).
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::mesh::topology::NONE;
+use crate::mesh::{Mesh, Topology};
+
+/// Segmentation bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChartOptions {
+    /// Largest angle (radians) between a face normal and its chart's mean normal.
+    pub max_angle: f64,
+    /// Charts with fewer faces are merged into a neighbour.
+    pub min_faces: usize,
+}
+
+impl Default for ChartOptions {
+    fn default() -> Self {
+        ChartOptions {
+            max_angle: 60f64.to_radians(),
+            min_faces: 4,
+        }
+    }
+}
+
+/// Area-weighted normal (twice the area times the unit normal) of each triangle.
+fn area_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
+            let (u, w) = (
+                [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+                [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
+            );
+            [
+                u[1] * w[2] - u[2] * w[1],
+                u[2] * w[0] - u[0] * w[2],
+                u[0] * w[1] - u[1] * w[0],
+            ]
+        })
+        .collect()
+}
+
+fn unit(n: [f64; 3]) -> [f64; 3] {
+    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    if l > 0.0 {
+        [n[0] / l, n[1] / l, n[2] / l]
+    } else {
+        [0.0; 3]
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// A candidate face: larger `cos` first, then the lower triangle index.
+#[derive(PartialEq)]
+struct Cand(f64, u32);
+impl Eq for Cand {}
+impl PartialOrd for Cand {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Cand {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.0.total_cmp(&o.0).then(o.1.cmp(&self.1))
+    }
+}
+
+/// Chart id of every triangle (ids `0..count`, in order of first triangle).
+pub fn segment(mesh: &Mesh, topo: &Topology, opts: &ChartOptions) -> Vec<u32> {
+    let nt = mesh.num_triangles();
+    let an = area_normals(mesh);
+    let un: Vec<[f64; 3]> = an.iter().map(|&n| unit(n)).collect();
+    let cos_max = opts.max_angle.cos();
+    let mut chart = vec![u32::MAX; nt];
+    let mut sums: Vec<[f64; 3]> = Vec::new();
+    let neighbours = |t: usize| {
+        (0..3).filter_map(move |k| {
+            let th = topo.twin[3 * t + k];
+            (th != NONE).then_some(th as usize / 3)
+        })
+    };
+    for seed in 0..nt {
+        if chart[seed] != u32::MAX {
+            continue;
+        }
+        let id = sums.len() as u32;
+        chart[seed] = id;
+        let mut sum = an[seed];
+        let mut heap = BinaryHeap::new();
+        let mean = unit(sum);
+        for n in neighbours(seed) {
+            if chart[n] == u32::MAX {
+                heap.push(Cand(dot(un[n], mean), n as u32));
+            }
+        }
+        while let Some(Cand(_, t)) = heap.pop() {
+            let t = t as usize;
+            if chart[t] != u32::MAX {
+                continue;
+            }
+            // Re-check against the current mean (it moved since the face was queued).
+            let mean = unit(sum);
+            if dot(un[t], mean) < cos_max {
+                continue;
+            }
+            let next = [sum[0] + an[t][0], sum[1] + an[t][1], sum[2] + an[t][2]];
+            // Taking the face must keep the chart's own faces inside the cone of the new mean:
+            // the seed's normal is the one most likely to fall out.
+            if dot(un[seed], unit(next)) < cos_max {
+                continue;
+            }
+            chart[t] = id;
+            sum = next;
+            let mean = unit(sum);
+            for n in neighbours(t) {
+                if chart[n] == u32::MAX {
+                    heap.push(Cand(dot(un[n], mean), n as u32));
+                }
+            }
+        }
+        sums.push(sum);
+    }
+    merge_small(&mut chart, &mut sums, topo, opts.min_faces);
+    chart
+}
+
+/// Merges charts under `min_faces` faces into the adjacent chart whose mean normal is closest,
+/// smallest first, then renumbers in order of first triangle.
+fn merge_small(chart: &mut [u32], sums: &mut [[f64; 3]], topo: &Topology, min_faces: usize) {
+    let nc = sums.len();
+    let mut size = vec![0usize; nc];
+    for &c in chart.iter() {
+        size[c as usize] += 1;
+    }
+    let mut order: Vec<usize> = (0..nc).filter(|&c| size[c] < min_faces).collect();
+    order.sort_by_key(|&c| (size[c], c));
+    let mut parent: Vec<u32> = (0..nc as u32).collect();
+    let root = |parent: &[u32], mut c: u32| {
+        while parent[c as usize] != c {
+            c = parent[c as usize];
+        }
+        c
+    };
+    for c in order {
+        let rc = root(&parent, c as u32);
+        if size[rc as usize] >= min_faces {
+            continue;
+        }
+        let mean = unit(sums[rc as usize]);
+        let mut best: Option<(f64, u32)> = None;
+        for (t, &ct) in chart.iter().enumerate() {
+            if root(&parent, ct) != rc {
+                continue;
+            }
+            for k in 0..3 {
+                let th = topo.twin[3 * t + k];
+                if th == NONE {
+                    continue;
+                }
+                let rn = root(&parent, chart[th as usize / 3]);
+                if rn == rc {
+                    continue;
+                }
+                let d = dot(mean, unit(sums[rn as usize]));
+                if best.is_none_or(|b| d > b.0 || (d == b.0 && rn < b.1)) {
+                    best = Some((d, rn));
+                }
+            }
+        }
+        if let Some((_, rn)) = best {
+            parent[rc as usize] = rn;
+            size[rn as usize] += size[rc as usize];
+            let s = sums[rc as usize];
+            for i in 0..3 {
+                sums[rn as usize][i] += s[i];
+            }
+        }
+    }
+    let mut renum = vec![u32::MAX; nc];
+    let mut next = 0u32;
+    for c in chart.iter_mut() {
+        let r = root(&parent, *c) as usize;
+        if renum[r] == u32::MAX {
+            renum[r] = next;
+            next += 1;
+        }
+        *c = renum[r];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube() -> Mesh {
+        let p = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
+        ];
+        let quads = [
+            [0, 3, 2, 1],
+            [4, 5, 6, 7],
+            [0, 1, 5, 4],
+            [1, 2, 6, 5],
+            [2, 3, 7, 6],
+            [3, 0, 4, 7],
+        ];
+        let tris: Vec<[u32; 3]> = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        Mesh::from_triangles(p.to_vec(), tris).unwrap()
+    }
+
+    #[test]
+    fn a_cube_gives_its_six_faces_and_every_chart_stays_in_its_cone() {
+        let m = cube();
+        let topo = Topology::new(&m);
+        let opts = ChartOptions {
+            max_angle: 30f64.to_radians(),
+            min_faces: 1,
+        };
+        let c = segment(&m, &topo, &opts);
+        assert_eq!(c, vec![0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5]);
+        // With a bound past 90° faces of neighbouring sides join.
+        let wide = segment(
+            &m,
+            &topo,
+            &ChartOptions {
+                max_angle: 100f64.to_radians(),
+                min_faces: 1,
+            },
+        );
+        assert!(wide.iter().max().unwrap() < &5);
+        // Merging: no chart under 4 faces is left.
+        let merged = segment(
+            &m,
+            &topo,
+            &ChartOptions {
+                max_angle: 30f64.to_radians(),
+                min_faces: 4,
+            },
+        );
+        let n = merged.iter().max().unwrap() + 1;
+        for k in 0..n {
+            assert!(merged.iter().filter(|&&x| x == k).count() >= 4);
+        }
+    }
+}
