@@ -126,14 +126,11 @@ pub fn compare(
     let uv32: Vec<[f32; 2]> = shifted.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
     let nt = p.mesh.num_triangles();
 
-    // Stage 1: Jacobians.
+    // Stage 1: Jacobians, on the fixed-point start as the GPU path stores it.
+    let mut gpu = GpuArap::new(ctx, p, &start, fixed)?;
+    gpu.set_tolerance(opts.cg_tol);
+    let fx = gpu.fixed();
     let mut jacobians = Diff::default();
-    let fx = crate::gpu::fixed::Fixed::for_extent(
-        shifted
-            .iter()
-            .map(|x| x[0].abs().max(x[1].abs()))
-            .fold(0.0, f64::max),
-    );
     let g = gd::run_with_limits(
         ctx,
         &DistortionInputs::new(&p.mesh, &p.frames),
@@ -158,8 +155,6 @@ pub fn compare(
     // Stages 2–4 on one local + global step.
     let sys = ArapSystem::new(p, &shifted, fixed)?;
     let dx = opposite_edges(&p.frames);
-    let mut gpu = GpuArap::new(ctx, p, &start, fixed)?;
-    gpu.set_tolerance(opts.cg_tol);
     gpu.local_step()?;
     let info = gpu.global_step()?;
     let (b32, x_gpu) = (gpu.read_rhs()?, gpu.read_solution()?);
@@ -169,8 +164,8 @@ pub fn compare(
     let rot_gpu = crate::gpu::local_step::run_fixed(
         ctx,
         &crate::gpu::local_step::LocalInputs::from_prepared(p),
-        &gpu.fixed().encode_uv(&shifted),
-        gpu.fixed(),
+        &fx.encode_uv(&shifted),
+        fx,
     )?;
     for (t, tri) in p.mesh.triangles.iter().enumerate() {
         let (r, _, q) = CpuArap::fit_reference(*tri, &dx[t], &p.cot.w[t], &shifted);

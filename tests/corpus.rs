@@ -128,16 +128,7 @@ fn arap_matches_libigl_figures() {
         let p = disk(&dir, name);
         let frames = Frames::new(&p.mesh);
         let start = tutte(&p, TutteWeights::Cotan, Boundary::Circle).unwrap();
-        let mut a = Arap::new(
-            &p,
-            &start,
-            ArapOptions {
-                iterations: 100,
-                tol: 0.0,
-                fixed_vertex: None,
-            },
-        )
-        .unwrap();
+        let mut a = arap_exactly_100(&p, &start);
         a.solve(100, |_, _| true).unwrap();
         assert_eq!(a.iterations(), 100);
         let m = metrics(&p.mesh, &p.topo, &frames, &a.uv().unwrap());
@@ -194,16 +185,7 @@ fn arap_energy_never_increases() {
             lscm(&p, None).unwrap().uv,
             tutte(&p, TutteWeights::Uniform, Boundary::Circle).unwrap(),
         ] {
-            let mut a = Arap::new(
-                &p,
-                &start,
-                ArapOptions {
-                    iterations: 100,
-                    tol: 0.0,
-                    fixed_vertex: None,
-                },
-            )
-            .unwrap();
+            let mut a = arap_exactly_100(&p, &start);
             a.solve(100, |_, _| true).unwrap();
             let e = a.energies();
             for k in 1..e.len() {
@@ -517,4 +499,19 @@ fn charts_cover_every_face_once_and_are_connected() {
         eprintln!("{}: {} charts for {} triangles", row.file, n, c.len());
         assert!(count.iter().all(|&k| k >= opts.min_faces), "{}", row.file);
     }
+}
+
+/// ARAP from `start` for exactly 100 iterations (no early stop), one boundary vertex fixed by
+/// default: libigl's protocol.
+fn arap_exactly_100(p: &Prepared, start: &[[f64; 2]]) -> Arap {
+    Arap::new(
+        p,
+        start,
+        ArapOptions {
+            iterations: 100,
+            tol: 0.0,
+            fixed_vertex: None,
+        },
+    )
+    .unwrap()
 }

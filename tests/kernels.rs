@@ -30,6 +30,20 @@ fn gpu() -> Option<&'static GpuContext> {
     }
 }
 
+/// The GPU lock (one test at a time on the device), the shared meshes and the GPU; `None`
+/// skips the test (a missing adapter or missing meshes fail instead under
+/// `UNFOLD_REQUIRE_GPU=1` / `UNFOLD_REQUIRE_SHARED=1`).
+fn gpu_and_meshes() -> Option<(
+    std::sync::MutexGuard<'static, ()>,
+    std::path::PathBuf,
+    &'static GpuContext,
+)> {
+    let guard = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = common::shared_meshes()?;
+    let ctx = gpu()?;
+    Some((guard, dir, ctx))
+}
+
 struct Rng(u64);
 impl Rng {
     fn f(&mut self) -> f32 {
@@ -158,11 +172,9 @@ fn local_step_matches_its_mirror_on_random_triangles() {
 
 #[test]
 fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     for name in ["gc_cat_head.obj", "bff_spothead.obj"] {
         let p = Prepared::new(unfold::mesh::io::load(&dir.join(name)).unwrap());
         let uv64 = lscm(&p, None).unwrap().uv;
@@ -244,11 +256,9 @@ fn shifted_lscm(p: &Prepared) -> (Vec<[f64; 2]>, u32) {
 
 #[test]
 fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     // One CG solve per disk mesh of at most 10k faces (CI budget on lavapipe).
     for path in common::disks(&dir, 10_000) {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
@@ -411,11 +421,9 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
 
 #[test]
 fn gpu_arap_matches_the_cpu_reference() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     use unfold::methods::arap::{Arap, ArapOptions};
     // CI budget on lavapipe: meshes of at most 5k faces, 20 iterations.
     for path in common::disks(&dir, 5_000) {
@@ -448,11 +456,9 @@ fn gpu_arap_matches_the_cpu_reference() {
 
 #[test]
 fn jacobians_and_singular_values_match_mirror_and_f64() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     use unfold::gpu::distortion::{self as gd, DistortionInputs};
     use unfold::methods::arap::{Arap, ArapOptions};
     use unfold::methods::tutte::{Boundary, TutteWeights, tutte};
@@ -540,11 +546,9 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
 
 #[test]
 fn gpu_arap_gives_the_same_bits_twice() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     let p = Prepared::new(unfold::mesh::io::load(&dir.join("bff_hemisphere.obj")).unwrap());
     let start = lscm(&p, None).unwrap().uv;
     let fixed = p.topo.boundary_loops[0][0];
@@ -574,11 +578,9 @@ fn gpu_arap_gives_the_same_bits_twice() {
 
 #[test]
 fn split_bindings_give_the_same_bits() {
-    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(dir) = common::shared_meshes() else {
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    let Some(ctx) = gpu() else { return };
     use unfold::gpu::segments::Limits;
     // The size requirement, shrunk: a binding limit just above the per-vertex UVs (16
     // bytes a vertex in fixed point)

@@ -142,6 +142,12 @@ fn merge_small(chart: &mut [u32], sums: &mut [[f64; 3]], topo: &Topology, min_fa
     for &c in chart.iter() {
         size[c as usize] += 1;
     }
+    // Triangles of each chart, kept for the roots as charts merge (each triangle moves at most
+    // once per merge of its set, so the neighbour search costs the small charts' sizes).
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); nc];
+    for (t, &c) in chart.iter().enumerate() {
+        members[c as usize].push(t as u32);
+    }
     let mut order: Vec<usize> = (0..nc).filter(|&c| size[c] < min_faces).collect();
     order.sort_by_key(|&c| (size[c], c));
     let mut parent: Vec<u32> = (0..nc as u32).collect();
@@ -158,10 +164,8 @@ fn merge_small(chart: &mut [u32], sums: &mut [[f64; 3]], topo: &Topology, min_fa
         }
         let mean = unit(sums[rc as usize]);
         let mut best: Option<(f64, u32)> = None;
-        for (t, &ct) in chart.iter().enumerate() {
-            if root(&parent, ct) != rc {
-                continue;
-            }
+        for &t in &members[rc as usize] {
+            let t = t as usize;
             for k in 0..3 {
                 let th = topo.twin[3 * t + k];
                 if th == NONE {
@@ -179,6 +183,8 @@ fn merge_small(chart: &mut [u32], sums: &mut [[f64; 3]], topo: &Topology, min_fa
         }
         if let Some((_, rn)) = best {
             parent[rc as usize] = rn;
+            let moved = std::mem::take(&mut members[rc as usize]);
+            members[rn as usize].extend(moved);
             size[rn as usize] += size[rc as usize];
             let s = sums[rc as usize];
             for i in 0..3 {

@@ -85,6 +85,15 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut order: Vec<usize> = (0..charts.len()).collect();
     // Largest first, ties by chart id (a stable sort keeps the id order).
     order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]));
+    let job = Job {
+        charts,
+        angles,
+        order,
+        width,
+        height,
+        padding: opts.padding,
+        method: opts.method,
+    };
     // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
     let hi = if total > 0.0 {
         ((width as f64 * height as f64) / total).sqrt()
@@ -95,7 +104,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut best = None;
     // Find a density that fits, halving from `hi`.
     for _ in 0..40 {
-        if let Some(p) = place(charts, &angles, &order, lo, width, height, opts) {
+        if let Some(p) = job.place(lo) {
             best = Some((lo, p));
             break;
         }
@@ -112,7 +121,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut d_bad = if d_ok == hi { hi * 1.0001 } else { d_ok * 2.0 };
     for _ in 0..opts.search_steps {
         let mid = 0.5 * (d_ok + d_bad);
-        match place(charts, &angles, &order, mid, width, height, opts) {
+        match job.place(mid) {
             Some(p) => {
                 d_ok = mid;
                 placed = p;
@@ -124,7 +133,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut uv = Vec::with_capacity(charts.len());
     let mut placements = Vec::with_capacity(charts.len());
     for (i, (c, &(k, texel))) in charts.iter().zip(&placed).enumerate() {
-        let angle = angles[i] + k as f64 * std::f64::consts::FRAC_PI_2;
+        let angle = job.angles[i] + k as f64 * std::f64::consts::FRAC_PI_2;
         let t = Transform::new(&c.uv, angle, d_ok, opts.padding);
         uv.push(
             c.uv.iter()
@@ -572,19 +581,27 @@ fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
     m
 }
 
-/// Packs at density `d` with `opts.method`.
-fn place(
-    charts: &[ChartUv],
-    angles: &[f64],
-    order: &[usize],
-    d: f64,
+/// What every density step packs: the charts, their orientations and order, the page.
+struct Job<'a> {
+    charts: &'a [ChartUv],
+    /// Minimum-area-rectangle angle of each chart.
+    angles: Vec<f64>,
+    /// Largest first, ties by chart id.
+    order: Vec<usize>,
     width: u32,
     height: u32,
-    opts: &PackOptions,
-) -> Option<Vec<(u32, [u32; 2])>> {
-    match opts.method {
-        PackMethod::Raster => try_pack(charts, angles, order, d, width, height, opts.padding),
-        PackMethod::MaxRects => max_rects(charts, angles, order, d, width, height, opts.padding),
+    padding: u32,
+    method: PackMethod,
+}
+
+impl Job<'_> {
+    /// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or
+    /// `None` when something does not fit.
+    fn place(&self, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+        match self.method {
+            PackMethod::Raster => try_pack(self, d),
+            PackMethod::MaxRects => max_rects(self, d),
+        }
     }
 }
 
@@ -592,15 +609,9 @@ fn place(
 /// orientation or turned 90°, best short side fit, free rectangles split and pruned after each
 /// placement. Rectangles carry the padding on every side, so charts end up at least twice the
 /// padding apart.
-fn max_rects(
-    charts: &[ChartUv],
-    angles: &[f64],
-    order: &[usize],
-    d: f64,
-    width: u32,
-    height: u32,
-    padding: u32,
-) -> Option<Vec<(u32, [u32; 2])>> {
+fn max_rects(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+    let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
+    let (width, height, padding) = (job.width, job.height, job.padding);
     // Free rectangles as [x, y, w, h].
     let mut free: Vec<[u32; 4]> = vec![[0, 0, width, height]];
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];
@@ -669,17 +680,10 @@ fn max_rects(
     Some(out)
 }
 
-/// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or `None`
-/// when something does not fit.
-fn try_pack(
-    charts: &[ChartUv],
-    angles: &[f64],
-    order: &[usize],
-    d: f64,
-    width: u32,
-    height: u32,
-    padding: u32,
-) -> Option<Vec<(u32, [u32; 2])>> {
+/// Raster placement at density `d` (see [`Job::place`]).
+fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+    let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
+    let (width, height, padding) = (job.width, job.height, job.padding);
     let mut page = Mask::new(width, height);
     let mut free = vec![width; height as usize];
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];

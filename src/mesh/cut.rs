@@ -123,18 +123,31 @@ pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
             has_cut[topo.tri_component[h / 3] as usize] = true;
         }
     }
+    let (mut dist, mut via) = (vec![f64::NAN; nv], vec![u32::MAX; nv]);
+    let mut visited: Vec<u32> = Vec::new();
+    let mut first_tri = vec![usize::MAX; nc];
+    for (t, &c) in topo.tri_component.iter().enumerate().rev() {
+        first_tri[c as usize] = t;
+    }
     for c in 0..nc {
         if has_cut[c] {
             continue;
         }
-        let Some(t0) = (0..nt).find(|&t| topo.tri_component[t] as usize == c) else {
+        let t0 = first_tri[c];
+        if t0 == usize::MAX {
             continue;
-        };
-        let far = |from: u32| -> (u32, Vec<u32>) {
-            // Distances along the tree, and the edge each vertex was reached by.
-            let mut dist = vec![f64::NAN; nv];
-            let mut via = vec![u32::MAX; nv];
+        }
+        // Farthest vertex along the tree from `from`; `via` keeps the edge each vertex was
+        // reached by. Only the visited entries are reset, so many small closed components
+        // cost their own size, not the mesh's.
+        let mut far = |from: u32, dist: &mut Vec<f64>, via: &mut Vec<u32>| -> u32 {
+            for &v in &visited {
+                dist[v as usize] = f64::NAN;
+                via[v as usize] = u32::MAX;
+            }
+            visited.clear();
             dist[from as usize] = 0.0;
+            visited.push(from);
             let mut stack = vec![from];
             let mut best = from;
             while let Some(v) = stack.pop() {
@@ -148,6 +161,7 @@ pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
                     if dist[w as usize].is_nan() {
                         dist[w as usize] = dist[v as usize] + len(h);
                         via[w as usize] = e;
+                        visited.push(w);
                         if dist[w as usize] > dist[best as usize] {
                             best = w;
                         }
@@ -155,10 +169,10 @@ pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
                     }
                 }
             }
-            (best, via)
+            best
         };
-        let (u, _) = far(tris[t0][0]);
-        let (w, via) = far(u);
+        let u = far(tris[t0][0], &mut dist, &mut via);
+        let w = far(u, &mut dist, &mut via);
         let mut v = w;
         while v != u && via[v as usize] != u32::MAX {
             let h = edges[via[v as usize] as usize];
