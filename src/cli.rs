@@ -67,7 +67,66 @@ pub enum Command {
         mesh: PathBuf,
         #[arg(long)]
         json: bool,
+        /// Judge the UVs as an atlas instead: charts, overlaps, spacing, packing efficiency,
+        /// ARAP energy at the best uniform scale, stretch (`unfold::atlas::quality`).
+        #[arg(long)]
+        atlas: bool,
+        /// With --atlas: charts nearer than this (UV units) count as too close.
+        #[arg(long, default_value_t = 0.0)]
+        min_distance: f64,
     },
+    /// Build a texture atlas: charts, cut to disks, flattened, split until valid, packed.
+    Atlas(AtlasArgs),
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ChartMethodArg {
+    Lscm,
+    Arap,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct AtlasArgs {
+    /// Input mesh (.obj or .off); any manifold-edged mesh: closed, any genus, many components.
+    pub input: PathBuf,
+    /// Output OBJ (the input's lines with `vt` added and `f` rewritten).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// How each chart is flattened (ARAP starts from LSCM).
+    #[arg(long, value_enum, default_value_t = ChartMethodArg::Arap)]
+    pub method: ChartMethodArg,
+    /// Texels along the page's side.
+    #[arg(long, default_value_t = 1024)]
+    pub resolution: u32,
+    /// Empty texels kept between charts.
+    #[arg(long, default_value_t = 2)]
+    pub padding: u32,
+    /// Split charts whose L2 stretch (Sander et al. 2001; 1 for an isometry) exceeds this.
+    #[arg(long)]
+    pub max_stretch: Option<f64>,
+    /// Split charts whose share of the atlas's stretch, (chart area / area)·(L2² − 1), exceeds
+    /// this (`inf`: never).
+    #[arg(long, default_value_t = crate::atlas::build::STRETCH_SHARE)]
+    pub stretch_share: f64,
+    /// Split charts of more than 0.5% of the area that fill less than this fraction of their
+    /// minimum-area bounding rectangle, e.g. 0.5: more charts, tighter packing (0: never).
+    #[arg(long, default_value_t = 0.0)]
+    pub min_fill: f64,
+    /// Largest angle (degrees) between a face normal and its chart's mean normal.
+    #[arg(long, default_value_t = 75.0)]
+    pub max_angle: f64,
+    /// ARAP iterations per chart (with --method arap).
+    #[arg(long, default_value_t = 10)]
+    pub iterations: usize,
+    /// Place charts by bounding rectangles (MaxRects): faster, looser.
+    #[arg(long)]
+    pub fast_pack: bool,
+    /// Write a JSON report here (charts, xref, timings, quality).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// No summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -218,7 +277,19 @@ pub fn main() -> i32 {
         None => demo(),
         Some(Command::Param(a)) => run_param(&a).map(|_| ()),
         Some(Command::Info { mesh, json }) => info(&mesh, json),
-        Some(Command::Metrics { mesh, json }) => metrics_cmd(&mesh, json),
+        Some(Command::Metrics {
+            mesh,
+            json,
+            atlas: false,
+            ..
+        }) => metrics_cmd(&mesh, json),
+        Some(Command::Metrics {
+            mesh,
+            json,
+            min_distance,
+            ..
+        }) => atlas_metrics_cmd(&mesh, min_distance, json),
+        Some(Command::Atlas(a)) => atlas_cmd(&a),
         Some(Command::Compare {
             mesh,
             iterations,
@@ -541,6 +612,161 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
         m.local_injectivity.bad_interior, m.local_injectivity.bad_boundary
     );
     println!("  boundary crossings  {}", m.boundary_crossings);
+    Ok(())
+}
+
+/// Per-triangle corner UVs of an OBJ with `vt`, over `mesh`'s own triangles (the UV mesh
+/// keeps the faces and their corners, not necessarily the fans).
+fn corner_uvs(mesh: &Mesh) -> Result<Vec<[[f64; 2]; 3]>> {
+    let uvm = io::load_uv_mesh(mesh)?;
+    Ok(mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            let f = mesh.tri_face[t] as usize;
+            let (lo, hi) = (
+                mesh.face_offsets[f] as usize,
+                mesh.face_offsets[f + 1] as usize,
+            );
+            tri.map(|v| {
+                (lo..hi)
+                    .find(|&j| mesh.face_vertices[j] == v)
+                    .and_then(|j| uvm.mesh.face_vertices.get(j))
+                    .and_then(|&u| uvm.uv.get(u as usize))
+                    .copied()
+                    .unwrap_or([f64::NAN; 2])
+            })
+        })
+        .collect())
+}
+
+fn atlas_metrics_cmd(path: &Path, min_distance: f64, as_json: bool) -> Result<()> {
+    let mesh = io::load(path)?;
+    let q = crate::atlas::quality::evaluate(&mesh, &corner_uvs(&mesh)?, min_distance);
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&q).unwrap_or_default());
+        return Ok(());
+    }
+    println!("{}", path.display());
+    print_quality(&q);
+    Ok(())
+}
+
+fn print_quality(q: &crate::atlas::quality::Quality) {
+    println!(
+        "  triangles {} (missing {})  charts {}  flipped {}  mirrored charts {}",
+        q.triangles, q.missing, q.charts, q.flipped, q.mirrored_charts
+    );
+    println!(
+        "  overlaps {}  charts too close {}  nearest charts {:.3e}",
+        q.overlaps, q.close_charts, q.min_chart_distance
+    );
+    println!(
+        "  packing efficiency {:.4}  ARAP (best scale) {:.6}  L2 stretch {:.4} (max chart {:.4})",
+        q.efficiency, q.arap, q.stretch, q.max_chart_stretch
+    );
+}
+
+impl AtlasArgs {
+    pub fn options(&self) -> Result<crate::atlas::AtlasOptions> {
+        if !(self.max_angle > 0.0 && self.max_angle <= 180.0) {
+            return Err(Error::Invalid(format!(
+                "--max-angle must be in (0, 180] degrees, got {}",
+                self.max_angle
+            )));
+        }
+        let d = crate::atlas::AtlasOptions::default();
+        Ok(crate::atlas::AtlasOptions {
+            method: match self.method {
+                ChartMethodArg::Lscm => crate::atlas::ChartMethod::Lscm,
+                ChartMethodArg::Arap => crate::atlas::ChartMethod::Arap,
+            },
+            charts: crate::atlas::charts::ChartOptions {
+                max_angle: self.max_angle.to_radians(),
+                ..d.charts
+            },
+            pack: crate::atlas::pack::PackOptions {
+                method: if self.fast_pack {
+                    crate::atlas::pack::PackMethod::MaxRects
+                } else {
+                    crate::atlas::pack::PackMethod::Raster
+                },
+                resolution: self.resolution,
+                padding: self.padding,
+                ..d.pack
+            },
+            max_stretch: self.max_stretch,
+            stretch_share: self.stretch_share.is_finite().then_some(self.stretch_share),
+            arap_iterations: self.iterations,
+            min_fill: (self.min_fill > 0.0).then_some(self.min_fill),
+        })
+    }
+}
+
+/// `unfold atlas`.
+pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
+    let opts = a.options()?;
+    let t_load = Instant::now();
+    let mesh = io::load(&a.input)?;
+    let load = t_load.elapsed().as_secs_f64();
+    let at = crate::atlas::atlas(&mesh, &opts)?;
+    let corner = at.corner_uv(&mesh);
+    let t_write = Instant::now();
+    io::write_obj_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
+    let write = t_write.elapsed().as_secs_f64();
+    let tri_uv: Vec<[[f64; 2]; 3]> = at
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| at.uv[v as usize]))
+        .collect();
+    let side = at.width.max(at.height) as f64;
+    let q = crate::atlas::quality::evaluate(&mesh, &tri_uv, opts.pack.padding as f64 / side);
+    if let Some(r) = &a.report {
+        let report = json!({
+            "input": a.input,
+            "output": a.output,
+            "method": opts.method,
+            "resolution": opts.pack.resolution,
+            "padding": opts.pack.padding,
+            "max_stretch": opts.max_stretch,
+            "max_angle_degrees": a.max_angle,
+            "mesh": {
+                "vertices": mesh.num_vertices(),
+                "faces": mesh.num_faces(),
+                "triangles": mesh.num_triangles(),
+                "uv_vertices": at.uv.len(),
+            },
+            "page": { "width": at.width, "height": at.height },
+            "segmented_charts": at.segmented,
+            "splits": at.splits,
+            "charts": at.charts,
+            // Input vertex of every UV vertex (`vt` line order).
+            "xref": at.xref,
+            "triangle_chart": at.triangle_chart,
+            "timings": { "load": load, "segment": at.timings.segment, "parameterize": at.timings.parameterize, "pack": at.timings.pack, "atlas": at.timings.total, "write": write },
+            "quality": q,
+        });
+        write_json(r, &report)?;
+    }
+    if !a.quiet {
+        eprintln!(
+            "unfold: atlas of {} ({} triangles), {:?} charts on the CPU: {} charts ({} from segmentation, {} splits), efficiency {:.4}, ARAP {:.6}, L2 stretch {:.4}, {} flipped, {} overlaps, {:.3} s -> {}",
+            a.input.display(),
+            mesh.num_triangles(),
+            opts.method,
+            at.charts.len(),
+            at.segmented,
+            at.splits,
+            q.efficiency,
+            q.arap,
+            q.stretch,
+            q.flipped,
+            q.overlaps,
+            at.timings.total,
+            a.output.display()
+        );
+    }
     Ok(())
 }
 

@@ -395,3 +395,95 @@ fn cut_auto_unwraps_closed_and_higher_genus_meshes() {
         assert!(xref.iter().all(|&v| (v as usize) < nv));
     }
 }
+
+#[test]
+fn atlas_writes_per_corner_uvs_an_xref_and_a_report_that_metrics_agrees_with() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("fox.obj");
+    let rep = d.path().join("fox.json");
+    unfold()
+        .arg("atlas")
+        .arg(dir.join("gc_fox.obj"))
+        .arg("-o")
+        .arg(&out)
+        .args(["--resolution", "512", "--padding", "3", "--quiet"])
+        .arg("--report")
+        .arg(&rep)
+        .assert()
+        .success();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&rep).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let vts: Vec<[f64; 2]> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("vt "))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1]]
+        })
+        .collect();
+    let xref = r["xref"].as_array().unwrap();
+    assert_eq!(xref.len(), vts.len(), "one xref entry per vt line");
+    // Every face's corners: `v/vt` with the vt's xref equal to v.
+    let mut faces = 0;
+    for l in text.lines().filter_map(|l| l.strip_prefix("f ")) {
+        faces += 1;
+        for c in l.split_whitespace() {
+            let mut it = c.split('/');
+            let v: usize = it.next().unwrap().parse().unwrap();
+            let t: usize = it.next().unwrap().parse().unwrap();
+            assert_eq!(xref[t - 1].as_u64().unwrap() as usize, v - 1, "corner {c}");
+            let p = vts[t - 1];
+            assert!((0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1]));
+        }
+    }
+    assert_eq!(faces, 622);
+    let q = &r["quality"];
+    assert_eq!(q["flipped"], 0);
+    assert_eq!(q["overlaps"], 0);
+    assert_eq!(q["close_charts"], 0);
+    // `unfold metrics --atlas` on the written file finds the same charts and no fault, with
+    // the padding (3 of 512 texels, a hair less for rounding) as the distance.
+    let m = unfold()
+        .args([
+            "metrics",
+            "--atlas",
+            "--json",
+            "--min-distance",
+            "0.0058593",
+        ])
+        .arg(&out)
+        .assert()
+        .success();
+    let mq: serde_json::Value = serde_json::from_slice(&m.get_output().stdout).unwrap();
+    assert_eq!(mq["charts"], q["charts"]);
+    assert_eq!(
+        r["charts"].as_array().unwrap().len() as u64,
+        q["charts"].as_u64().unwrap()
+    );
+    assert_eq!(mq["overlaps"], 0);
+    assert_eq!(mq["close_charts"], 0);
+    assert_eq!(mq["flipped"], 0);
+    // A non-manifold edge is named; nothing is written.
+    let bad = write(
+        d.path(),
+        "nm.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+    );
+    let a = unfold()
+        .arg("atlas")
+        .arg(&bad)
+        .arg("-o")
+        .arg(d.path().join("nm-out.obj"))
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(
+        err.contains("non-manifold edge") && err.contains("nm.obj"),
+        "{err}"
+    );
+    assert!(!d.path().join("nm-out.obj").exists());
+}

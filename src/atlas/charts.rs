@@ -22,7 +22,7 @@ pub struct ChartOptions {
 impl Default for ChartOptions {
     fn default() -> Self {
         ChartOptions {
-            max_angle: 60f64.to_radians(),
+            max_angle: 75f64.to_radians(),
             min_faces: 4,
         }
     }
@@ -131,7 +131,115 @@ pub fn segment(mesh: &Mesh, topo: &Topology, opts: &ChartOptions) -> Vec<u32> {
         sums.push(sum);
     }
     merge_small(&mut chart, &mut sums, topo, opts.min_faces);
+    merge_enclosed(&mut chart, topo);
     chart
+}
+
+/// Fills the holes of charts: removing a chart from the chart adjacency graph leaves one part
+/// per boundary loop; each part with no open edge and no more triangles than the chart (the
+/// largest part stays outside when all are closed) is merged into it. Flattening a chart
+/// with holes needs seams from each hole, and the seam's two sides tend to overlap. Repeated
+/// while something merges (at most 4 passes), then renumbered.
+fn merge_enclosed(chart: &mut [u32], topo: &Topology) {
+    for _ in 0..4 {
+        let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+        let mut size = vec![0usize; nc];
+        let mut open = vec![false; nc];
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nc];
+        for (h, &th) in topo.twin.iter().enumerate() {
+            let c = chart[h / 3] as usize;
+            if h % 3 == 0 {
+                size[c] += 1;
+            }
+            if th == NONE {
+                open[c] = true;
+            } else if chart[th as usize / 3] as usize != c {
+                adj[c].push(chart[th as usize / 3]);
+            }
+        }
+        for a in adj.iter_mut() {
+            a.sort_unstable();
+            a.dedup();
+        }
+        let mut into: Vec<u32> = (0..nc as u32).collect();
+        let mut seen = vec![u32::MAX; nc];
+        let mut merged = false;
+        for c in 0..nc {
+            if into[c] != c as u32 || adj[c].is_empty() {
+                continue;
+            }
+            // Parts of the graph without `c`: (charts, triangles, open).
+            let mut parts: Vec<(Vec<u32>, usize, bool)> = Vec::new();
+            seen[c] = c as u32;
+            for &n in &adj[c] {
+                if seen[n as usize] == c as u32 {
+                    continue;
+                }
+                let mut part = vec![n];
+                seen[n as usize] = c as u32;
+                let mut i = 0;
+                while i < part.len() {
+                    let x = part[i] as usize;
+                    i += 1;
+                    for &y in &adj[x] {
+                        if seen[y as usize] != c as u32 {
+                            seen[y as usize] = c as u32;
+                            part.push(y);
+                        }
+                    }
+                }
+                let tri = part.iter().map(|&x| size[x as usize]).sum();
+                let op = part.iter().any(|&x| open[x as usize]);
+                parts.push((part, tri, op));
+            }
+            if parts.len() < 2 {
+                continue;
+            }
+            let keep = if parts.iter().any(|p| p.2) {
+                usize::MAX
+            } else {
+                // The largest part (ties: the first) is the outside.
+                (0..parts.len())
+                    .max_by(|&a, &b| parts[a].1.cmp(&parts[b].1).then(b.cmp(&a)))
+                    .unwrap_or(0)
+            };
+            for (i, (part, tri, op)) in parts.iter().enumerate() {
+                if i == keep || *op || *tri > size[c] || part.iter().any(|&x| into[x as usize] != x)
+                {
+                    continue;
+                }
+                for &x in part {
+                    into[x as usize] = c as u32;
+                }
+                merged = true;
+            }
+        }
+        if !merged {
+            break;
+        }
+        for c in chart.iter_mut() {
+            let mut r = *c;
+            while into[r as usize] != r {
+                r = into[r as usize];
+            }
+            *c = r;
+        }
+        renumber(chart);
+    }
+}
+
+/// Renumbers chart ids `0..` in order of first triangle.
+fn renumber(chart: &mut [u32]) {
+    let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let mut renum = vec![u32::MAX; nc];
+    let mut next = 0u32;
+    for c in chart.iter_mut() {
+        if renum[*c as usize] == u32::MAX {
+            renum[*c as usize] = next;
+            next += 1;
+        }
+        *c = renum[*c as usize];
+    }
 }
 
 /// Merges charts under `min_faces` faces into the adjacent chart whose mean normal is closest,

@@ -1,5 +1,9 @@
-//! Texture atlases: charts laid out on one page. So far: the packer ([`pack`]); chart
-//! segmentation and cutting to a disk build on it.
+//! Texture atlases: charts ([`charts`]), the pipeline that cuts, flattens and splits them
+//! ([`build`]), and the packer ([`pack`]).
 
+pub mod build;
 pub mod charts;
 pub mod pack;
+pub mod quality;
+
+pub use build::{Atlas, AtlasOptions, ChartInfo, ChartMethod, atlas};

@@ -23,7 +23,14 @@ pub enum PackMethod {
     Raster,
     /// Bounding rectangles by MaxRects (Jylänki 2010), best short side fit (fast, looser).
     MaxRects,
+    /// Bounding rectangles on shelves, tallest first (next fit decreasing height): linear
+    /// time, loosest. Taken instead of the others above [`MAX_CHARTS_SEARCHED`] charts.
+    Shelf,
 }
+
+/// Above this many charts raster and MaxRects placement (whose cost grows with the charts
+/// times the page) give way to shelves.
+pub const MAX_CHARTS_SEARCHED: usize = 2000;
 
 /// Page and padding, in texels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +53,7 @@ impl Default for PackOptions {
             resolution: 1024,
             padding: 2,
             aspect: 1.0,
-            search_steps: 10,
+            search_steps: 8,
         }
     }
 }
@@ -73,6 +80,8 @@ pub struct Packing {
     pub density: f64,
     /// Summed UV triangle area over the area of the bounding box of all packed UVs.
     pub efficiency: f64,
+    /// The placement that ran (shelves above [`MAX_CHARTS_SEARCHED`] charts).
+    pub method: PackMethod,
 }
 
 /// Packs `charts` on one page.
@@ -92,7 +101,11 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
         width,
         height,
         padding: opts.padding,
-        method: opts.method,
+        method: if charts.len() > MAX_CHARTS_SEARCHED {
+            PackMethod::Shelf
+        } else {
+            opts.method
+        },
     };
     // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
     let hi = if total > 0.0 {
@@ -100,9 +113,9 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     } else {
         1.0
     };
-    let mut lo = hi;
+    // Find a density that fits, from 3/4 of `hi` (a page 56% full), halving.
+    let mut lo = 0.75 * hi;
     let mut best = None;
-    // Find a density that fits, halving from `hi`.
     for _ in 0..40 {
         if let Some(p) = job.place(lo) {
             best = Some((lo, p));
@@ -118,7 +131,11 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
         )));
     };
     // Binary search between the density that fits and the smallest known not to.
-    let mut d_bad = if d_ok == hi { hi * 1.0001 } else { d_ok * 2.0 };
+    let mut d_bad = if d_ok == 0.75 * hi {
+        hi * 1.0001
+    } else {
+        d_ok * 2.0
+    };
     for _ in 0..opts.search_steps {
         let mid = 0.5 * (d_ok + d_bad);
         match job.place(mid) {
@@ -156,6 +173,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
         height,
         density: d_ok,
         efficiency,
+        method: job.method,
     })
 }
 
@@ -384,8 +402,25 @@ impl Mask {
         }
     }
 
+    #[cfg(test)]
     fn set(&mut self, x: u32, y: u32) {
         self.bits[y as usize * self.words + x as usize / 64] |= 1u64 << (x % 64);
+    }
+
+    /// Sets bits `lo..=hi` of row `y`.
+    fn set_range(&mut self, y: u32, lo: u32, hi: u32) {
+        let base = y as usize * self.words;
+        let (wl, wh) = (lo as usize / 64, hi as usize / 64);
+        for w in wl..=wh {
+            let mut bits = !0u64;
+            if w == wh && hi % 64 != 63 {
+                bits &= (1u64 << (hi % 64 + 1)) - 1;
+            }
+            if w == wl {
+                bits &= !0u64 << (lo % 64);
+            }
+            self.bits[base + w] |= bits;
+        }
     }
 
     fn row(&self, y: u32) -> &[u64] {
@@ -462,25 +497,67 @@ impl Mask {
         self.bits[y as usize * self.words + x as usize / 64] >> (x % 64) & 1 == 1
     }
 
-    /// Per row, the span from the first to the last set bit (0 for an empty row).
-    fn spans(&self) -> Vec<u32> {
+    /// Runs of set bits of each row, `(first, last)` inclusive.
+    fn runs(&self) -> Vec<Vec<(u32, u32)>> {
         (0..self.rows)
             .map(|y| {
-                let row = self.row(y);
-                let first = row.iter().position(|&b| b != 0);
-                let last = row.iter().rposition(|&b| b != 0);
-                match (first, last) {
-                    (Some(f), Some(l)) => {
-                        let lo = 64 * f as u32 + row[f].trailing_zeros();
-                        let hi = 64 * l as u32 + 63 - row[l].leading_zeros();
-                        hi - lo + 1
+                let mut out = Vec::new();
+                let mut start = None;
+                for x in 0..self.width {
+                    match (self.get(x, y), start) {
+                        (true, None) => start = Some(x),
+                        (false, Some(a)) => {
+                            out.push((a, x - 1));
+                            start = None;
+                        }
+                        _ => {}
                     }
-                    _ => 0,
                 }
+                if let Some(a) = start {
+                    out.push((a, self.width - 1));
+                }
+                out
             })
             .collect()
     }
 
+    /// The first clear bit of row `y` at or after `p` (the width if none).
+    fn next_clear(&self, y: u32, p: u32) -> u32 {
+        let row = self.row(y);
+        let mut w = p as usize / 64;
+        let mut bits = !row[w] & (!0u64 << (p % 64));
+        loop {
+            if bits != 0 {
+                return (64 * w as u32 + bits.trailing_zeros()).min(self.width);
+            }
+            w += 1;
+            if w == row.len() {
+                return self.width;
+            }
+            bits = !row[w];
+        }
+    }
+
+    /// The highest set bit of row `y` in `lo..=hi`, if any.
+    fn last_set(&self, y: u32, lo: u32, hi: u32) -> Option<u32> {
+        let row = self.row(y);
+        let (wl, wh) = (lo as usize / 64, hi as usize / 64);
+        for w in (wl..=wh).rev() {
+            let mut bits = row[w];
+            if w == wh && hi % 64 != 63 {
+                bits &= (1u64 << (hi % 64 + 1)) - 1;
+            }
+            if w == wl {
+                bits &= !0u64 << (lo % 64);
+            }
+            if bits != 0 {
+                return Some(64 * w as u32 + 63 - bits.leading_zeros());
+            }
+        }
+        None
+    }
+
+    #[cfg(test)]
     /// Whether `m` placed with its corner at `(x, y)` overlaps a set bit (`m` inside `self`).
     fn collides(&self, m: &Mask, x: u32, y: u32) -> bool {
         let (wo, sh) = (x as usize / 64, x % 64);
@@ -523,59 +600,45 @@ impl Mask {
 }
 
 /// Texels of the mask a chart covers: every texel whose square meets a triangle (conservative).
+/// Scanline by scanline: a triangle meets row `y` of texels over the x range of its part in
+/// the strip `y ≤ v ≤ y + 1` (from its corners inside the strip and its edges' crossings of
+/// the strip's two lines), widened by a hair against rounding.
 fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
     let mut m = Mask::new(t.size[0], t.size[1]);
     let p: Vec<[f64; 2]> = c.uv.iter().map(|&q| t.apply(q)).collect();
+    let (wmax, hmax) = (t.size[0] - 1, t.size[1] - 1);
+    const HAIR: f64 = 1e-7;
     for tri in &c.tris {
         let v = tri.map(|i| p[i as usize]);
-        let cross = |a: [f64; 2], b: [f64; 2], q: [f64; 2]| {
-            (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
-        };
-        let area = cross(v[0], v[1], v[2]);
-        let x0 = v
-            .iter()
-            .map(|q| q[0])
-            .fold(f64::INFINITY, f64::min)
-            .floor()
-            .max(0.0) as u32;
-        let y0 = v
-            .iter()
-            .map(|q| q[1])
-            .fold(f64::INFINITY, f64::min)
-            .floor()
-            .max(0.0) as u32;
-        let x1 = (v
-            .iter()
-            .map(|q| q[0])
-            .fold(f64::NEG_INFINITY, f64::max)
-            .floor() as u32)
-            .min(t.size[0] - 1);
-        let y1 = (v
-            .iter()
-            .map(|q| q[1])
-            .fold(f64::NEG_INFINITY, f64::max)
-            .floor() as u32)
-            .min(t.size[1] - 1);
+        let ylo = v[0][1].min(v[1][1]).min(v[2][1]) - HAIR;
+        let yhi = v[0][1].max(v[1][1]).max(v[2][1]) + HAIR;
+        let y0 = (ylo.floor().max(0.0) as u32).min(hmax);
+        let y1 = (yhi.floor().max(0.0) as u32).min(hmax);
         for y in y0..=y1 {
-            for x in x0..=x1 {
-                // Separating axis: the cell is outside when all four corners lie strictly on the
-                // outer side of one edge (the bounding boxes already overlap). Degenerate
-                // triangles keep their whole bounding box (still conservative).
-                let corners = [
-                    [x as f64, y as f64],
-                    [x as f64 + 1.0, y as f64],
-                    [x as f64, y as f64 + 1.0],
-                    [x as f64 + 1.0, y as f64 + 1.0],
-                ];
-                let outside = area != 0.0
-                    && (0..3).any(|e| {
-                        let (a, b) = (v[e], v[(e + 1) % 3]);
-                        corners.iter().all(|&q| cross(a, b, q) * area < 0.0)
-                    });
-                if !outside {
-                    m.set(x, y);
+            let (s0, s1) = (y as f64 - HAIR, y as f64 + 1.0 + HAIR);
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..3 {
+                let (a, b) = (v[k], v[(k + 1) % 3]);
+                if (s0..=s1).contains(&a[1]) {
+                    lo = lo.min(a[0]);
+                    hi = hi.max(a[0]);
+                }
+                if a[1] != b[1] {
+                    for line in [s0, s1] {
+                        if (a[1].min(b[1])..=a[1].max(b[1])).contains(&line) {
+                            let x = a[0] + (line - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+                            lo = lo.min(x);
+                            hi = hi.max(x);
+                        }
+                    }
                 }
             }
+            if lo > hi {
+                continue;
+            }
+            let xa = ((lo - HAIR).floor().max(0.0) as u32).min(wmax);
+            let xb = ((hi + HAIR).floor().max(0.0) as u32).min(wmax);
+            m.set_range(y, xa, xb);
         }
     }
     m
@@ -601,6 +664,7 @@ impl Job<'_> {
         match self.method {
             PackMethod::Raster => try_pack(self, d),
             PackMethod::MaxRects => max_rects(self, d),
+            PackMethod::Shelf => shelves(self, d),
         }
     }
 }
@@ -680,6 +744,45 @@ fn max_rects(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
     Some(out)
 }
 
+/// Shelf placement: each chart's padded bounding rectangle turned (by 0 or 90°) to its lower
+/// height, tallest first (ties by chart id), left to right on shelves as high as their first
+/// rectangle. Rectangles carry the padding on every side.
+fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+    let n = job.charts.len();
+    let size: Vec<(u32, [u32; 2])> = (0..n)
+        .map(|c| {
+            let s = |k: u32| {
+                let a = job.angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
+                Transform::new(&job.charts[c].uv, a, d, job.padding).size
+            };
+            let (s0, s1) = (s(0), s(1));
+            if s1[1] < s0[1] { (1, s1) } else { (0, s0) }
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&c| std::cmp::Reverse(size[c].1[1]));
+    let mut out = vec![(0u32, [0u32; 2]); n];
+    let (mut x, mut y, mut shelf) = (0u32, 0u32, 0u32);
+    for c in order {
+        let (k, [w, h]) = size[c];
+        if w > job.width {
+            return None;
+        }
+        if x + w > job.width {
+            y += shelf;
+            x = 0;
+            shelf = 0;
+        }
+        if y + h > job.height {
+            return None;
+        }
+        out[c] = (k, [x, y]);
+        x += w;
+        shelf = shelf.max(h);
+    }
+    Some(out)
+}
+
 /// Raster placement at density `d` (see [`Job::place`]).
 fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
     let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
@@ -691,23 +794,30 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         // The dilated mask is tested against the charts placed so far, the chart's own texels
         // are stamped: charts end up at least `padding` texels apart (and from the page edge,
         // as each mask has a `padding` margin).
-        let mut best: Option<(u64, u32, [u32; 2], Mask)> = None;
-        for k in 0..4u32 {
+        // The four turns, two at a time (in parallel); the second pair stops its scans past
+        // the first pair's best. The earliest position wins, ties by the lower turn: the same
+        // whatever the number of threads.
+        let attempt = |k: u32, limit: u64| -> Option<(u64, u32, [u32; 2], Mask)> {
             let angle = angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
             let t = Transform::new(&charts[c].uv, angle, d, padding);
             if t.size[0] > width || t.size[1] > height {
-                continue;
+                return None;
             }
             let m = rasterize(&charts[c], &t);
             let grown = m.dilate(padding);
-            let limit = best.as_ref().map_or(u64::MAX, |b| b.0);
-            if let Some((x, y)) = first_fit(&page, &free, &grown, limit) {
-                let key = y as u64 * width as u64 + x as u64;
-                if key < limit {
-                    best = Some((key, k, [x, y], m));
-                }
-            }
-        }
+            first_fit(&page, &free, &grown, limit)
+                .map(|(x, y)| (y as u64 * width as u64 + x as u64, k, [x, y], m))
+        };
+        let better = |a: Option<(u64, u32, [u32; 2], Mask)>,
+                      b: Option<(u64, u32, [u32; 2], Mask)>| match (a, b) {
+            (Some(a), Some(b)) => Some(if (b.0, b.1) < (a.0, a.1) { b } else { a }),
+            (a, b) => a.or(b),
+        };
+        let (r0, r1) = rayon::join(|| attempt(0, u64::MAX), || attempt(1, u64::MAX));
+        let best = better(r0, r1);
+        let limit = best.as_ref().map_or(u64::MAX, |b| b.0 + 1);
+        let (r2, r3) = rayon::join(|| attempt(2, limit), || attempt(3, limit));
+        let best = better(better(best, r2), r3);
         let (_, k, pos, m) = best?;
         page.stamp(&m, pos[0], pos[1]);
         for y in pos[1]..pos[1] + m.rows {
@@ -719,37 +829,54 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
 }
 
 /// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
-/// Rows `y` where some mask row's span exceeds the page row's longest free run (`free`) are
-/// skipped whole; the rest are tested a word at a time.
+/// Rows `y` where some mask row's longest run exceeds the page row's longest free run (`free`)
+/// are skipped whole. Along a row, each run of set bits `[a, b]` of the mask row `r` is tested
+/// against the page with word operations; the highest blocking page bit `p` proves every `x`
+/// up to `p − a` collides, and so does every `x` that puts `a` on the set bits after `p`: the
+/// scan jumps to `q − a`, `q` the first clear bit past `p`.
 fn first_fit(page: &Mask, free: &[u32], m: &Mask, limit: u64) -> Option<(u32, u32)> {
     if m.width > page.width || m.rows > page.rows {
         return None;
     }
-    let spans = m.spans();
-    // A probe texel of the mask (the first set bit of its middle row), tested before the rest.
-    let probe = {
-        let r = m.rows / 2;
-        let row = m.row(r);
-        row.iter()
-            .position(|&b| b != 0)
-            .map(|w| (64 * w as u32 + row[w].trailing_zeros(), r))
-    };
+    let runs = m.runs();
+    let longest: Vec<u32> = runs
+        .iter()
+        .map(|r| r.iter().map(|&(a, b)| b - a + 1).max().unwrap_or(0))
+        .collect();
+    let rows = m.rows as usize;
+    let mut hint = rows / 2;
+    // The row with the longest run rejects most `y` on its own.
+    let widest = (0..m.rows)
+        .max_by_key(|&r| longest[r as usize])
+        .unwrap_or(0);
     for y in 0..=page.rows - m.rows {
         if y as u64 * page.width as u64 >= limit {
             return None;
         }
-        if (0..m.rows).any(|r| spans[r as usize] > free[(y + r) as usize]) {
+        if longest[widest as usize] > free[(y + widest) as usize]
+            || (0..m.rows).any(|r| longest[r as usize] > free[(y + r) as usize])
+        {
             continue;
         }
-        for x in 0..=page.width - m.width {
+        let mut x = 0u32;
+        while x <= page.width - m.width {
             if y as u64 * page.width as u64 + x as u64 >= limit {
                 return None;
             }
-            if probe.is_some_and(|(px, py)| page.get(x + px, y + py)) {
-                continue;
-            }
-            if !page.collides(m, x, y) {
-                return Some((x, y));
+            // The row that blocked last is tried first: it usually blocks again.
+            let blocked = (0..rows).find_map(|i| {
+                let r = (hint + i) % rows;
+                runs[r].iter().find_map(|&(a, b)| {
+                    page.last_set(y + r as u32, x + a, x + b)
+                        .map(|p| (r, page.next_clear(y + r as u32, p) - a))
+                })
+            });
+            match blocked {
+                None => return Some((x, y)),
+                Some((r, next)) => {
+                    hint = r;
+                    x = next;
+                }
             }
         }
     }
@@ -796,7 +923,7 @@ mod tests {
     }
 
     #[test]
-    fn mask_runs_spans_and_collisions_match_a_bit_by_bit_count() {
+    fn mask_runs_and_collisions_match_a_bit_by_bit_count() {
         let mut m = Mask::new(150, 3);
         for x in [0, 5, 6, 63, 64, 100, 149] {
             m.set(x, 0);
@@ -815,7 +942,6 @@ mod tests {
         for y in 0..3 {
             assert_eq!(m.free_run(y), naive(&m, y), "row {y}");
         }
-        assert_eq!(m.spans(), vec![150, 130, 0]);
         let mut small = Mask::new(3, 1);
         small.set(0, 0);
         small.set(2, 0);
@@ -824,6 +950,57 @@ mod tests {
         assert!(!m.collides(&small, 65, 0));
         let g = small.dilate(1);
         assert_eq!((0..3).filter(|&x| g.get(x, 0)).count(), 3);
+        assert_eq!(
+            m.runs()[0],
+            vec![(0, 0), (5, 6), (63, 64), (100, 100), (149, 149)]
+        );
+        assert_eq!(m.runs()[1], vec![(10, 139)]);
+        assert_eq!(m.last_set(0, 7, 99), Some(64));
+        assert_eq!(m.last_set(0, 65, 99), None);
+        assert_eq!(m.last_set(0, 0, 149), Some(149));
+        assert_eq!(m.next_clear(0, 5), 7);
+        assert_eq!(m.next_clear(0, 63), 65);
+        assert_eq!(m.next_clear(0, 149), 150);
+        assert_eq!(m.next_clear(1, 10), 140);
+    }
+
+    #[test]
+    fn skipping_first_fit_finds_the_brute_force_position() {
+        // Random pages and masks: the run-skipping scan against trying every position with
+        // the bit-by-bit collision test.
+        let mut seed = 11u64;
+        let mut rnd = |n: u32| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) % n as u64) as u32
+        };
+        for case in 0..300 {
+            let (w, h) = (40 + rnd(200), 10 + rnd(60));
+            let mut page = Mask::new(w, h);
+            let fill = 1 + rnd(8);
+            for y in 0..h {
+                for x in 0..w {
+                    if rnd(10) < fill {
+                        page.set(x, y);
+                    }
+                }
+            }
+            let (mw, mh) = (1 + rnd(12), 1 + rnd(6));
+            let mut m = Mask::new(mw, mh);
+            for y in 0..mh {
+                for x in 0..mw {
+                    if rnd(3) > 0 {
+                        m.set(x, y);
+                    }
+                }
+            }
+            let free: Vec<u32> = (0..h).map(|y| page.free_run(y)).collect();
+            let brute = (0..=h.saturating_sub(mh))
+                .flat_map(|y| (0..=w.saturating_sub(mw)).map(move |x| (x, y)))
+                .find(|&(x, y)| !page.collides(&m, x, y));
+            assert_eq!(first_fit(&page, &free, &m, u64::MAX), brute, "case {case}");
+        }
     }
 
     #[test]
@@ -964,6 +1141,55 @@ mod tests {
             }
         }
         eprintln!("max rects efficiency {:.3}", p.efficiency);
+        assert!(p.efficiency > 0.3);
+    }
+
+    #[test]
+    fn many_charts_go_on_shelves_padded_apart() {
+        let n = MAX_CHARTS_SEARCHED + 500;
+        let charts: Vec<ChartUv> = (0..n)
+            .map(|i| square(i as f64, 0.0, 0.5 + (i % 5) as f64 * 0.2, i as f64))
+            .collect();
+        let opts = PackOptions {
+            resolution: 1024,
+            padding: 1,
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        assert_eq!(p.method, PackMethod::Shelf);
+        let bb: Vec<[f64; 4]> =
+            p.uv.iter()
+                .map(|u| {
+                    u.iter().fold(
+                        [
+                            f64::INFINITY,
+                            f64::INFINITY,
+                            f64::NEG_INFINITY,
+                            f64::NEG_INFINITY,
+                        ],
+                        |b, q| {
+                            [
+                                b[0].min(q[0]),
+                                b[1].min(q[1]),
+                                b[2].max(q[0]),
+                                b[3].max(q[1]),
+                            ]
+                        },
+                    )
+                })
+                .collect();
+        let pad = 1.0 / 1024.0;
+        for (i, a) in bb.iter().enumerate() {
+            assert!(a[0] >= 0.0 && a[1] >= 0.0 && a[2] <= 1.0 && a[3] <= 1.0);
+            for b in &bb[i + 1..] {
+                let apart = a[2] + pad <= b[0]
+                    || b[2] + pad <= a[0]
+                    || a[3] + pad <= b[1]
+                    || b[3] + pad <= a[1];
+                assert!(apart, "boxes {a:?} and {b:?}");
+            }
+        }
+        eprintln!("shelf efficiency {:.3}", p.efficiency);
         assert!(p.efficiency > 0.3);
     }
 

@@ -1,0 +1,769 @@
+//! The atlas pipeline, staged as in xatlas: segment into charts ([`super::charts`]), cut each
+//! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
+//! any chart that is not valid in two and start again on the halves, then pack
+//! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
+//!
+//! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
+//! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
+//! disk is embedded), and its L2 stretch is within `max_stretch`.
+//!
+//! L2 stretch (Sander, Snyder, Gortler and Hoppe 2001), of the map from UV to surface, whose
+//! singular values are `1/s2` and `1/s1` for the surface-to-UV Jacobian's `s1 >= s2`:
+//! `L2(T)² = (1/s1² + 1/s2²) / 2`, and of a chart `L2 = sqrt(Σ A_T L2(T)² / Σ A_T)` (3D areas
+//! `A_T`) with the chart's UVs scaled so its UV area equals its 3D area. It is 1 for an
+//! isometry and larger otherwise.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::charts::{ChartOptions, segment};
+use super::pack::{ChartUv, PackOptions, pack};
+use crate::distortion::{
+    boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
+};
+use crate::error::{Error, Result};
+use crate::mesh::topology::NONE;
+use crate::mesh::{Mesh, Topology};
+use crate::methods::Prepared;
+use crate::methods::arap::{Arap, ArapOptions};
+use crate::methods::lscm::lscm;
+
+/// How each chart is flattened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChartMethod {
+    /// Least squares conformal maps (Lévy et al. 2002).
+    Lscm,
+    /// ARAP (Liu et al. 2008) from the LSCM map; LSCM is kept where ARAP's map is not valid.
+    Arap,
+}
+
+/// Options of [`atlas`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtlasOptions {
+    pub method: ChartMethod,
+    pub charts: ChartOptions,
+    pub pack: PackOptions,
+    /// Charts whose L2 stretch exceeds this are split (`None`: no bound).
+    pub max_stretch: Option<f64>,
+    /// Charts whose share of the atlas's stretch, `(A_c / A) (L2_c² − 1)` (3D areas), exceeds
+    /// this are split: the charts that make the atlas's L2 stretch are split first, small
+    /// stretched ones are left alone (`None`: no bound).
+    pub stretch_share: Option<f64>,
+    /// Charts of more than 0.5% of the area that fill less than this fraction of their
+    /// minimum-area bounding rectangle are split (they pack badly); `None`: never.
+    pub min_fill: Option<f64>,
+    /// ARAP iterations per chart.
+    pub arap_iterations: usize,
+}
+
+impl Default for AtlasOptions {
+    fn default() -> Self {
+        AtlasOptions {
+            method: ChartMethod::Arap,
+            charts: ChartOptions::default(),
+            pack: PackOptions::default(),
+            max_stretch: None,
+            stretch_share: Some(STRETCH_SHARE),
+            min_fill: None,
+            arap_iterations: 10,
+        }
+    }
+}
+
+/// Charts above this share of the area are held to [`AtlasOptions::min_fill`].
+const FILL_SHARE: f64 = 0.005;
+
+/// Default of [`AtlasOptions::stretch_share`].
+pub const STRETCH_SHARE: f64 = 0.002;
+
+/// One chart of the atlas.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChartInfo {
+    /// Input triangles of the chart.
+    pub triangles: usize,
+    /// Its UV vertices are `first_vertex..first_vertex + vertices` of [`Atlas::uv`].
+    pub first_vertex: u32,
+    pub vertices: u32,
+    /// L2 stretch (module docs).
+    pub stretch: f64,
+    /// The method whose map was kept.
+    pub method: ChartMethod,
+}
+
+/// Wall-clock seconds of each stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct AtlasTimings {
+    pub segment: f64,
+    pub parameterize: f64,
+    pub pack: f64,
+    pub total: f64,
+}
+
+/// A packed atlas over the input's triangles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Atlas {
+    /// UV vertices, chart by chart, on the page `[0, 1] × [0, h/w]` (uniform scale).
+    pub uv: Vec<[f64; 2]>,
+    /// Input vertex of each UV vertex.
+    pub xref: Vec<u32>,
+    /// UV vertices of each input triangle, in the input's order.
+    pub triangles: Vec<[u32; 3]>,
+    /// Chart of each input triangle.
+    pub triangle_chart: Vec<u32>,
+    pub charts: Vec<ChartInfo>,
+    /// Charts the segmentation gave, before validity splits.
+    pub segmented: usize,
+    /// Charts split because their map was not valid (or too stretched).
+    pub splits: usize,
+    pub width: u32,
+    pub height: u32,
+    /// Summed UV area over the area of the UVs' bounding box.
+    pub efficiency: f64,
+    pub timings: AtlasTimings,
+}
+
+impl Atlas {
+    /// UV vertex of every polygon corner of `mesh` (the input of [`atlas`]): whole polygons lie
+    /// in one chart and their diagonals are never cut, so the polygon's triangles agree.
+    pub fn corner_uv(&self, mesh: &Mesh) -> Vec<u32> {
+        let mut corner = vec![u32::MAX; mesh.face_vertices.len()];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let f = mesh.tri_face[t] as usize;
+            let (lo, hi) = (
+                mesh.face_offsets[f] as usize,
+                mesh.face_offsets[f + 1] as usize,
+            );
+            for k in 0..3 {
+                if let Some(j) = (lo..hi).find(|&j| mesh.face_vertices[j] == tri[k]) {
+                    corner[j] = self.triangles[t][k];
+                }
+            }
+        }
+        corner
+    }
+}
+
+/// A parameterized chart before packing.
+struct Piece {
+    /// Input triangles.
+    tris: Vec<u32>,
+    /// Input vertex of each UV vertex.
+    xref: Vec<u32>,
+    /// Triangles over the UV vertices, aligned with `tris`.
+    local: Vec<[u32; 3]>,
+    /// UVs at the 3D scale (UV area = 3D area).
+    uv: Vec<[f64; 2]>,
+    stretch: f64,
+    method: ChartMethod,
+}
+
+/// Builds an atlas of `mesh`: every triangle lands in exactly one chart.
+///
+/// Non-manifold edges are a typed error; vertices where several fans meet and separate
+/// components simply become separate charts.
+pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
+    let t0 = Instant::now();
+    if let Some(m) = opts.max_stretch
+        && !(m >= 1.0)
+    {
+        return Err(Error::Invalid(format!(
+            "--max-stretch must be at least 1 (the L2 stretch of an isometry); got {m}"
+        )));
+    }
+    let topo = Topology::new(mesh);
+    if let Some(e) = crate::mesh::validate::non_manifold_edge(mesh, &topo) {
+        return Err(e.into());
+    }
+    let nt = mesh.num_triangles();
+    if nt == 0 {
+        return Err(Error::Invalid("the mesh has no faces".into()));
+    }
+    let seg = segment(mesh, &topo, &opts.charts);
+    // Whole polygons: each face goes to the chart of its first triangle.
+    let mut regions: Vec<Vec<u32>> = Vec::new();
+    let mut face_first = vec![0u32; mesh.num_faces() + 1];
+    for (t, &f) in mesh.tri_face.iter().enumerate().rev() {
+        face_first[f as usize] = t as u32;
+    }
+    face_first[mesh.num_faces()] = nt as u32;
+    for f in 0..mesh.num_faces() {
+        let c = seg[face_first[f] as usize] as usize;
+        if c >= regions.len() {
+            regions.resize(c + 1, Vec::new());
+        }
+        regions[c].push(f as u32);
+    }
+    let segmented = regions.len();
+    let t_seg = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    let faces = Faces {
+        mesh,
+        first: &face_first,
+        area: crate::geometry::Frames::new(mesh).area.iter().sum(),
+    };
+    let pieces: Vec<Result<(Vec<Piece>, usize)>> = regions
+        .into_par_iter()
+        .map(|r| {
+            let mut out = Vec::new();
+            let splits = unwrap_region(&faces, r, opts, &mut out)?;
+            Ok((out, splits))
+        })
+        .collect();
+    let mut all = Vec::new();
+    let mut splits = 0;
+    for p in pieces {
+        let (p, s) = p?;
+        all.extend(p);
+        splits += s;
+    }
+    let t_param = t1.elapsed().as_secs_f64();
+
+    let t2 = Instant::now();
+    let charts: Vec<ChartUv> = all
+        .iter()
+        .map(|p| ChartUv {
+            uv: p.uv.clone(),
+            tris: p.local.clone(),
+        })
+        .collect();
+    let packing = pack(&charts, &opts.pack)?;
+    let t_pack = t2.elapsed().as_secs_f64();
+
+    let mut uv = Vec::new();
+    let mut xref = Vec::new();
+    let mut triangles = vec![[0u32; 3]; nt];
+    let mut triangle_chart = vec![0u32; nt];
+    let mut infos = Vec::with_capacity(all.len());
+    for (c, (p, puv)) in all.iter().zip(&packing.uv).enumerate() {
+        let first = uv.len() as u32;
+        uv.extend_from_slice(puv);
+        xref.extend_from_slice(&p.xref);
+        for (&t, l) in p.tris.iter().zip(&p.local) {
+            triangles[t as usize] = l.map(|v| v + first);
+            triangle_chart[t as usize] = c as u32;
+        }
+        infos.push(ChartInfo {
+            triangles: p.tris.len(),
+            first_vertex: first,
+            vertices: p.uv.len() as u32,
+            stretch: p.stretch,
+            method: p.method,
+        });
+    }
+    Ok(Atlas {
+        uv,
+        xref,
+        triangles,
+        triangle_chart,
+        charts: infos,
+        segmented,
+        splits,
+        width: packing.width,
+        height: packing.height,
+        efficiency: packing.efficiency,
+        timings: AtlasTimings {
+            segment: t_seg,
+            parameterize: t_param,
+            pack: t_pack,
+            total: t0.elapsed().as_secs_f64(),
+        },
+    })
+}
+
+/// The input's faces and the first triangle of each (`first[f]..first[f + 1]`).
+struct Faces<'a> {
+    mesh: &'a Mesh,
+    first: &'a [u32],
+    /// The mesh's 3D area.
+    area: f64,
+}
+
+impl Faces<'_> {
+    fn tris(&self, f: u32) -> std::ops::Range<u32> {
+        self.first[f as usize]..self.first[f as usize + 1]
+    }
+}
+
+/// A region of whole faces as a mesh of its own.
+fn submesh(faces: &Faces, region: &[u32]) -> Result<Sub> {
+    let mesh = faces.mesh;
+    let mut local = std::collections::HashMap::new();
+    let mut xref = Vec::new();
+    let mut polys = Vec::with_capacity(region.len());
+    let mut tris = Vec::new();
+    let mut face_tri = Vec::with_capacity(region.len());
+    for &f in region {
+        face_tri.push(tris.len());
+        let poly: Vec<u32> = mesh
+            .face(f as usize)
+            .iter()
+            .map(|&v| {
+                *local.entry(v).or_insert_with(|| {
+                    xref.push(v);
+                    xref.len() as u32 - 1
+                })
+            })
+            .collect();
+        polys.push(poly);
+        tris.extend(faces.tris(f));
+    }
+    let positions = xref.iter().map(|&v| mesh.positions[v as usize]).collect();
+    let mut sub = Mesh::from_polygons(positions, &polys)?;
+    if sub.num_triangles() != tris.len() {
+        return Err(Error::Invalid(format!(
+            "internal: a chart's {} faces triangulate to {} triangles, not the input's {}",
+            region.len(),
+            sub.num_triangles(),
+            tris.len()
+        )));
+    }
+    // The input's own fans (a polygon's fan is chosen against the whole mesh, so the
+    // submesh's may differ); each polygon keeps its number of triangles.
+    sub.triangles = tris
+        .iter()
+        .map(|&t| mesh.triangles[t as usize].map(|v| local[&v]))
+        .collect();
+    Ok(Sub {
+        mesh: sub,
+        xref,
+        tris,
+        face_tri,
+    })
+}
+
+/// A region as a mesh of its own.
+struct Sub {
+    mesh: Mesh,
+    /// Input vertex of each vertex.
+    xref: Vec<u32>,
+    /// Input triangle of each triangle.
+    tris: Vec<u32>,
+    /// First triangle of each of the region's faces.
+    face_tri: Vec<usize>,
+}
+
+/// Flattens one region (whole faces) into valid charts, appended to `out`; returns the
+/// number of validity splits.
+fn unwrap_region(
+    faces: &Faces,
+    region: Vec<u32>,
+    opts: &AtlasOptions,
+    out: &mut Vec<Piece>,
+) -> Result<usize> {
+    let mut splits = 0;
+    let mut stack = vec![region];
+    while let Some(region) = stack.pop() {
+        let Sub {
+            mesh: sub,
+            xref,
+            tris,
+            face_tri,
+        } = submesh(faces, &region)?;
+        let topo = Topology::new(&sub);
+        // The region's faces by the label of their first triangle, at least two parts when
+        // there are two faces (halving the face list if every face got one label), so that
+        // every pass makes progress.
+        let parts_of = |label: &[u32], n: usize| -> Vec<Vec<u32>> {
+            let mut parts = vec![Vec::new(); n];
+            for (&f, &t) in region.iter().zip(&face_tri) {
+                parts[label[t] as usize].push(f);
+            }
+            let mut parts: Vec<Vec<u32>> = parts.into_iter().filter(|p| !p.is_empty()).collect();
+            if parts.len() == 1
+                && let Some(mut a) = parts.pop()
+            {
+                let b = a.split_off(a.len() / 2);
+                parts = vec![a, b];
+            }
+            parts
+        };
+        if topo.components.len() > 1 {
+            // One region per connected component.
+            stack.extend(
+                parts_of(&topo.tri_component, topo.components.len())
+                    .into_iter()
+                    .rev(),
+            );
+            continue;
+        }
+        let outcome = flatten(&sub, &topo, opts, faces.area)?;
+        let flat = match outcome {
+            // The cut came apart (fans meeting at a vertex only): one region per piece.
+            Outcome::Parts(comp, n) if region.len() > 1 => {
+                stack.extend(parts_of(&comp, n).into_iter().rev());
+                continue;
+            }
+            Outcome::Invalid(hint) if region.len() > 1 => {
+                splits += 1;
+                stack.extend(parts_of(&bisect(&sub, &topo, hint), 2).into_iter().rev());
+                continue;
+            }
+            Outcome::Flat(f) => f,
+            // A single face that no map makes valid (degenerate in 3D): kept as it is.
+            Outcome::Parts(..) | Outcome::Invalid(_) => single_face(&sub),
+        };
+        out.push(Piece {
+            local: flat.triangles,
+            xref: flat.xref.iter().map(|&v| xref[v as usize]).collect(),
+            tris,
+            uv: flat.uv,
+            stretch: flat.stretch,
+            method: flat.method,
+        });
+    }
+    Ok(splits)
+}
+
+/// A flattened chart over its cut vertices.
+struct Flat {
+    triangles: Vec<[u32; 3]>,
+    /// Submesh vertex of each UV vertex.
+    xref: Vec<u32>,
+    uv: Vec<[f64; 2]>,
+    stretch: f64,
+    method: ChartMethod,
+}
+
+/// With `--method arap`, the LSCM map of a chart whose ARAP map is not valid is kept only up
+/// to this L2 stretch; beyond it the chart is split.
+const LSCM_FALLBACK_STRETCH: f64 = 1.01;
+
+/// Cuts a connected submesh to a disk and flattens it.
+fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Result<Outcome> {
+    if sub.num_triangles() == 1 {
+        let f = single_face(sub);
+        return Ok(match valid(sub, &f.triangles, &f.uv, None, opts, total) {
+            Some(_) => Outcome::Flat(f),
+            None => Outcome::Invalid(None),
+        });
+    }
+    let cut = crate::mesh::cut::cut_to_disk(sub, topo)?;
+    let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
+    let p = Prepared::new(cm);
+    if p.topo.components.len() > 1 {
+        return Ok(Outcome::Parts(
+            p.topo.tri_component.clone(),
+            p.topo.components.len(),
+        ));
+    }
+    let Ok(l) = lscm(&p, None) else {
+        return Ok(Outcome::Invalid(None));
+    };
+    let mut candidates = Vec::with_capacity(2);
+    if opts.method == ChartMethod::Arap
+        && let Ok(mut a) = Arap::new(
+            &p,
+            &l.uv,
+            ArapOptions {
+                iterations: opts.arap_iterations,
+                tol: 1e-4,
+                fixed_vertex: None,
+            },
+        )
+        && a.solve(opts.arap_iterations, |_, _| true).is_ok()
+        && let Ok(uv) = a.uv()
+    {
+        candidates.push((uv, ChartMethod::Arap));
+    }
+    candidates.push((l.uv, ChartMethod::Lscm));
+    let mut fault = None;
+    for (uv, method) in candidates {
+        if fault.is_none() {
+            fault = find_fault(&p, &uv);
+        }
+        if let Some((uv, stretch)) = valid(&p.mesh, &p.mesh.triangles, &uv, Some(&p), opts, total) {
+            // Where ARAP was asked for and failed, a stretched LSCM map is not kept: the two
+            // halves will get ARAP maps instead.
+            if opts.method == ChartMethod::Arap
+                && method == ChartMethod::Lscm
+                && stretch > LSCM_FALLBACK_STRETCH
+            {
+                return Ok(Outcome::Invalid(None));
+            }
+            return Ok(Outcome::Flat(Flat {
+                triangles: p.mesh.triangles.clone(),
+                xref: cut.xref.clone(),
+                uv,
+                stretch,
+                method,
+            }));
+        }
+    }
+    Ok(Outcome::Invalid(fault))
+}
+
+/// What [`flatten`] made of a region.
+enum Outcome {
+    Flat(Flat),
+    /// No valid map; where known, two cut vertices at the fault (a crossing's two edges, or
+    /// a vertex whose ring winds twice, given twice) for the split to separate.
+    Invalid(Option<[u32; 2]>),
+    /// The cut has several pieces: the piece of each triangle, and their number.
+    Parts(Vec<u32>, usize),
+}
+
+/// A one-face submesh laid out isometrically (first edge along +u).
+fn single_face(sub: &Mesh) -> Flat {
+    let n = sub.num_vertices();
+    let pos = &sub.positions;
+    let sub3 = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let e = sub3(pos[1 % n], pos[0]);
+    let le = dot(e, e).sqrt();
+    let ex = if le > 0.0 {
+        e.map(|x| x / le)
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    // A polygon's corners projected on the plane of its first triangle.
+    let nrm = {
+        let f = sub3(pos[2 % n], pos[0]);
+        [
+            e[1] * f[2] - e[2] * f[1],
+            e[2] * f[0] - e[0] * f[2],
+            e[0] * f[1] - e[1] * f[0],
+        ]
+    };
+    let ey = [
+        nrm[1] * ex[2] - nrm[2] * ex[1],
+        nrm[2] * ex[0] - nrm[0] * ex[2],
+        nrm[0] * ex[1] - nrm[1] * ex[0],
+    ];
+    let ly = dot(ey, ey).sqrt();
+    let ey = if ly > 0.0 {
+        ey.map(|x| x / ly)
+    } else {
+        [0.0; 3]
+    };
+    let uv = pos
+        .iter()
+        .map(|&p| {
+            let d = sub3(p, pos[0]);
+            [dot(d, ex), dot(d, ey)]
+        })
+        .collect();
+    Flat {
+        triangles: sub.triangles.clone(),
+        xref: (0..n as u32).collect(),
+        uv,
+        stretch: 1.0,
+        method: ChartMethod::Lscm,
+    }
+}
+
+/// The map scaled to the 3D area and its stretch, if it is valid (module docs).
+fn valid(
+    mesh: &Mesh,
+    tris: &[[u32; 3]],
+    uv: &[[f64; 2]],
+    p: Option<&Prepared>,
+    opts: &AtlasOptions,
+    total: f64,
+) -> Option<(Vec<[f64; 2]>, f64)> {
+    let area3: f64 = match p {
+        Some(p) => p.frames.area.iter().sum(),
+        None => crate::geometry::Frames::new(mesh).area.iter().sum(),
+    };
+    let area_uv: f64 = tris.iter().map(|t| signed_area(uv, t)).sum();
+    if !(area_uv > 0.0 && area3 > 0.0) {
+        return None;
+    }
+    let s = (area3 / area_uv).sqrt();
+    let uv: Vec<[f64; 2]> = uv.iter().map(|q| [q[0] * s, q[1] * s]).collect();
+    if tris.iter().any(|t| orient(&uv, t) <= 0.0) {
+        return None;
+    }
+    // One face cannot cross itself; a chart's boundary can, and a vertex's ring can wind
+    // around it twice with every triangle positive. With neither, the disk is embedded.
+    if let Some(p) = p {
+        let li = local_injectivity(&p.topo, &uv);
+        if li.bad_interior + li.bad_boundary > 0
+            || boundary_crossings(&boundary_edges(&p.topo), &uv) > 0
+        {
+            return None;
+        }
+    }
+    let st = match p {
+        Some(p) => stretch_l2(mesh, &p.frames, &uv),
+        None => stretch_l2(mesh, &crate::geometry::Frames::new(mesh), &uv),
+    };
+    if let Some(m) = opts.max_stretch
+        && !(st <= m)
+    {
+        return None;
+    }
+    if let Some(share) = opts.stretch_share
+        && tris.len() > 1
+        && !(area3 / total * (st * st - 1.0) <= share)
+    {
+        return None;
+    }
+    // A large chart that fills little of its smallest bounding rectangle (a C, an L, a long
+    // bent strip) packs badly: halves pack better.
+    if let Some(fill) = opts.min_fill
+        && tris.len() > 1
+        && area3 / total > FILL_SHARE
+        && rect_fill(&uv, area3) < fill
+    {
+        return None;
+    }
+    Some((uv, st))
+}
+
+fn signed_area(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
+    let [a, b, c] = t.map(|v| uv[v as usize]);
+    0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+}
+
+/// Exact sign of a triangle's UV area (Shewchuk's adaptive `orient2d`).
+fn orient(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
+    let [a, b, c] = t.map(|v| {
+        let q = uv[v as usize];
+        robust::Coord { x: q[0], y: q[1] }
+    });
+    robust::orient2d(a, b, c)
+}
+
+/// L2 stretch of a chart at its present scale (module docs); infinite if a triangle is
+/// degenerate in UV.
+pub fn stretch_l2(mesh: &Mesh, frames: &crate::geometry::Frames, uv: &[[f64; 2]]) -> f64 {
+    let d = triangle_distortion(mesh, frames, uv);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (t, s) in d.s.iter().enumerate() {
+        if d.degenerate[t] {
+            continue;
+        }
+        let a = frames.area[t];
+        let (s1, s2) = (s[0].abs(), s[1].abs());
+        num += a * 0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2));
+        den += a;
+    }
+    if den > 0.0 { (num / den).sqrt() } else { 1.0 }
+}
+
+/// Two halves of a connected submesh: breadth-first from two triangles at once — on either
+/// side of the fault when one is known, else far apart (the farthest from triangle 0, then the
+/// farthest from that); label 1 marks the second half.
+fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
+    let nt = sub.num_triangles();
+    let bfs = |seeds: &[usize]| {
+        let mut label = vec![u32::MAX; nt];
+        let mut queue = std::collections::VecDeque::new();
+        for (i, &s) in seeds.iter().enumerate() {
+            label[s] = i as u32;
+            queue.push_back(s);
+        }
+        let mut last = seeds[0];
+        while let Some(t) = queue.pop_front() {
+            last = t;
+            for k in 0..3 {
+                let th = topo.twin[3 * t + k];
+                if th != NONE && label[th as usize / 3] == u32::MAX {
+                    label[th as usize / 3] = label[t];
+                    queue.push_back(th as usize / 3);
+                }
+            }
+        }
+        (label, last)
+    };
+    let (a, b) = match hint.and_then(|h| seeds(sub, h)) {
+        Some(s) => s,
+        None => {
+            let (_, a) = bfs(&[0]);
+            let (_, b) = bfs(&[a]);
+            (a, b)
+        }
+    };
+    let b = if b == a { (a + 1) % nt } else { b };
+    let (label, _) = bfs(&[a, b]);
+    label.iter().map(|&l| (l == 1) as u32).collect()
+}
+
+/// Two seed triangles around a fault: for one vertex, the triangle of its fan farthest (3D
+/// centroids) from the first; for two, a triangle at each.
+fn seeds(sub: &Mesh, hint: [u32; 2]) -> Option<(usize, usize)> {
+    let at = |v: u32| -> Vec<usize> {
+        (0..sub.num_triangles())
+            .filter(|&t| sub.triangles[t].contains(&v))
+            .collect()
+    };
+    let centroid = |t: usize| {
+        let p = sub.triangles[t].map(|v| sub.positions[v as usize]);
+        [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0)
+    };
+    let d2 = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>();
+    if hint[0] == hint[1] {
+        let fan = at(hint[0]);
+        let a = *fan.first()?;
+        let ca = centroid(a);
+        let b = fan
+            .iter()
+            .copied()
+            .max_by(|&x, &y| d2(centroid(x), ca).total_cmp(&d2(centroid(y), ca)))?;
+        (b != a).then_some((a, b))
+    } else {
+        let (a, b) = (*at(hint[0]).first()?, *at(hint[1]).first()?);
+        (a != b).then_some((a, b))
+    }
+}
+
+/// Where a map of a cut chart fails: a vertex whose ring does not wind once, or the first
+/// pair of crossing boundary edges (a sweep over x with exact orientation tests).
+fn find_fault(p: &Prepared, uv: &[[f64; 2]]) -> Option<[u32; 2]> {
+    if let Some(v) = local_injectivity(&p.topo, uv).first_bad_vertex {
+        return Some([v, v]);
+    }
+    let edges = boundary_edges(&p.topo);
+    let mut order: Vec<usize> = (0..edges.len()).collect();
+    let lo = |e: [u32; 2]| uv[e[0] as usize][0].min(uv[e[1] as usize][0]);
+    let hi = |e: [u32; 2]| uv[e[0] as usize][0].max(uv[e[1] as usize][0]);
+    order.sort_by(|&i, &j| lo(edges[i]).total_cmp(&lo(edges[j])));
+    let o = |a: u32, b: u32, c: u32| {
+        let [a, b, c] = [a, b, c].map(|v| {
+            let q = uv[v as usize];
+            robust::Coord { x: q[0], y: q[1] }
+        });
+        robust::orient2d(a, b, c)
+    };
+    let mut active: Vec<usize> = Vec::new();
+    for &i in &order {
+        let e = edges[i];
+        active.retain(|&j| hi(edges[j]) >= lo(e));
+        for &j in &active {
+            let f = edges[j];
+            if e.iter().any(|v| f.contains(v)) {
+                continue;
+            }
+            let (o1, o2) = (o(e[0], e[1], f[0]), o(e[0], e[1], f[1]));
+            let (o3, o4) = (o(f[0], f[1], e[0]), o(f[0], f[1], e[1]));
+            if o1 * o2 <= 0.0 && o3 * o4 <= 0.0 {
+                let ylo = |g: [u32; 2]| uv[g[0] as usize][1].min(uv[g[1] as usize][1]);
+                let yhi = |g: [u32; 2]| uv[g[0] as usize][1].max(uv[g[1] as usize][1]);
+                if ylo(e) <= yhi(f) && ylo(f) <= yhi(e) {
+                    return Some([e[0], f[0]]);
+                }
+            }
+        }
+        active.push(i);
+    }
+    None
+}
+
+/// UV area (here equal to the 3D area) over the area of the minimum-area bounding rectangle.
+fn rect_fill(uv: &[[f64; 2]], area: f64) -> f64 {
+    let angle = super::pack::min_area_angle(uv);
+    let (sn, cs) = angle.sin_cos();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in uv {
+        let q = [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]];
+        for k in 0..2 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    let rect = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+    if rect > 0.0 { area / rect } else { 1.0 }
+}
