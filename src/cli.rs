@@ -623,15 +623,9 @@ fn corner_uvs(mesh: &Mesh) -> Result<Vec<[[f64; 2]; 3]>> {
         .triangles
         .iter()
         .enumerate()
-        .map(|(t, tri)| {
-            let f = mesh.tri_face[t] as usize;
-            let (lo, hi) = (
-                mesh.face_offsets[f] as usize,
-                mesh.face_offsets[f + 1] as usize,
-            );
-            tri.map(|v| {
-                (lo..hi)
-                    .find(|&j| mesh.face_vertices[j] == v)
+        .map(|(t, _)| {
+            [0, 1, 2].map(|k| {
+                mesh.triangle_corner(t, k)
                     .and_then(|j| uvm.mesh.face_vertices.get(j))
                     .and_then(|&u| uvm.uv.get(u as usize))
                     .copied()

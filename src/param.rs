@@ -511,19 +511,7 @@ fn param_cut(
     res.validation = validation;
     // Every polygon corner's UV vertex: its vertex's copy in any triangle of the polygon (the
     // polygon's diagonals are never cut, so they agree).
-    let mut corner = vec![u32::MAX; mesh.face_vertices.len()];
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        let f = mesh.tri_face[t] as usize;
-        let (lo, hi) = (
-            mesh.face_offsets[f] as usize,
-            mesh.face_offsets[f + 1] as usize,
-        );
-        for k in 0..3 {
-            if let Some(j) = (lo..hi).find(|&j| mesh.face_vertices[j] == tri[k]) {
-                corner[j] = cut.triangles[t][k];
-            }
-        }
-    }
+    let mut corner = mesh.polygon_corners(&cut.triangles);
     for (j, c) in corner.iter_mut().enumerate() {
         if *c == u32::MAX {
             *c = mesh.face_vertices[j];

@@ -128,20 +128,7 @@ impl Atlas {
     /// UV vertex of every polygon corner of `mesh` (the input of [`atlas`]): whole polygons lie
     /// in one chart and their diagonals are never cut, so the polygon's triangles agree.
     pub fn corner_uv(&self, mesh: &Mesh) -> Vec<u32> {
-        let mut corner = vec![u32::MAX; mesh.face_vertices.len()];
-        for (t, tri) in mesh.triangles.iter().enumerate() {
-            let f = mesh.tri_face[t] as usize;
-            let (lo, hi) = (
-                mesh.face_offsets[f] as usize,
-                mesh.face_offsets[f + 1] as usize,
-            );
-            for k in 0..3 {
-                if let Some(j) = (lo..hi).find(|&j| mesh.face_vertices[j] == tri[k]) {
-                    corner[j] = self.triangles[t][k];
-                }
-            }
-        }
-        corner
+        mesh.polygon_corners(&self.triangles)
     }
 }
 

@@ -1094,6 +1094,35 @@ mod tests {
         assert!(p.efficiency > 0.3, "efficiency {}", p.efficiency);
     }
 
+    /// Axis-aligned bounding boxes of the packed charts: inside the unit page and pairwise at
+    /// least `pad` apart.
+    fn boxes_apart_on_the_page(p: &Packing, pad: f64) {
+        let bb: Vec<[f64; 4]> =
+            p.uv.iter()
+                .map(|u| {
+                    let inf = f64::INFINITY;
+                    u.iter().fold([inf, inf, -inf, -inf], |b, q| {
+                        [
+                            b[0].min(q[0]),
+                            b[1].min(q[1]),
+                            b[2].max(q[0]),
+                            b[3].max(q[1]),
+                        ]
+                    })
+                })
+                .collect();
+        for (i, a) in bb.iter().enumerate() {
+            assert!(a[0] >= 0.0 && a[1] >= 0.0 && a[2] <= 1.0 && a[3] <= 1.0);
+            for b in &bb[i + 1..] {
+                let apart = a[2] + pad <= b[0]
+                    || b[2] + pad <= a[0]
+                    || a[3] + pad <= b[1]
+                    || b[3] + pad <= a[1];
+                assert!(apart, "boxes {a:?} and {b:?}");
+            }
+        }
+    }
+
     #[test]
     fn max_rects_places_padded_rectangles_apart_inside_the_page() {
         let charts: Vec<ChartUv> = (0..30)
@@ -1108,38 +1137,7 @@ mod tests {
         let p = pack(&charts, &opts).unwrap();
         // Axis-aligned bounding boxes of the packed charts: pairwise at least the padding
         // apart (MaxRects keeps twice that), all inside the page.
-        let bb: Vec<[f64; 4]> =
-            p.uv.iter()
-                .map(|u| {
-                    u.iter().fold(
-                        [
-                            f64::INFINITY,
-                            f64::INFINITY,
-                            f64::NEG_INFINITY,
-                            f64::NEG_INFINITY,
-                        ],
-                        |b, q| {
-                            [
-                                b[0].min(q[0]),
-                                b[1].min(q[1]),
-                                b[2].max(q[0]),
-                                b[3].max(q[1]),
-                            ]
-                        },
-                    )
-                })
-                .collect();
-        let pad = 2.0 / 256.0;
-        for (i, a) in bb.iter().enumerate() {
-            assert!(a[0] >= 0.0 && a[1] >= 0.0 && a[2] <= 1.0 && a[3] <= 1.0);
-            for b in &bb[i + 1..] {
-                let apart = a[2] + pad <= b[0]
-                    || b[2] + pad <= a[0]
-                    || a[3] + pad <= b[1]
-                    || b[3] + pad <= a[1];
-                assert!(apart, "boxes {a:?} and {b:?}");
-            }
-        }
+        boxes_apart_on_the_page(&p, 2.0 / 256.0);
         eprintln!("max rects efficiency {:.3}", p.efficiency);
         assert!(p.efficiency > 0.3);
     }
@@ -1157,38 +1155,7 @@ mod tests {
         };
         let p = pack(&charts, &opts).unwrap();
         assert_eq!(p.method, PackMethod::Shelf);
-        let bb: Vec<[f64; 4]> =
-            p.uv.iter()
-                .map(|u| {
-                    u.iter().fold(
-                        [
-                            f64::INFINITY,
-                            f64::INFINITY,
-                            f64::NEG_INFINITY,
-                            f64::NEG_INFINITY,
-                        ],
-                        |b, q| {
-                            [
-                                b[0].min(q[0]),
-                                b[1].min(q[1]),
-                                b[2].max(q[0]),
-                                b[3].max(q[1]),
-                            ]
-                        },
-                    )
-                })
-                .collect();
-        let pad = 1.0 / 1024.0;
-        for (i, a) in bb.iter().enumerate() {
-            assert!(a[0] >= 0.0 && a[1] >= 0.0 && a[2] <= 1.0 && a[3] <= 1.0);
-            for b in &bb[i + 1..] {
-                let apart = a[2] + pad <= b[0]
-                    || b[2] + pad <= a[0]
-                    || a[3] + pad <= b[1]
-                    || b[3] + pad <= a[1];
-                assert!(apart, "boxes {a:?} and {b:?}");
-            }
-        }
+        boxes_apart_on_the_page(&p, 1.0 / 1024.0);
         eprintln!("shelf efficiency {:.3}", p.efficiency);
         assert!(p.efficiency > 0.3);
     }

@@ -179,6 +179,31 @@ impl Mesh {
     pub fn num_faces(&self) -> usize {
         self.face_offsets.len().saturating_sub(1)
     }
+    /// Index into `face_vertices` of corner `k` of triangle `t` (its polygon's corner).
+    pub fn triangle_corner(&self, t: usize, k: usize) -> Option<usize> {
+        let f = *self.tri_face.get(t)? as usize;
+        let v = self.triangles.get(t)?[k];
+        let (lo, hi) = (
+            *self.face_offsets.get(f)? as usize,
+            *self.face_offsets.get(f + 1)? as usize,
+        );
+        (lo..hi).find(|&j| self.face_vertices[j] == v)
+    }
+
+    /// Per polygon corner, the value `per_triangle` gives its vertex in a triangle of the
+    /// polygon (`u32::MAX` where none does): triangle data (UV indices) on the input's faces.
+    pub fn polygon_corners(&self, per_triangle: &[[u32; 3]]) -> Vec<u32> {
+        let mut corner = vec![u32::MAX; self.face_vertices.len()];
+        for (t, tri) in per_triangle.iter().enumerate().take(self.triangles.len()) {
+            for (k, &x) in tri.iter().enumerate() {
+                if let Some(j) = self.triangle_corner(t, k) {
+                    corner[j] = x;
+                }
+            }
+        }
+        corner
+    }
+
     /// Corners of input face `f`.
     pub fn face(&self, f: usize) -> &[u32] {
         &self.face_vertices[self.face_offsets[f] as usize..self.face_offsets[f + 1] as usize]
