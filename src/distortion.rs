@@ -334,7 +334,7 @@ fn finite2(p: [f64; 2]) -> bool {
 /// Exact orientation of `(a, b, c)`: positive counter-clockwise, 0 collinear; its magnitude is
 /// twice the signed area (to within rounding). NaN if a coordinate is not finite.
 #[inline]
-fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+pub(crate) fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     if !(finite2(a) && finite2(b) && finite2(c)) {
         return f64::NAN;
     }

@@ -422,10 +422,13 @@ const LSCM_FALLBACK_STRETCH: f64 = 1.01;
 fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Result<Outcome> {
     if sub.num_triangles() == 1 {
         let f = single_face(sub);
-        return Ok(match valid(sub, &f.triangles, &f.uv, None, opts, total) {
-            Some(_) => Outcome::Flat(f),
-            None => Outcome::Invalid(None),
-        });
+        let frames = crate::geometry::Frames::new(sub);
+        return Ok(
+            match valid(sub, &f.triangles, &f.uv, &frames, None, opts, total) {
+                Some(_) => Outcome::Flat(f),
+                None => Outcome::Invalid(None),
+            },
+        );
     }
     let cut = crate::mesh::cut::cut_to_disk(sub, topo)?;
     let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
@@ -458,26 +461,36 @@ fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Resu
     candidates.push((l.uv, ChartMethod::Lscm));
     let mut fault = None;
     for (uv, method) in candidates {
-        if fault.is_none() {
-            fault = find_fault(&p, &uv);
-        }
-        if let Some((uv, stretch)) = valid(&p.mesh, &p.mesh.triangles, &uv, Some(&p), opts, total) {
-            // Where ARAP was asked for and failed, a stretched LSCM map is not kept: the two
-            // halves will get ARAP maps instead.
-            if opts.method == ChartMethod::Arap
-                && method == ChartMethod::Lscm
-                && stretch > LSCM_FALLBACK_STRETCH
-            {
-                return Ok(Outcome::Invalid(None));
+        let Some((uv, stretch)) = valid(
+            &p.mesh,
+            &p.mesh.triangles,
+            &uv,
+            &p.frames,
+            Some(&p.topo),
+            opts,
+            total,
+        ) else {
+            // Located only where the map failed (the first failing map's fault).
+            if fault.is_none() {
+                fault = find_fault(&p, &uv);
             }
-            return Ok(Outcome::Flat(Flat {
-                triangles: p.mesh.triangles.clone(),
-                xref: cut.xref.clone(),
-                uv,
-                stretch,
-                method,
-            }));
+            continue;
+        };
+        // Where ARAP was asked for and failed, a stretched LSCM map is not kept: the two
+        // halves will get ARAP maps instead.
+        if opts.method == ChartMethod::Arap
+            && method == ChartMethod::Lscm
+            && stretch > LSCM_FALLBACK_STRETCH
+        {
+            return Ok(Outcome::Invalid(None));
         }
+        return Ok(Outcome::Flat(Flat {
+            triangles: p.mesh.triangles.clone(),
+            xref: cut.xref.clone(),
+            uv,
+            stretch,
+            method,
+        }));
     }
     Ok(Outcome::Invalid(fault))
 }
@@ -542,41 +555,37 @@ fn single_face(sub: &Mesh) -> Flat {
 }
 
 /// The map scaled to the 3D area and its stretch, if it is valid (module docs).
+/// `topo` is `None` for a single face (which cannot cross itself).
 fn valid(
     mesh: &Mesh,
     tris: &[[u32; 3]],
     uv: &[[f64; 2]],
-    p: Option<&Prepared>,
+    frames: &crate::geometry::Frames,
+    topo: Option<&Topology>,
     opts: &AtlasOptions,
     total: f64,
 ) -> Option<(Vec<[f64; 2]>, f64)> {
-    let area3: f64 = match p {
-        Some(p) => p.frames.area.iter().sum(),
-        None => crate::geometry::Frames::new(mesh).area.iter().sum(),
-    };
+    let area3: f64 = frames.area.iter().sum();
     let area_uv: f64 = tris.iter().map(|t| signed_area(uv, t)).sum();
     if !(area_uv > 0.0 && area3 > 0.0) {
         return None;
     }
     let s = (area3 / area_uv).sqrt();
     let uv: Vec<[f64; 2]> = uv.iter().map(|q| [q[0] * s, q[1] * s]).collect();
-    if tris.iter().any(|t| orient(&uv, t) <= 0.0) {
+    if tris.iter().any(|t| !(orient(&uv, t) > 0.0)) {
         return None;
     }
     // One face cannot cross itself; a chart's boundary can, and a vertex's ring can wind
     // around it twice with every triangle positive. With neither, the disk is embedded.
-    if let Some(p) = p {
-        let li = local_injectivity(&p.topo, &uv);
+    if let Some(topo) = topo {
+        let li = local_injectivity(topo, &uv);
         if li.bad_interior + li.bad_boundary > 0
-            || boundary_crossings(&boundary_edges(&p.topo), &uv) > 0
+            || boundary_crossings(&boundary_edges(topo), &uv) > 0
         {
             return None;
         }
     }
-    let st = match p {
-        Some(p) => stretch_l2(mesh, &p.frames, &uv),
-        None => stretch_l2(mesh, &crate::geometry::Frames::new(mesh), &uv),
-    };
+    let st = stretch_l2(mesh, frames, &uv);
     if let Some(m) = opts.max_stretch
         && !(st <= m)
     {
@@ -605,13 +614,10 @@ fn signed_area(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
 }
 
-/// Exact sign of a triangle's UV area (Shewchuk's adaptive `orient2d`).
+/// Exact sign of a triangle's UV area (Shewchuk's adaptive `orient2d`; NaN if not finite).
 fn orient(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
-    let [a, b, c] = t.map(|v| {
-        let q = uv[v as usize];
-        robust::Coord { x: q[0], y: q[1] }
-    });
-    robust::orient2d(a, b, c)
+    let [a, b, c] = t.map(|v| uv[v as usize]);
+    crate::distortion::orient(a, b, c)
 }
 
 /// L2 stretch of a chart at its present scale (module docs); infinite if a triangle is
@@ -708,13 +714,7 @@ fn find_fault(p: &Prepared, uv: &[[f64; 2]]) -> Option<[u32; 2]> {
     let lo = |e: [u32; 2]| uv[e[0] as usize][0].min(uv[e[1] as usize][0]);
     let hi = |e: [u32; 2]| uv[e[0] as usize][0].max(uv[e[1] as usize][0]);
     order.sort_by(|&i, &j| lo(edges[i]).total_cmp(&lo(edges[j])));
-    let o = |a: u32, b: u32, c: u32| {
-        let [a, b, c] = [a, b, c].map(|v| {
-            let q = uv[v as usize];
-            robust::Coord { x: q[0], y: q[1] }
-        });
-        robust::orient2d(a, b, c)
-    };
+    let o = |a: u32, b: u32, c: u32| orient(uv, &[a, b, c]);
     let mut active: Vec<usize> = Vec::new();
     for &i in &order {
         let e = edges[i];

@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use crate::distortion::{jacobian, signed_svd2};
+use crate::distortion::{jacobian, orient, signed_svd2};
 use crate::geometry::Frames;
 use crate::mesh::{Mesh, Topology};
 
@@ -205,14 +205,6 @@ fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
         chart[t] = id[r];
     }
     chart
-}
-
-fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
-    robust::orient2d(
-        robust::Coord { x: a[0], y: a[1] },
-        robust::Coord { x: b[0], y: b[1] },
-        robust::Coord { x: c[0], y: c[1] },
-    )
 }
 
 fn orient_f(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
