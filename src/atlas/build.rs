@@ -191,32 +191,57 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         first: &face_first,
         area: crate::geometry::Frames::new(mesh).area.iter().sum(),
     };
-    let pieces: Vec<Result<(Vec<Piece>, usize)>> = regions
-        .into_par_iter()
-        .map(|r| {
-            let mut out = Vec::new();
-            let splits = unwrap_region(&faces, r, opts, &mut out)?;
-            Ok((out, splits))
-        })
-        .collect();
-    let mut all = Vec::new();
-    let mut splits = 0;
-    for p in pieces {
-        let (p, s) = p?;
-        all.extend(p);
-        splits += s;
-    }
+    let run = |r: &Vec<u32>, allow_uncut: bool| {
+        unwrap_region(&faces, r.clone(), opts, allow_uncut, &mut Vec::new())
+    };
+    let first: Vec<Unwrapped> = regions
+        .par_iter()
+        .map(|r| run(r, true))
+        .collect::<Result<_>>()?;
+    // Charts that kept their holes pack well when smaller charts fill the holes, and badly
+    // when none fits (a thin ring): the regions that have one are also unwrapped cut open,
+    // both atlases are packed, and the more efficient one is kept (the first on a tie).
+    let cut_open: Vec<Option<Unwrapped>> = regions
+        .par_iter()
+        .zip(&first)
+        .map(|(r, u)| u.uncut.then(|| run(r, false)).transpose())
+        .collect::<Result<_>>()?;
     let t_param = t1.elapsed().as_secs_f64();
 
     let t2 = Instant::now();
-    let charts: Vec<ChartUv> = all
-        .iter()
-        .map(|p| ChartUv {
-            uv: p.uv.clone(),
-            tris: p.local.clone(),
-        })
-        .collect();
-    let packing = pack(&charts, &opts.pack)?;
+    let gather = |alt: bool| -> (Vec<&Piece>, usize) {
+        let mut all = Vec::new();
+        let mut splits = 0;
+        for (u, c) in first.iter().zip(&cut_open) {
+            let u = match c {
+                Some(c) if alt => c,
+                _ => u,
+            };
+            all.extend(&u.pieces);
+            splits += u.splits;
+        }
+        (all, splits)
+    };
+    let pack_all = |all: &[&Piece]| {
+        let charts: Vec<ChartUv> = all
+            .iter()
+            .map(|p| ChartUv {
+                uv: p.uv.clone(),
+                tris: p.local.clone(),
+            })
+            .collect();
+        pack(&charts, &opts.pack)
+    };
+    let (all, splits) = gather(false);
+    let mut packing = pack_all(&all)?;
+    let (mut all, mut splits) = (all, splits);
+    if cut_open.iter().any(Option::is_some) {
+        let (alt, alt_splits) = gather(true);
+        let p = pack_all(&alt)?;
+        if p.efficiency > packing.efficiency {
+            (all, splits, packing) = (alt, alt_splits, p);
+        }
+    }
     let t_pack = t2.elapsed().as_secs_f64();
 
     let mut uv = Vec::new();
@@ -332,15 +357,17 @@ struct Sub {
     face_tri: Vec<usize>,
 }
 
-/// Flattens one region (whole faces) into valid charts, appended to `out`; returns the
-/// number of validity splits.
+/// Flattens one region (whole faces) into valid charts (`out` is scratch). With
+/// `allow_uncut`, a genus-0 chart with holes keeps them when its map is valid.
 fn unwrap_region(
     faces: &Faces,
     region: Vec<u32>,
     opts: &AtlasOptions,
+    allow_uncut: bool,
     out: &mut Vec<Piece>,
-) -> Result<usize> {
+) -> Result<Unwrapped> {
     let mut splits = 0;
+    let mut uncut = false;
     let mut stack = vec![region];
     while let Some(region) = stack.pop() {
         let Sub {
@@ -376,8 +403,12 @@ fn unwrap_region(
             );
             continue;
         }
-        let outcome = flatten(&sub, &topo, opts, faces.area)?;
+        let outcome = flatten(&sub, &topo, opts, faces.area, allow_uncut)?;
         let flat = match outcome {
+            Outcome::Uncut(f) => {
+                uncut = true;
+                f
+            }
             // The cut came apart (fans meeting at a vertex only): one region per piece.
             Outcome::Parts(comp, n) if region.len() > 1 => {
                 stack.extend(parts_of(&comp, n).into_iter().rev());
@@ -401,7 +432,20 @@ fn unwrap_region(
             method: flat.method,
         });
     }
-    Ok(splits)
+    Ok(Unwrapped {
+        splits,
+        uncut,
+        pieces: std::mem::take(out),
+    })
+}
+
+/// What [`unwrap_region`] made of a region.
+struct Unwrapped {
+    pieces: Vec<Piece>,
+    /// Validity splits.
+    splits: usize,
+    /// Whether a chart kept its holes.
+    uncut: bool,
 }
 
 /// A flattened chart over its cut vertices.
@@ -419,7 +463,13 @@ struct Flat {
 const LSCM_FALLBACK_STRETCH: f64 = 1.01;
 
 /// Cuts a connected submesh to a disk and flattens it.
-fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Result<Outcome> {
+fn flatten(
+    sub: &Mesh,
+    topo: &Topology,
+    opts: &AtlasOptions,
+    total: f64,
+    allow_uncut: bool,
+) -> Result<Outcome> {
     if sub.num_triangles() == 1 {
         let f = single_face(sub);
         let frames = crate::geometry::Frames::new(sub);
@@ -430,6 +480,24 @@ fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Resu
             },
         );
     }
+    // A genus-0 chart with holes (an annulus, a disk with holes) is planar as it is: left
+    // uncut it keeps its holes, which the packer fills, where a cut opens it into an arc.
+    // Its map is kept when valid (every triangle positive, every ring winding once and no
+    // boundary edges crossing leave each point of the plane covered 0 or 1 times).
+    let c = &topo.components;
+    if allow_uncut
+        && c.len() == 1
+        && c[0].boundary_loops.len() >= 2
+        && c[0].genus == 0.0
+        && topo.non_manifold_vertices.is_empty()
+        && topo.orientation_flips.is_empty()
+    {
+        let p = Prepared::new(sub.clone());
+        let xref: Vec<u32> = (0..sub.num_vertices() as u32).collect();
+        if let Outcome::Flat(f) = map_chart(&p, &xref, opts, total) {
+            return Ok(Outcome::Uncut(f));
+        }
+    }
     let cut = crate::mesh::cut::cut_to_disk(sub, topo)?;
     let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
     let p = Prepared::new(cm);
@@ -439,13 +507,19 @@ fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Resu
             p.topo.components.len(),
         ));
     }
-    let Ok(l) = lscm(&p, None) else {
-        return Ok(Outcome::Invalid(None));
+    Ok(map_chart(&p, &cut.xref, opts, total))
+}
+
+/// LSCM, and ARAP from it when asked, of a connected chart `p` (vertex `i` over submesh
+/// vertex `xref[i]`): the first valid map, else where the first map failed.
+fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Outcome {
+    let Ok(l) = lscm(p, None) else {
+        return Outcome::Invalid(None);
     };
     let mut candidates = Vec::with_capacity(2);
     if opts.method == ChartMethod::Arap
         && let Ok(mut a) = Arap::new(
-            &p,
+            p,
             &l.uv,
             ArapOptions {
                 iterations: opts.arap_iterations,
@@ -472,7 +546,7 @@ fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Resu
         ) else {
             // Located only where the map failed (the first failing map's fault).
             if fault.is_none() {
-                fault = find_fault(&p, &uv);
+                fault = find_fault(p, &uv);
             }
             continue;
         };
@@ -482,22 +556,24 @@ fn flatten(sub: &Mesh, topo: &Topology, opts: &AtlasOptions, total: f64) -> Resu
             && method == ChartMethod::Lscm
             && stretch > LSCM_FALLBACK_STRETCH
         {
-            return Ok(Outcome::Invalid(None));
+            return Outcome::Invalid(None);
         }
-        return Ok(Outcome::Flat(Flat {
+        return Outcome::Flat(Flat {
             triangles: p.mesh.triangles.clone(),
-            xref: cut.xref.clone(),
+            xref: xref.to_vec(),
             uv,
             stretch,
             method,
-        }));
+        });
     }
-    Ok(Outcome::Invalid(fault))
+    Outcome::Invalid(fault)
 }
 
 /// What [`flatten`] made of a region.
 enum Outcome {
     Flat(Flat),
+    /// A valid map of the chart with its holes kept (not cut).
+    Uncut(Flat),
     /// No valid map; where known, two cut vertices at the fault (a crossing's two edges, or
     /// a vertex whose ring winds twice, given twice) for the split to separate.
     Invalid(Option<[u32; 2]>),
@@ -753,4 +829,62 @@ fn rect_fill(uv: &[[f64; 2]], area: f64) -> f64 {
     }
     let rect = (hi[0] - lo[0]) * (hi[1] - lo[1]);
     if rect > 0.0 { area / rect } else { 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A planar annulus: `rings` + 1 circles from radius 1 to 2, `seg` vertices each.
+    fn annulus(rings: usize, seg: usize) -> Mesh {
+        let mut pos = Vec::new();
+        for i in 0..=rings {
+            let r = 1.0 + i as f64 / rings as f64;
+            for j in 0..seg {
+                let a = std::f64::consts::TAU * j as f64 / seg as f64;
+                pos.push([r * a.cos(), r * a.sin(), 0.0]);
+            }
+        }
+        let id = |i: usize, j: usize| (i * seg + j % seg) as u32;
+        let mut tris = Vec::new();
+        for i in 0..rings {
+            for j in 0..seg {
+                tris.push([id(i, j), id(i, j + 1), id(i + 1, j + 1)]);
+                tris.push([id(i, j), id(i + 1, j + 1), id(i + 1, j)]);
+            }
+        }
+        Mesh::from_triangles(pos, tris).expect("annulus")
+    }
+
+    #[test]
+    fn a_planar_annulus_keeps_its_hole_and_its_shape() {
+        let mesh = annulus(4, 32);
+        let topo = Topology::new(&mesh);
+        let opts = AtlasOptions::default();
+        let area: f64 = crate::geometry::Frames::new(&mesh).area.iter().sum();
+        let Ok(Outcome::Uncut(f)) = flatten(&mesh, &topo, &opts, area, true) else {
+            panic!("a planar annulus has a valid map without a cut");
+        };
+        // Every vertex once (no seam), and the map a similarity of the plane (LSCM and ARAP
+        // reproduce a planar mesh; scaled to the 3D area, a rigid motion): every edge keeps
+        // its length, to rounding.
+        assert_eq!(f.uv.len(), mesh.num_vertices());
+        assert_eq!(f.xref, (0..mesh.num_vertices() as u32).collect::<Vec<_>>());
+        for t in &f.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                let (p, q) = (mesh.positions[a], mesh.positions[b]);
+                let l3 = (p[0] - q[0]).hypot(p[1] - q[1]);
+                let l2 = (f.uv[a][0] - f.uv[b][0]).hypot(f.uv[a][1] - f.uv[b][1]);
+                assert!((l2 - l3).abs() < 1e-9 * l3, "edge {a}-{b}: {l2} vs {l3}");
+            }
+        }
+        assert!((f.stretch - 1.0).abs() < 1e-9);
+        // Cut open instead, the ring gets seams (more UV vertices than input vertices).
+        match flatten(&mesh, &topo, &opts, area, false) {
+            Ok(Outcome::Flat(c)) => assert!(c.uv.len() > mesh.num_vertices()),
+            Ok(Outcome::Invalid(_)) => {}
+            _ => panic!("unexpected outcome cut open"),
+        }
+    }
 }

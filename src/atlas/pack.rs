@@ -3,8 +3,10 @@
 //! Charts are scaled to one texel density, each turned by its minimum-area bounding rectangle
 //! (rotating calipers over its convex hull, Toussaint 1983) plus 90° steps — never mirrored —
 //! rasterised conservatively into bit-row masks dilated by the padding, and placed largest
-//! first (ties by chart id) at the first fit in scanline order, with the collision test done a
-//! 64-bit word at a time. The density is binary-searched so that everything fits one page.
+//! first (ties by chart id), each turn at its first fit in scanline order, found 64 positions
+//! at a time from the page rows' clear windows; of the four turns the one that uses the fewest
+//! page rows wins (then the earliest). The density is binary-searched so that everything fits
+//! one page; where ranking by rows does not fit, ranking by position alone is tried.
 //! Single-threaded and free of hashing: the same input gives the same bytes.
 
 use crate::error::{Error, Result};
@@ -521,42 +523,6 @@ impl Mask {
             .collect()
     }
 
-    /// The first clear bit of row `y` at or after `p` (the width if none).
-    fn next_clear(&self, y: u32, p: u32) -> u32 {
-        let row = self.row(y);
-        let mut w = p as usize / 64;
-        let mut bits = !row[w] & (!0u64 << (p % 64));
-        loop {
-            if bits != 0 {
-                return (64 * w as u32 + bits.trailing_zeros()).min(self.width);
-            }
-            w += 1;
-            if w == row.len() {
-                return self.width;
-            }
-            bits = !row[w];
-        }
-    }
-
-    /// The highest set bit of row `y` in `lo..=hi`, if any.
-    fn last_set(&self, y: u32, lo: u32, hi: u32) -> Option<u32> {
-        let row = self.row(y);
-        let (wl, wh) = (lo as usize / 64, hi as usize / 64);
-        for w in (wl..=wh).rev() {
-            let mut bits = row[w];
-            if w == wh && hi % 64 != 63 {
-                bits &= (1u64 << (hi % 64 + 1)) - 1;
-            }
-            if w == wl {
-                bits &= !0u64 << (lo % 64);
-            }
-            if bits != 0 {
-                return Some(64 * w as u32 + 63 - bits.leading_zeros());
-            }
-        }
-        None
-    }
-
     #[cfg(test)]
     /// Whether `m` placed with its corner at `(x, y)` overlaps a set bit (`m` inside `self`).
     fn collides(&self, m: &Mask, x: u32, y: u32) -> bool {
@@ -659,10 +625,14 @@ struct Job<'a> {
 
 impl Job<'_> {
     /// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or
-    /// `None` when something does not fit.
+    /// `None` when something does not fit. Raster placement ranks turns by the rows they use
+    /// and, where that does not fit, by scanline position alone: the search keeps the larger
+    /// density either reaches.
     fn place(&self, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         match self.method {
-            PackMethod::Raster => try_pack(self, d),
+            PackMethod::Raster => {
+                try_pack(self, d, Rank::Rows).or_else(|| try_pack(self, d, Rank::Scanline))
+            }
             PackMethod::MaxRects => max_rects(self, d),
             PackMethod::Shelf => shelves(self, d),
         }
@@ -784,58 +754,175 @@ fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
 }
 
 /// Raster placement at density `d` (see [`Job::place`]).
-fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+fn try_pack(job: &Job<'_>, d: f64, rank: Rank) -> Option<Vec<(u32, [u32; 2])>> {
     let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
     let (width, height, padding) = (job.width, job.height, job.padding);
-    let mut page = Mask::new(width, height);
-    let mut free = vec![width; height as usize];
+    let mut page = Page::new(width, height);
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];
+    // Rows used so far: the first rows of the page that hold every placed mask.
+    let mut top = 0u64;
     for &c in order {
         // The dilated mask is tested against the charts placed so far, the chart's own texels
         // are stamped: charts end up at least `padding` texels apart (and from the page edge,
         // as each mask has a `padding` margin).
-        // The four turns, two at a time (in parallel); the second pair stops its scans past
-        // the first pair's best. The earliest position wins, ties by the lower turn: the same
-        // whatever the number of threads.
-        let attempt = |k: u32, limit: u64| -> Option<(u64, u32, [u32; 2], Mask)> {
+        // Of the four turns, each at its first fit, the one that grows the used rows least
+        // wins, then the earliest position, then the lower turn (xatlas likewise weighs a
+        // placement by the atlas extent it leaves). They run two at a time (in parallel); the
+        // second pair stops its scans where no position can beat the first pair's best: the
+        // same result whatever the number of threads.
+        let attempt = |k: u32, best: Option<Key>| -> Option<(Key, [u32; 2], Mask)> {
             let angle = angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
             let t = Transform::new(&charts[c].uv, angle, d, padding);
             if t.size[0] > width || t.size[1] > height {
                 return None;
             }
+            let rows = t.size[1] as u64;
+            // For one turn the key grows with the position, so its first fit is its best;
+            // a position can beat `best` only before `best`'s or on a row that keeps the
+            // used rows within `best`'s.
+            let limit = best.map_or(u64::MAX, |b| {
+                let by_rows = (b.rows + 1).saturating_sub(rows) * width as u64;
+                by_rows.max(b.pos + 1)
+            });
             let m = rasterize(&charts[c], &t);
             let grown = m.dilate(padding);
-            first_fit(&page, &free, &grown, limit)
-                .map(|(x, y)| (y as u64 * width as u64 + x as u64, k, [x, y], m))
+            first_fit(&page, &grown, limit).map(|(x, y)| {
+                let key = Key {
+                    rows: match rank {
+                        Rank::Rows => top.max(y as u64 + rows),
+                        Rank::Scanline => 0,
+                    },
+                    pos: y as u64 * width as u64 + x as u64,
+                    turn: k,
+                };
+                (key, [x, y], m)
+            })
         };
-        let better = |a: Option<(u64, u32, [u32; 2], Mask)>,
-                      b: Option<(u64, u32, [u32; 2], Mask)>| match (a, b) {
-            (Some(a), Some(b)) => Some(if (b.0, b.1) < (a.0, a.1) { b } else { a }),
-            (a, b) => a.or(b),
-        };
-        let (r0, r1) = rayon::join(|| attempt(0, u64::MAX), || attempt(1, u64::MAX));
+        let better =
+            |a: Option<(Key, [u32; 2], Mask)>, b: Option<(Key, [u32; 2], Mask)>| match (a, b) {
+                (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
+                (a, b) => a.or(b),
+            };
+        let (r0, r1) = rayon::join(|| attempt(0, None), || attempt(1, None));
         let best = better(r0, r1);
-        let limit = best.as_ref().map_or(u64::MAX, |b| b.0 + 1);
-        let (r2, r3) = rayon::join(|| attempt(2, limit), || attempt(3, limit));
+        let key = best.as_ref().map(|b| b.0);
+        let (r2, r3) = rayon::join(|| attempt(2, key), || attempt(3, key));
         let best = better(better(best, r2), r3);
-        let (_, k, pos, m) = best?;
+        let (key, pos, m) = best?;
+        let k = key.turn;
+        top = key.rows;
         page.stamp(&m, pos[0], pos[1]);
-        for y in pos[1]..pos[1] + m.rows {
-            free[y as usize] = page.free_run(y);
-        }
         out[c] = (k, pos);
     }
     Some(out)
 }
 
+/// How raster placement picks among a chart's four turns (each at its first fit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rank {
+    /// Fewest page rows used, then the earliest position.
+    Rows,
+    /// The earliest position in scanline order.
+    Scanline,
+}
+
+/// How a placement ranks (lower is better): the page rows used after it, its position
+/// (`y·W + x`), its turn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Key {
+    rows: u64,
+    pos: u64,
+    turn: u32,
+}
+
+/// The raster packer's page: its bits, each row's longest free run, and each row's clear
+/// windows: bit `x` of level `j` is set when texels `x..x + 2^j` of the row are all clear
+/// (within the width), so a window of any length `L` is the AND of two overlapping
+/// power-of-two windows, `W_j(x) & W_j(x + L − 2^j)` with `2^j ≤ L < 2^(j+1)`.
+struct Page {
+    bits: Mask,
+    free: Vec<u32>,
+    levels: usize,
+    /// Row `y`, level `j`, word `w` at `(y · levels + j) · words + w`.
+    windows: Vec<u64>,
+}
+
+impl Page {
+    fn new(width: u32, height: u32) -> Page {
+        Page::from_mask(Mask::new(width, height))
+    }
+
+    fn from_mask(bits: Mask) -> Page {
+        let levels = (32 - bits.width.leading_zeros()) as usize;
+        let mut p = Page {
+            free: vec![0; bits.rows as usize],
+            windows: vec![0; bits.rows as usize * levels * bits.words],
+            levels,
+            bits,
+        };
+        for y in 0..p.bits.rows {
+            p.update(y);
+        }
+        p
+    }
+
+    /// Recomputes row `y`'s free run and windows from its bits.
+    fn update(&mut self, y: u32) {
+        let (words, levels) = (self.bits.words, self.levels);
+        self.free[y as usize] = self.bits.free_run(y);
+        let base = y as usize * levels * words;
+        let row = self.bits.row(y);
+        let win = &mut self.windows[base..base + levels * words];
+        for w in 0..words {
+            win[w] = !row[w];
+        }
+        if !self.bits.width.is_multiple_of(64) {
+            win[words - 1] &= (1u64 << (self.bits.width % 64)) - 1;
+        }
+        for j in 1..levels {
+            let (lo, hi) = win.split_at_mut(j * words);
+            let prev = &lo[(j - 1) * words..];
+            for w in 0..words {
+                hi[w] = prev[w] & shifted(prev, 1 << (j - 1), w);
+            }
+        }
+    }
+
+    fn window(&self, y: u32, j: usize) -> &[u64] {
+        let words = self.bits.words;
+        let at = (y as usize * self.levels + j) * words;
+        &self.windows[at..at + words]
+    }
+
+    fn stamp(&mut self, m: &Mask, x: u32, y: u32) {
+        self.bits.stamp(m, x, y);
+        for r in y..y + m.rows {
+            self.update(r);
+        }
+    }
+}
+
+/// Word `w` of the multi-word bit string `bits` shifted down by `s` bits (bit `x` of the
+/// result is bit `x + s` of `bits`; zeros come in past the end).
+fn shifted(bits: &[u64], s: u32, w: usize) -> u64 {
+    let (q, r) = ((s / 64) as usize, s % 64);
+    let get = |i: usize| bits.get(i).copied().unwrap_or(0);
+    if r == 0 {
+        get(w + q)
+    } else {
+        (get(w + q) >> r) | (get(w + q + 1) << (64 - r))
+    }
+}
+
 /// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
-/// Rows `y` where some mask row's longest run exceeds the page row's longest free run (`free`)
-/// are skipped whole. Along a row, each run of set bits `[a, b]` of the mask row `r` is tested
-/// against the page with word operations; the highest blocking page bit `p` proves every `x`
-/// up to `p − a` collides, and so does every `x` that puts `a` on the set bits after `p`: the
-/// scan jumps to `q − a`, `q` the first clear bit past `p`.
-fn first_fit(page: &Mask, free: &[u32], m: &Mask, limit: u64) -> Option<(u32, u32)> {
-    if m.width > page.width || m.rows > page.rows {
+/// Rows `y` where some mask row's longest run exceeds the page row's longest free run are
+/// skipped whole. Otherwise every `x` of row `y` is tested at once, a word of 64 positions
+/// at a time: a run of set bits `[a, b]` of mask row `r` fits at `x` when the page row
+/// `y + r` has a clear window of `b − a + 1` texels at `x + a`; the candidates are the AND
+/// over all runs, and the scan moves on as soon as none is left.
+fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
+    let (pw, ph) = (page.bits.width, page.bits.rows);
+    if m.width > pw || m.rows > ph {
         return None;
     }
     let runs = m.runs();
@@ -844,40 +931,62 @@ fn first_fit(page: &Mask, free: &[u32], m: &Mask, limit: u64) -> Option<(u32, u3
         .map(|r| r.iter().map(|&(a, b)| b - a + 1).max().unwrap_or(0))
         .collect();
     let rows = m.rows as usize;
-    let mut hint = rows / 2;
     // The row with the longest run rejects most `y` on its own.
     let widest = (0..m.rows)
         .max_by_key(|&r| longest[r as usize])
         .unwrap_or(0);
-    for y in 0..=page.rows - m.rows {
-        if y as u64 * page.width as u64 >= limit {
+    let mut hint = widest as usize;
+    // Candidate positions `0..=pw − m.width`.
+    let xmax = pw - m.width;
+    let words = page.bits.words;
+    let mut full = vec![!0u64; words];
+    let last = xmax as usize / 64;
+    full[last] = if xmax % 64 == 63 {
+        !0
+    } else {
+        (1u64 << (xmax % 64 + 1)) - 1
+    };
+    let mut acc = vec![0u64; words];
+    for y in 0..=ph - m.rows {
+        if y as u64 * pw as u64 >= limit {
             return None;
         }
-        if longest[widest as usize] > free[(y + widest) as usize]
-            || (0..m.rows).any(|r| longest[r as usize] > free[(y + r) as usize])
+        if longest[widest as usize] > page.free[(y + widest) as usize]
+            || (0..m.rows).any(|r| longest[r as usize] > page.free[(y + r) as usize])
         {
             continue;
         }
-        let mut x = 0u32;
-        while x <= page.width - m.width {
-            if y as u64 * page.width as u64 + x as u64 >= limit {
-                return None;
-            }
-            // The row that blocked last is tried first: it usually blocks again.
-            let blocked = (0..rows).find_map(|i| {
-                let r = (hint + i) % rows;
-                runs[r].iter().find_map(|&(a, b)| {
-                    page.last_set(y + r as u32, x + a, x + b)
-                        .map(|p| (r, page.next_clear(y + r as u32, p) - a))
-                })
-            });
-            match blocked {
-                None => return Some((x, y)),
-                Some((r, next)) => {
+        acc[..=last].copy_from_slice(&full[..=last]);
+        let (mut wlo, mut whi) = (0usize, last);
+        // The row that emptied the candidates last is tried first: it usually does again.
+        for i in 0..rows {
+            let r = (hint + i) % rows;
+            for &(a, b) in &runs[r] {
+                let len = b - a + 1;
+                let j = (31 - len.leading_zeros()) as usize;
+                let win = page.window(y + r as u32, j);
+                let far = a + len - (1 << j);
+                for w in wlo..=whi {
+                    acc[w] &= shifted(win, a, w) & shifted(win, far, w);
+                }
+                while wlo <= whi && acc[wlo] == 0 {
+                    wlo += 1;
+                }
+                while whi > wlo && acc[whi] == 0 {
+                    whi -= 1;
+                }
+                if wlo > whi {
                     hint = r;
-                    x = next;
+                    break;
                 }
             }
+            if wlo > whi {
+                break;
+            }
+        }
+        if wlo <= whi && acc[wlo] != 0 {
+            let x = 64 * wlo as u32 + acc[wlo].trailing_zeros();
+            return (y as u64 * pw as u64 + (x as u64) < limit).then_some((x, y));
         }
     }
     None
@@ -955,19 +1064,25 @@ mod tests {
             vec![(0, 0), (5, 6), (63, 64), (100, 100), (149, 149)]
         );
         assert_eq!(m.runs()[1], vec![(10, 139)]);
-        assert_eq!(m.last_set(0, 7, 99), Some(64));
-        assert_eq!(m.last_set(0, 65, 99), None);
-        assert_eq!(m.last_set(0, 0, 149), Some(149));
-        assert_eq!(m.next_clear(0, 5), 7);
-        assert_eq!(m.next_clear(0, 63), 65);
-        assert_eq!(m.next_clear(0, 149), 150);
-        assert_eq!(m.next_clear(1, 10), 140);
+        // The page's clear windows against a texel-by-texel check, on every level.
+        let page = Page::from_mask(m.clone());
+        for y in 0..3 {
+            for j in 0..page.levels {
+                let win = page.window(y, j);
+                for x in 0..m.width {
+                    let clear = x + (1 << j) <= m.width && (x..x + (1 << j)).all(|t| !m.get(t, y));
+                    let bit = win[x as usize / 64] >> (x % 64) & 1 == 1;
+                    assert_eq!(bit, clear, "row {y}, level {j}, x {x}");
+                }
+            }
+            assert_eq!(page.free[y as usize], naive(&m, y));
+        }
     }
 
     #[test]
-    fn skipping_first_fit_finds_the_brute_force_position() {
-        // Random pages and masks: the run-skipping scan against trying every position with
-        // the bit-by-bit collision test.
+    fn window_first_fit_finds_the_brute_force_position() {
+        // Random pages and masks: the window scan against trying every position with the
+        // bit-by-bit collision test.
         let mut seed = 11u64;
         let mut rnd = |n: u32| {
             seed = seed
@@ -995,11 +1110,11 @@ mod tests {
                     }
                 }
             }
-            let free: Vec<u32> = (0..h).map(|y| page.free_run(y)).collect();
             let brute = (0..=h.saturating_sub(mh))
                 .flat_map(|y| (0..=w.saturating_sub(mw)).map(move |x| (x, y)))
                 .find(|&(x, y)| !page.collides(&m, x, y));
-            assert_eq!(first_fit(&page, &free, &m, u64::MAX), brute, "case {case}");
+            let page = Page::from_mask(page);
+            assert_eq!(first_fit(&page, &m, u64::MAX), brute, "case {case}");
         }
     }
 
