@@ -2,6 +2,9 @@
 //! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
 //! any chart that is not valid in two and start again on the halves, then pack
 //! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
+//! A genus-0 chart with holes is first flattened as it is, holes kept (smaller charts can be
+//! packed into them); where one is kept, its region is also unwrapped cut open, both atlases
+//! are packed and the more efficient one wins.
 //!
 //! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
 //! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
