@@ -96,19 +96,53 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     let mut order: Vec<usize> = (0..charts.len()).collect();
     // Largest first, ties by chart id (a stable sort keeps the id order).
     order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]));
-    let job = Job {
-        charts,
-        angles,
-        order,
-        width,
-        height,
-        padding: opts.padding,
-        method: if charts.len() > MAX_CHARTS_SEARCHED {
-            PackMethod::Shelf
-        } else {
-            opts.method
-        },
+    let method = if charts.len() > MAX_CHARTS_SEARCHED {
+        PackMethod::Shelf
+    } else {
+        opts.method
     };
+    let mut orders = vec![order];
+    // A few large charts leave gaps that their order decides, and packing them is cheap: the
+    // order by the minimum-area rectangle's longer side is tried too, and the more efficient
+    // packing kept (the first on a tie).
+    if method == PackMethod::Raster && charts.len() <= FEW_CHARTS {
+        let rect: Vec<[f64; 2]> = charts
+            .iter()
+            .zip(&angles)
+            .map(|(c, &a)| Transform::new(&c.uv, a, 1.0, 0).extent)
+            .collect();
+        let side = |c: usize| rect[c][0].max(rect[c][1]);
+        let mut o: Vec<usize> = (0..charts.len()).collect();
+        o.sort_by(|&a, &b| side(b).total_cmp(&side(a)));
+        if o != orders[0] {
+            orders.push(o);
+        }
+    }
+    let mut best: Option<Packing> = None;
+    for order in orders {
+        let job = Job {
+            charts,
+            angles: angles.clone(),
+            order,
+            width,
+            height,
+            padding: opts.padding,
+            method,
+        };
+        let p = search(&job, total, opts)?;
+        if best.as_ref().is_none_or(|b| p.efficiency > b.efficiency) {
+            best = Some(p);
+        }
+    }
+    best.ok_or_else(|| Error::Invalid("no packing order".into()))
+}
+
+/// Raster placement tries a second chart order up to this many charts.
+const FEW_CHARTS: usize = 64;
+
+/// The density search of [`pack`] for one order of the charts.
+fn search(job: &Job<'_>, total: f64, opts: &PackOptions) -> Result<Packing> {
+    let (charts, width, height) = (job.charts, job.width, job.height);
     // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
     let hi = if total > 0.0 {
         ((width as f64 * height as f64) / total).sqrt()
@@ -345,6 +379,8 @@ struct Transform {
     d: f64,
     shift: [f64; 2],
     size: [u32; 2],
+    /// Width and height of the turned, scaled chart (without padding).
+    extent: [f64; 2],
 }
 
 impl Transform {
@@ -373,6 +409,7 @@ impl Transform {
             d,
             shift: [pad - lo[0], pad - lo[1]],
             size,
+            extent: [hi[0] - lo[0], hi[1] - lo[1]],
         }
     }
 
