@@ -23,7 +23,7 @@ if [ -z "${TABLE_ONLY:-}" ]; then
     for t in $tools; do
       echo "atlas-bench: $m $t" >&2
       if [ "$t" = unfold ]; then
-        "$unfold" atlas "$dir/$m.obj" -o "$out/$m.$t.obj" --report "$out/$m.$t.json" -q
+        "$unfold" atlas "$dir/$m.obj" -o "$out/$m.$t.obj" --report "$out/$m.$t.json" -q ${UNFOLD_ARGS:-}
       else
         python3 "$here/benches/atlas_ref.py" --tool "$t" "$dir/$m.obj" "$out/$m.$t.obj" \
           --resolution 1024 --padding 2 --json "$out/$m.$t.json" > /dev/null
