@@ -26,6 +26,7 @@ use crate::distortion::{
     boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
 };
 use crate::error::{Error, Result};
+use crate::mesh::cut::CutMethod;
 use crate::mesh::topology::NONE;
 use crate::mesh::{Mesh, Topology};
 use crate::methods::Prepared;
@@ -501,7 +502,10 @@ fn flatten(
             return Ok(Outcome::Uncut(f));
         }
     }
-    let cut = crate::mesh::cut::cut_to_disk(sub, topo)?;
+    // The spanning-tree cut, not the short one: a chart whose map fails is split anyway, and
+    // its longer seams open rings into shapes that pack better (atlas efficiency on os_torus
+    // 0.565 against 0.474, on bff_punctured_torus 0.615 against 0.525; BENCHMARKS.md).
+    let cut = crate::mesh::cut::cut_to_disk_with(sub, topo, CutMethod::Spanning)?;
     let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
     let p = Prepared::new(cm);
     if p.topo.components.len() > 1 {

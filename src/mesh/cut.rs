@@ -64,8 +64,32 @@ impl Cut {
 /// Cuts every component of `mesh` to a disk. Non-manifold edges are a typed error; vertices
 /// where several fans meet are split into one vertex per fan.
 pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
+    cut_to_disk_with(mesh, topo, CutMethod::Short)
+}
+
+/// Which cut graph [`cut_to_disk_with`] builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CutMethod {
+    /// Shortened and straightened (module docs).
+    Short,
+    /// The complement of a maximum dual spanning tree by edge length, pruned (genus 0: the
+    /// longest path of that tree): cheaper, longer seams.
+    Spanning,
+}
+
+/// [`cut_to_disk`] with the given cut graph.
+pub fn cut_to_disk_with(mesh: &Mesh, topo: &Topology, method: CutMethod) -> Result<Cut> {
     if let Some(e) = crate::mesh::validate::non_manifold_edge(mesh, topo) {
         return Err(e.into());
+    }
+    if method == CutMethod::Spanning {
+        let seam = tree_complement(mesh, topo);
+        let (triangles, xref) = wedges(topo, &seam);
+        return Ok(Cut {
+            seams: seam_list(topo, &seam),
+            triangles,
+            xref,
+        });
     }
     let nt = topo.triangles.len();
     let s = Surface::new(mesh, topo);
@@ -87,7 +111,16 @@ pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
         }
         (triangles, xref) = wedges(topo, &seam);
     }
-    let mut seams: Vec<[u32; 2]> = (0..3 * nt)
+    Ok(Cut {
+        seams: seam_list(topo, &seam),
+        triangles,
+        xref,
+    })
+}
+
+/// The cut interior edges as sorted input vertex pairs.
+fn seam_list(topo: &Topology, seam: &[bool]) -> Vec<[u32; 2]> {
+    let mut seams: Vec<[u32; 2]> = (0..seam.len())
         .filter(|&h| seam[h] && (h as u32) < topo.twin[h])
         .map(|h| {
             let (a, b) = (topo.from(h), topo.to(h));
@@ -95,11 +128,7 @@ pub fn cut_to_disk(mesh: &Mesh, topo: &Topology) -> Result<Cut> {
         })
         .collect();
     seams.sort_unstable();
-    Ok(Cut {
-        triangles,
-        xref,
-        seams,
-    })
+    seams
 }
 
 /// What an edge may become: open (boundary or orientation flip: no twin), a polygon diagonal
@@ -1688,6 +1717,22 @@ mod tests {
             seams: Vec::new(),
         };
         assert_disks(&t, &cut);
+    }
+
+    /// The spanning-tree cut also leaves disks, with seams at least as long as the short cut's.
+    #[test]
+    fn spanning_cut_leaves_disks_too() {
+        for m in [
+            torus_grid(24, 12, false),
+            cylinder(16, 12, 5.0, false),
+            sphere(2),
+        ] {
+            let topo = Topology::new(&m);
+            let long = cut_to_disk_with(&m, &topo, CutMethod::Spanning).unwrap();
+            assert_disks(&m, &long);
+            let short = cut_to_disk(&m, &topo).unwrap();
+            assert!(seam_length(&m, &short.seams) <= seam_length(&m, &long.seams) * (1.0 + 1e-9));
+        }
     }
 
     /// Two tori sharing a vertex, and a tube with a handle: each piece one disk.
