@@ -108,9 +108,9 @@ pub struct AtlasArgs {
     /// this (`inf`: never).
     #[arg(long, default_value_t = crate::atlas::build::STRETCH_SHARE)]
     pub stretch_share: f64,
-    /// Split charts of more than 0.5% of the area that fill less than this fraction of their
-    /// minimum-area bounding rectangle, e.g. 0.5: more charts, tighter packing (0: never).
-    #[arg(long, default_value_t = 0.0)]
+    /// Split charts of more than 5% of the area that fill less than this fraction of their
+    /// minimum-area bounding rectangle (higher: more charts, tighter packing; 0: never).
+    #[arg(long, default_value_t = crate::atlas::build::MIN_FILL)]
     pub min_fill: f64,
     /// Largest angle (degrees) between a face normal and its chart's mean normal.
     #[arg(long, default_value_t = 75.0)]

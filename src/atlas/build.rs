@@ -55,8 +55,9 @@ pub struct AtlasOptions {
     /// this are split: the charts that make the atlas's L2 stretch are split first, small
     /// stretched ones are left alone (`None`: no bound).
     pub stretch_share: Option<f64>,
-    /// Charts of more than 0.5% of the area that fill less than this fraction of their
-    /// minimum-area bounding rectangle are split (they pack badly); `None`: never.
+    /// Charts of more than 5% of the area that fill less than this fraction of their
+    /// minimum-area bounding rectangle are split (a long bent strip or a ring packs badly;
+    /// its halves pack better); `None`: never.
     pub min_fill: Option<f64>,
     /// ARAP iterations per chart.
     pub arap_iterations: usize,
@@ -70,14 +71,17 @@ impl Default for AtlasOptions {
             pack: PackOptions::default(),
             max_stretch: None,
             stretch_share: Some(STRETCH_SHARE),
-            min_fill: None,
+            min_fill: Some(MIN_FILL),
             arap_iterations: 10,
         }
     }
 }
 
 /// Charts above this share of the area are held to [`AtlasOptions::min_fill`].
-const FILL_SHARE: f64 = 0.005;
+const FILL_SHARE: f64 = 0.05;
+
+/// Default of [`AtlasOptions::min_fill`].
+pub const MIN_FILL: f64 = 0.3;
 
 /// Default of [`AtlasOptions::stretch_share`].
 pub const STRETCH_SHARE: f64 = 0.002;
