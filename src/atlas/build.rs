@@ -2,9 +2,12 @@
 //! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
 //! any chart that is not valid in two and start again on the halves, then pack
 //! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
-//! A genus-0 chart with holes is first flattened as it is, holes kept (smaller charts can be
-//! packed into them); where one is kept, its region is also unwrapped cut open, both atlases
-//! are packed and the more efficient one wins.
+//! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
+//! (smaller charts can be packed into them), and a large chart whose map fails on the
+//! spanning-tree cut is tried on the short cut (Gu et al. 2002) before it is split. Where
+//! compact charts cover a fifth of the area, the atlas is also built plainly and the one with
+//! the higher `efficiency − 0.2 ln(charts)` is kept: more charts must pay for themselves in
+//! packing.
 //!
 //! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
 //! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
@@ -76,6 +79,13 @@ impl Default for AtlasOptions {
         }
     }
 }
+
+/// What each doubling of the chart count must buy in packing efficiency (`0.2 ln 2 ≈ 0.14`)
+/// for the atlas with more charts to be kept over the compact one.
+const CHART_COST: f64 = 0.2;
+
+/// The plain atlas is also built where compact charts cover at least this share of the area.
+const COMPACT_SHARE: f64 = 0.2;
 
 /// Charts above this share of the area are held to [`AtlasOptions::min_fill`].
 const FILL_SHARE: f64 = 0.05;
@@ -199,20 +209,28 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         first: &face_first,
         area: crate::geometry::Frames::new(mesh).area.iter().sum(),
     };
-    let run = |r: &Vec<u32>, allow_uncut: bool| {
-        unwrap_region(&faces, r.clone(), opts, allow_uncut, &mut Vec::new())
+    let run = |r: &Vec<u32>, compact: bool| {
+        unwrap_region(&faces, r.clone(), opts, compact, &mut Vec::new())
     };
     let first: Vec<Unwrapped> = regions
         .par_iter()
         .map(|r| run(r, true))
         .collect::<Result<_>>()?;
-    // Charts that kept their holes pack well when smaller charts fill the holes, and badly
-    // when none fits (a thin ring): the regions that have one are also unwrapped cut open,
-    // both atlases are packed, and the more efficient one is kept (the first on a tie).
-    let cut_open: Vec<Option<Unwrapped>> = regions
+    // Compact maps (holes kept, or short seams) give fewer charts, but pack badly when nothing
+    // fills the holes or the shape is a long arc: the regions that have one are also unwrapped
+    // plainly (spanning-tree cuts, splits), both atlases are packed, and the one with the
+    // higher `efficiency − CHART_COST · ln(charts)` is kept (the first on a tie).
+    // Small compact charts cannot change the packing much: only where they cover at least
+    // COMPACT_SHARE of the area.
+    let compact: f64 = first.iter().map(|u| u.compact_area).sum();
+    let plain: Vec<Option<Unwrapped>> = regions
         .par_iter()
         .zip(&first)
-        .map(|(r, u)| u.uncut.then(|| run(r, false)).transpose())
+        .map(|(r, u)| {
+            (compact >= COMPACT_SHARE * faces.area && u.compact_area > 0.0)
+                .then(|| run(r, false))
+                .transpose()
+        })
         .collect::<Result<_>>()?;
     let t_param = t1.elapsed().as_secs_f64();
 
@@ -220,7 +238,7 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let gather = |alt: bool| -> (Vec<&Piece>, usize) {
         let mut all = Vec::new();
         let mut splits = 0;
-        for (u, c) in first.iter().zip(&cut_open) {
+        for (u, c) in first.iter().zip(&plain) {
             let u = match c {
                 Some(c) if alt => c,
                 _ => u,
@@ -243,10 +261,12 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let (all, splits) = gather(false);
     let mut packing = pack_all(&all)?;
     let (mut all, mut splits) = (all, splits);
-    if cut_open.iter().any(Option::is_some) {
+    if plain.iter().any(Option::is_some) {
         let (alt, alt_splits) = gather(true);
         let p = pack_all(&alt)?;
-        if p.efficiency > packing.efficiency {
+        let score =
+            |p: &super::pack::Packing, n: usize| p.efficiency - CHART_COST * (n.max(1) as f64).ln();
+        if score(&p, alt.len()) > score(&packing, all.len()) {
             (all, splits, packing) = (alt, alt_splits, p);
         }
     }
@@ -365,17 +385,18 @@ struct Sub {
     face_tri: Vec<usize>,
 }
 
-/// Flattens one region (whole faces) into valid charts (`out` is scratch). With
-/// `allow_uncut`, a genus-0 chart with holes keeps them when its map is valid.
+/// Flattens one region (whole faces) into valid charts (`out` is scratch). With `compact`,
+/// a genus-0 chart with holes keeps them when its map is valid, and a chart whose map fails
+/// on the spanning-tree cut tries the short cut before it is split.
 fn unwrap_region(
     faces: &Faces,
     region: Vec<u32>,
     opts: &AtlasOptions,
-    allow_uncut: bool,
+    compact: bool,
     out: &mut Vec<Piece>,
 ) -> Result<Unwrapped> {
     let mut splits = 0;
-    let mut uncut = false;
+    let mut compact_area = 0.0;
     let mut stack = vec![region];
     while let Some(region) = stack.pop() {
         let Sub {
@@ -411,10 +432,14 @@ fn unwrap_region(
             );
             continue;
         }
-        let outcome = flatten(&sub, &topo, opts, faces.area, allow_uncut)?;
+        let outcome = flatten(&sub, &topo, opts, faces.area, compact)?;
         let flat = match outcome {
-            Outcome::Uncut(f) => {
-                uncut = true;
+            Outcome::Compact(f) => {
+                compact_area += f
+                    .triangles
+                    .iter()
+                    .map(|t| signed_area(&f.uv, t))
+                    .sum::<f64>();
                 f
             }
             // The cut came apart (fans meeting at a vertex only): one region per piece.
@@ -442,7 +467,7 @@ fn unwrap_region(
     }
     Ok(Unwrapped {
         splits,
-        uncut,
+        compact_area,
         pieces: std::mem::take(out),
     })
 }
@@ -452,8 +477,8 @@ struct Unwrapped {
     pieces: Vec<Piece>,
     /// Validity splits.
     splits: usize,
-    /// Whether a chart kept its holes.
-    uncut: bool,
+    /// 3D area of the charts with a compact map (see [`flatten`]).
+    compact_area: f64,
 }
 
 /// A flattened chart over its cut vertices.
@@ -476,7 +501,7 @@ fn flatten(
     topo: &Topology,
     opts: &AtlasOptions,
     total: f64,
-    allow_uncut: bool,
+    compact: bool,
 ) -> Result<Outcome> {
     if sub.num_triangles() == 1 {
         let f = single_face(sub);
@@ -493,7 +518,7 @@ fn flatten(
     // Its map is kept when valid (every triangle positive, every ring winding once and no
     // boundary edges crossing leave each point of the plane covered 0 or 1 times).
     let c = &topo.components;
-    if allow_uncut
+    if compact
         && c.len() == 1
         && c[0].boundary_loops.len() >= 2
         && c[0].genus == 0.0
@@ -503,22 +528,43 @@ fn flatten(
         let p = Prepared::new(sub.clone());
         let xref: Vec<u32> = (0..sub.num_vertices() as u32).collect();
         if let Outcome::Flat(f) = map_chart(&p, &xref, opts, total) {
-            return Ok(Outcome::Uncut(f));
+            return Ok(Outcome::Compact(f));
         }
     }
-    // The spanning-tree cut, not the short one: a chart whose map fails is split anyway, and
-    // its longer seams open rings into shapes that pack better (atlas efficiency on os_torus
-    // 0.565 against 0.474, on bff_punctured_torus 0.615 against 0.525; BENCHMARKS.md).
-    let cut = crate::mesh::cut::cut_to_disk_with(sub, topo, CutMethod::Spanning)?;
-    let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
-    let p = Prepared::new(cm);
-    if p.topo.components.len() > 1 {
-        return Ok(Outcome::Parts(
-            p.topo.tri_component.clone(),
-            p.topo.components.len(),
-        ));
+    // The spanning-tree cut first (its longer seams tend to open rings into shapes that
+    // pack well); where its map is not valid, in compact mode the short cut (Gu et al.) is
+    // tried before splitting, on charts large enough to matter (5% of the area or more).
+    let large = crate::geometry::Frames::new(sub).area.iter().sum::<f64>() >= FILL_SHARE * total;
+    let methods: &[CutMethod] = if compact && large {
+        &[CutMethod::Spanning, CutMethod::Short]
+    } else {
+        &[CutMethod::Spanning]
+    };
+    let mut first = None;
+    for &method in methods {
+        let cut = crate::mesh::cut::cut_to_disk_with(sub, topo, method)?;
+        let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
+        let p = Prepared::new(cm);
+        if p.topo.components.len() > 1 {
+            return Ok(Outcome::Parts(
+                p.topo.tri_component.clone(),
+                p.topo.components.len(),
+            ));
+        }
+        match map_chart(&p, &cut.xref, opts, total) {
+            Outcome::Flat(f) if method == CutMethod::Short => return Ok(Outcome::Compact(f)),
+            Outcome::Flat(f) => return Ok(Outcome::Flat(f)),
+            o => {
+                if first.is_none() {
+                    first = Some(o);
+                }
+                if cut.seams.is_empty() {
+                    break;
+                }
+            }
+        }
     }
-    Ok(map_chart(&p, &cut.xref, opts, total))
+    Ok(first.unwrap_or(Outcome::Invalid(None)))
 }
 
 /// LSCM, and ARAP from it when asked, of a connected chart `p` (vertex `i` over submesh
@@ -583,8 +629,8 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
 /// What [`flatten`] made of a region.
 enum Outcome {
     Flat(Flat),
-    /// A valid map of the chart with its holes kept (not cut).
-    Uncut(Flat),
+    /// A valid map that only `compact` mode makes: holes kept, or the short cut.
+    Compact(Flat),
     /// No valid map; where known, two cut vertices at the fault (a crossing's two edges, or
     /// a vertex whose ring winds twice, given twice) for the split to separate.
     Invalid(Option<[u32; 2]>),
@@ -873,7 +919,7 @@ mod tests {
         let topo = Topology::new(&mesh);
         let opts = AtlasOptions::default();
         let area: f64 = crate::geometry::Frames::new(&mesh).area.iter().sum();
-        let Ok(Outcome::Uncut(f)) = flatten(&mesh, &topo, &opts, area, true) else {
+        let Ok(Outcome::Compact(f)) = flatten(&mesh, &topo, &opts, area, true) else {
             panic!("a planar annulus has a valid map without a cut");
         };
         // Every vertex once (no seam), and the map a similarity of the plane (LSCM and ARAP

@@ -5,9 +5,11 @@
 //! rasterised conservatively into bit-row masks dilated by the padding, and placed largest
 //! first (ties by chart id), each turn at its first fit in scanline order, found 64 positions
 //! at a time from the page rows' clear windows; of the four turns the one that uses the fewest
-//! page rows wins (then the earliest). The density is binary-searched so that everything fits
-//! one page; where ranking by rows does not fit, ranking by position alone is tried.
-//! Single-threaded and free of hashing: the same input gives the same bytes.
+//! page rows wins (then the earliest). The density is binary-searched (to 0.2%) so that
+//! everything fits one page; ranking by position alone is then tried from just above the
+//! density reached, and up to 16 charts are also packed in the order of their rectangles'
+//! longer side; the most efficient packing is kept. The turns run two at a time, with no
+//! hashing and fixed tie-breaks: the same input gives the same bytes whatever the threads.
 
 use crate::error::{Error, Result};
 
@@ -120,7 +122,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     }
     let mut best: Option<Packing> = None;
     for order in orders {
-        let job = Job {
+        let mut job = Job {
             charts,
             angles: angles.clone(),
             order,
@@ -128,8 +130,20 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
             height,
             padding: opts.padding,
             method,
+            rank: Rank::Rows,
         };
-        let p = search(&job, total, opts)?;
+        let mut p = search(&job, total, opts, None)?
+            .ok_or_else(|| Error::Invalid("internal: the density search found nothing".into()))?;
+        // Ranking by scanline position alone sometimes packs denser: searched from just
+        // above the density reached, so it costs one pass where it does not.
+        if method == PackMethod::Raster {
+            job.rank = Rank::Scanline;
+            if let Some(q) = search(&job, total, opts, Some(p.density * 1.0025))?
+                && q.efficiency > p.efficiency
+            {
+                p = q;
+            }
+        }
         if best.as_ref().is_none_or(|b| p.efficiency > b.efficiency) {
             best = Some(p);
         }
@@ -138,10 +152,17 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
 }
 
 /// Raster placement tries a second chart order up to this many charts.
-const FEW_CHARTS: usize = 64;
+const FEW_CHARTS: usize = 16;
 
-/// The density search of [`pack`] for one order of the charts.
-fn search(job: &Job<'_>, total: f64, opts: &PackOptions) -> Result<Packing> {
+/// The density search of [`pack`] for one order of the charts and one ranking: from 3/4 of
+/// the full-page density down until a packing fits (an error if none does), or from `above`
+/// (`None` if that does not fit), then binary search.
+fn search(
+    job: &Job<'_>,
+    total: f64,
+    opts: &PackOptions,
+    above: Option<f64>,
+) -> Result<Option<Packing>> {
     let (charts, width, height) = (job.charts, job.width, job.height);
     // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
     let hi = if total > 0.0 {
@@ -149,30 +170,56 @@ fn search(job: &Job<'_>, total: f64, opts: &PackOptions) -> Result<Packing> {
     } else {
         1.0
     };
-    // Find a density that fits, from 3/4 of `hi` (a page 56% full), halving.
-    let mut lo = 0.75 * hi;
-    let mut best = None;
-    for _ in 0..40 {
-        if let Some(p) = job.place(lo) {
-            best = Some((lo, p));
-            break;
+    let (mut d_ok, mut placed, mut d_bad) = match above {
+        Some(d) => {
+            let Some(mut p) = job.place(d) else {
+                return Ok(None);
+            };
+            // Up in steps of 2% (the other ranking is rarely far off) to a bracket.
+            let (mut ok, mut bad) = (d, (hi * 1.0001).max(d * 1.0001));
+            for _ in 0..opts.search_steps {
+                let up = ok * 1.02;
+                if up >= bad {
+                    break;
+                }
+                match job.place(up) {
+                    Some(q) => (ok, p) = (up, q),
+                    None => {
+                        bad = up;
+                        break;
+                    }
+                }
+            }
+            (ok, p, bad)
         }
-        lo *= 0.5;
-    }
-    let Some((mut d_ok, mut placed)) = best else {
-        return Err(Error::Invalid(format!(
-            "{} charts do not fit a {width}×{height} page with padding {} at any density",
-            charts.len(),
-            opts.padding
-        )));
-    };
-    // Binary search between the density that fits and the smallest known not to.
-    let mut d_bad = if d_ok == 0.75 * hi {
-        hi * 1.0001
-    } else {
-        d_ok * 2.0
+        None => {
+            // Find a density that fits, from 3/4 of `hi` (a page 56% full), halving.
+            let mut lo = 0.75 * hi;
+            let mut best = None;
+            for _ in 0..40 {
+                if let Some(p) = job.place(lo) {
+                    best = Some((lo, p));
+                    break;
+                }
+                lo *= 0.5;
+            }
+            let Some((d, p)) = best else {
+                return Err(Error::Invalid(format!(
+                    "{} charts do not fit a {width}×{height} page with padding {} at any density",
+                    charts.len(),
+                    opts.padding
+                )));
+            };
+            // Between the density that fits and the smallest known not to.
+            let bad = if d == 0.75 * hi { hi * 1.0001 } else { d * 2.0 };
+            (d, p, bad)
+        }
     };
     for _ in 0..opts.search_steps {
+        // Bisect to 0.2% of the density (0.4% of the efficiency).
+        if d_bad <= d_ok * 1.002 {
+            break;
+        }
         let mid = 0.5 * (d_ok + d_bad);
         match job.place(mid) {
             Some(p) => {
@@ -202,7 +249,7 @@ fn search(job: &Job<'_>, total: f64, opts: &PackOptions) -> Result<Packing> {
         placements.push(Placement { angle, texel });
     }
     let efficiency = packing_efficiency(charts, &uv);
-    Ok(Packing {
+    Ok(Some(Packing {
         uv,
         placements,
         width,
@@ -210,7 +257,7 @@ fn search(job: &Job<'_>, total: f64, opts: &PackOptions) -> Result<Packing> {
         density: d_ok,
         efficiency,
         method: job.method,
-    })
+    }))
 }
 
 /// Summed UV triangle area over the area of the bounding box of `uv` (all charts).
@@ -512,52 +559,56 @@ impl Mask {
 
     /// Longest run of clear bits in row `y`.
     fn free_run(&self, y: u32) -> u32 {
-        let (mut best, mut run) = (0u32, 0u32);
-        for (w, &bits) in self.row(y).iter().enumerate() {
-            let valid = (self.width - 64 * w as u32).min(64);
-            if bits == 0 {
-                run += valid;
-            } else {
-                for i in 0..valid {
-                    if bits >> i & 1 == 0 {
-                        run += 1;
-                        best = best.max(run);
-                    } else {
-                        run = 0;
-                    }
-                }
-            }
-            best = best.max(run);
+        let (mut best, mut x) = (0u32, 0u32);
+        for (a, b) in self.row_runs(y) {
+            best = best.max(a - x);
+            x = b + 1;
         }
-        best
+        best.max(self.width - x)
     }
 
+    /// The first bit at or after `x` in row `y` that is set (`want`) or clear, the width if
+    /// none; a word at a time.
+    fn next_bit(&self, y: u32, x: u32, want: bool) -> u32 {
+        if x >= self.width {
+            return self.width;
+        }
+        let row = self.row(y);
+        let word = |w: usize| if want { row[w] } else { !row[w] };
+        let mut w = x as usize / 64;
+        let mut bits = word(w) & (!0u64 << (x % 64));
+        loop {
+            if bits != 0 {
+                return (64 * w as u32 + bits.trailing_zeros()).min(self.width);
+            }
+            w += 1;
+            if w == row.len() {
+                return self.width;
+            }
+            bits = word(w);
+        }
+    }
+
+    /// Runs of set bits of row `y`, `(first, last)` inclusive, found a word at a time.
+    fn row_runs(&self, y: u32) -> Vec<(u32, u32)> {
+        let mut out = Vec::new();
+        let mut x = self.next_bit(y, 0, true);
+        while x < self.width {
+            let end = self.next_bit(y, x, false);
+            out.push((x, end - 1));
+            x = self.next_bit(y, end, true);
+        }
+        out
+    }
+
+    #[cfg(test)]
     fn get(&self, x: u32, y: u32) -> bool {
         self.bits[y as usize * self.words + x as usize / 64] >> (x % 64) & 1 == 1
     }
 
     /// Runs of set bits of each row, `(first, last)` inclusive.
     fn runs(&self) -> Vec<Vec<(u32, u32)>> {
-        (0..self.rows)
-            .map(|y| {
-                let mut out = Vec::new();
-                let mut start = None;
-                for x in 0..self.width {
-                    match (self.get(x, y), start) {
-                        (true, None) => start = Some(x),
-                        (false, Some(a)) => {
-                            out.push((a, x - 1));
-                            start = None;
-                        }
-                        _ => {}
-                    }
-                }
-                if let Some(a) = start {
-                    out.push((a, self.width - 1));
-                }
-                out
-            })
-            .collect()
+        (0..self.rows).map(|y| self.row_runs(y)).collect()
     }
 
     #[cfg(test)]
@@ -658,18 +709,16 @@ struct Job<'a> {
     height: u32,
     padding: u32,
     method: PackMethod,
+    /// How raster placement ranks a chart's turns.
+    rank: Rank,
 }
 
 impl Job<'_> {
     /// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or
-    /// `None` when something does not fit. Raster placement ranks turns by the rows they use
-    /// and, where that does not fit, by scanline position alone: the search keeps the larger
-    /// density either reaches.
+    /// `None` when something does not fit.
     fn place(&self, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         match self.method {
-            PackMethod::Raster => {
-                try_pack(self, d, Rank::Rows).or_else(|| try_pack(self, d, Rank::Scanline))
-            }
+            PackMethod::Raster => try_pack(self, d, self.rank),
             PackMethod::MaxRects => max_rects(self, d),
             PackMethod::Shelf => shelves(self, d),
         }
@@ -880,7 +929,8 @@ struct Page {
     bits: Mask,
     free: Vec<u32>,
     levels: usize,
-    /// Row `y`, level `j`, word `w` at `(y · levels + j) · words + w`.
+    /// Level `j`, row `y`, word `w` at `(j · rows + y) · words + w`: a level's rows are
+    /// contiguous, as a scan reads them.
     windows: Vec<u64>,
 }
 
@@ -907,27 +957,26 @@ impl Page {
     fn update(&mut self, y: u32) {
         let (words, levels) = (self.bits.words, self.levels);
         self.free[y as usize] = self.bits.free_run(y);
-        let base = y as usize * levels * words;
-        let row = self.bits.row(y);
-        let win = &mut self.windows[base..base + levels * words];
-        for w in 0..words {
-            win[w] = !row[w];
-        }
+        let rows = self.bits.rows as usize;
+        let at = |j: usize| (j * rows + y as usize) * words;
+        let mut prev: Vec<u64> = self.bits.row(y).iter().map(|&b| !b).collect();
         if !self.bits.width.is_multiple_of(64) {
-            win[words - 1] &= (1u64 << (self.bits.width % 64)) - 1;
+            prev[words - 1] &= (1u64 << (self.bits.width % 64)) - 1;
         }
+        self.windows[at(0)..at(0) + words].copy_from_slice(&prev);
+        let mut next = vec![0u64; words];
         for j in 1..levels {
-            let (lo, hi) = win.split_at_mut(j * words);
-            let prev = &lo[(j - 1) * words..];
-            for w in 0..words {
-                hi[w] = prev[w] & shifted(prev, 1 << (j - 1), w);
+            for (w, n) in next.iter_mut().enumerate() {
+                *n = prev[w] & shifted(&prev, 1 << (j - 1), w);
             }
+            self.windows[at(j)..at(j) + words].copy_from_slice(&next);
+            std::mem::swap(&mut prev, &mut next);
         }
     }
 
     fn window(&self, y: u32, j: usize) -> &[u64] {
         let words = self.bits.words;
-        let at = (y as usize * self.levels + j) * words;
+        let at = (j * self.bits.rows as usize + y as usize) * words;
         &self.windows[at..at + words]
     }
 
