@@ -534,8 +534,8 @@ fn flatten(
     // The spanning-tree cut first (its longer seams tend to open rings into shapes that
     // pack well); where its map is not valid, in compact mode the short cut (Gu et al.) is
     // tried before splitting, on charts large enough to matter (5% of the area or more).
-    let large = crate::geometry::Frames::new(sub).area.iter().sum::<f64>() >= FILL_SHARE * total;
-    let methods: &[CutMethod] = if compact && large {
+    let large = || crate::geometry::Frames::new(sub).area.iter().sum::<f64>() >= FILL_SHARE * total;
+    let methods: &[CutMethod] = if compact && large() {
         &[CutMethod::Spanning, CutMethod::Short]
     } else {
         &[CutMethod::Spanning]
@@ -546,6 +546,11 @@ fn flatten(
         let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
         let p = Prepared::new(cm);
         if p.topo.components.len() > 1 {
+            // The spanning-tree cut came apart (fans meeting at a vertex): split there. A short
+            // cut that comes apart is not used.
+            if method == CutMethod::Short {
+                break;
+            }
             return Ok(Outcome::Parts(
                 p.topo.tri_component.clone(),
                 p.topo.components.len(),

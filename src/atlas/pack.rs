@@ -718,7 +718,7 @@ impl Job<'_> {
     /// `None` when something does not fit.
     fn place(&self, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         match self.method {
-            PackMethod::Raster => try_pack(self, d, self.rank),
+            PackMethod::Raster => try_pack(self, d),
             PackMethod::MaxRects => max_rects(self, d),
             PackMethod::Shelf => shelves(self, d),
         }
@@ -840,7 +840,8 @@ fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
 }
 
 /// Raster placement at density `d` (see [`Job::place`]).
-fn try_pack(job: &Job<'_>, d: f64, rank: Rank) -> Option<Vec<(u32, [u32; 2])>> {
+fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+    let rank = job.rank;
     let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
     let (width, height, padding) = (job.width, job.height, job.padding);
     let mut page = Page::new(width, height);
@@ -1097,6 +1098,43 @@ mod tests {
                 .collect(),
             tris: vec![[0, 1, 2], [0, 2, 3]],
         }
+    }
+
+    /// A `w × h` rectangle chart with its corner at the origin.
+    fn rect(w: f64, h: f64) -> ChartUv {
+        ChartUv {
+            uv: vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]],
+            tris: vec![[0, 1, 2], [0, 2, 3]],
+        }
+    }
+
+    #[test]
+    fn turns_ranked_by_rows_used_or_by_position() {
+        // On a 100 × 100 page at density 1, an 80 × 30 chart takes the top-left corner. An
+        // 18 × 60 chart fits first (in scanline order) upright at x = 80, y = 0, using 60 rows;
+        // lying down it fits at y = 30, using 48. Ranked by rows it lies down, by position it
+        // stands.
+        let charts = [rect(80.0, 30.0), rect(18.0, 60.0)];
+        let job = |rank| Job {
+            charts: &charts,
+            angles: vec![0.0, 0.0],
+            order: vec![0, 1],
+            width: 100,
+            height: 100,
+            padding: 0,
+            method: PackMethod::Raster,
+            rank,
+        };
+        let (rows, scan) = (
+            try_pack(&job(Rank::Rows), 1.0).expect("fits"),
+            try_pack(&job(Rank::Scanline), 1.0).expect("fits"),
+        );
+        assert_eq!(rows[0].1, [0, 0]);
+        assert_eq!(scan[0].1, [0, 0]);
+        assert_eq!(rows[1].1, [0, 30], "{rows:?}");
+        assert_eq!(rows[1].0 % 2, 1, "lying down: {rows:?}");
+        assert_eq!(scan[1].1, [80, 0], "{scan:?}");
+        assert_eq!(scan[1].0 % 2, 0, "upright: {scan:?}");
     }
 
     /// Exact orientation of three points (Shewchuk's adaptive predicate).

@@ -61,9 +61,84 @@ impl Triplets {
             self.entries.push(Triplet::new(row, col, val));
         }
     }
-    /// Compressed-column matrix, duplicates summed.
+    /// Compressed-column matrix, duplicates summed in the order they were pushed: a counting
+    /// sort by column, then each (short) column sorted by row — linear in the entries where a
+    /// general sort of all of them is not.
     pub fn build(&self, n: usize) -> Result<SparseColMat<usize, f64>> {
-        SparseColMat::try_new_from_triplets(n, n, &self.entries)
-            .map_err(|e| Error::Solver(format!("sparse assembly failed: {e:?}")))
+        if let Some(t) = self.entries.iter().find(|t| t.row >= n || t.col >= n) {
+            return Err(Error::Solver(format!(
+                "sparse assembly failed: entry ({}, {}) outside a {n} × {n} matrix",
+                t.row, t.col
+            )));
+        }
+        let mut start = vec![0usize; n + 1];
+        for t in &self.entries {
+            start[t.col + 1] += 1;
+        }
+        for j in 0..n {
+            start[j + 1] += start[j];
+        }
+        let mut next = start.clone();
+        let mut by_col = vec![(0usize, 0.0f64); self.entries.len()];
+        for t in &self.entries {
+            by_col[next[t.col]] = (t.row, t.val);
+            next[t.col] += 1;
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(self.entries.len());
+        let mut vals = Vec::with_capacity(self.entries.len());
+        col_ptr.push(0usize);
+        for j in 0..n {
+            let col = &mut by_col[start[j]..start[j + 1]];
+            // Stable: duplicates keep their push order.
+            col.sort_by_key(|e| e.0);
+            for &(r, v) in col.iter() {
+                if row_idx.len() > col_ptr[j] && row_idx.last() == Some(&r) {
+                    if let Some(last) = vals.last_mut() {
+                        *last += v;
+                    }
+                } else {
+                    row_idx.push(r);
+                    vals.push(v);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let symbolic =
+            faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        Ok(SparseColMat::new(symbolic, vals))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn build_matches_faer_triplet_assembly() {
+        // Random entries with many duplicates, against faer's own triplet assembly.
+        let mut seed = 7u64;
+        let mut rnd = |n: usize| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as usize % n
+        };
+        for n in [1, 5, 40] {
+            let mut t = Triplets::new(false);
+            for k in 0..20 * n {
+                t.push(rnd(n), rnd(n), (k % 13) as f64 * 0.25 - 1.0);
+            }
+            let ours = t.build(n).expect("in range");
+            let faer = SparseColMat::try_new_from_triplets(n, n, &t.entries).expect("faer");
+            assert_eq!(ours.to_dense(), faer.to_dense(), "n = {n}");
+            for j in 0..n {
+                let rows = ours.symbolic().row_idx_of_col_raw(j);
+                assert!(rows.windows(2).all(|w| w[0] < w[1]), "column {j} sorted, unique");
+            }
+        }
+        let mut bad = Triplets::new(false);
+        bad.push(3, 0, 1.0);
+        assert!(bad.build(3).is_err());
     }
 }
