@@ -1429,19 +1429,37 @@ mod tests {
             .sum()
     }
 
-    /// Seam length of the former cut (the fallback).
+    /// Seam length of the former cut (the spanning-tree cut, also the fallback).
     fn old_length(mesh: &Mesh) -> f64 {
-        let topo = Topology::new(mesh);
-        let seam = tree_complement(mesh, &topo);
-        (0..seam.len())
-            .filter(|&h| seam[h] && (h as u32) < topo.twin[h])
-            .map(|h| {
-                dist(
-                    mesh.positions[topo.from(h) as usize],
-                    mesh.positions[topo.to(h) as usize],
-                )
-            })
-            .sum()
+        let cut = cut_to_disk_with(mesh, &Topology::new(mesh), CutMethod::Spanning).unwrap();
+        seam_length(mesh, &cut.seams)
+    }
+
+    /// Faces of an `n` × `m` quad grid over `id(i, j)`, as quads or split into triangles
+    /// (along alternating diagonals when `alternate`).
+    fn grid_faces(
+        n: usize,
+        m: usize,
+        id: impl Fn(usize, usize) -> u32,
+        quads: bool,
+        alternate: bool,
+    ) -> Vec<Vec<u32>> {
+        let mut faces = Vec::new();
+        for i in 0..n {
+            for j in 0..m {
+                let q = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
+                if quads {
+                    faces.push(q.to_vec());
+                } else if !alternate || (i + j) % 2 == 0 {
+                    faces.push(vec![q[0], q[1], q[2]]);
+                    faces.push(vec![q[0], q[2], q[3]]);
+                } else {
+                    faces.push(vec![q[0], q[1], q[3]]);
+                    faces.push(vec![q[1], q[2], q[3]]);
+                }
+            }
+        }
+        faces
     }
 
     /// No seam is a diagonal of an input polygon.
@@ -1469,19 +1487,7 @@ mod tests {
             }
         }
         let id = |i: usize, j: usize| ((i % n) * m + j % m) as u32;
-        let mut faces = Vec::new();
-        for i in 0..n {
-            for j in 0..m {
-                let q = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
-                if quads {
-                    faces.push(q.to_vec());
-                } else {
-                    faces.push(vec![q[0], q[1], q[2]]);
-                    faces.push(vec![q[0], q[2], q[3]]);
-                }
-            }
-        }
-        Mesh::from_polygons(pos, &faces).unwrap()
+        Mesh::from_polygons(pos, &grid_faces(n, m, id, quads, false)).unwrap()
     }
 
     fn torus(n: usize, m: usize) -> Mesh {
@@ -1499,22 +1505,7 @@ mod tests {
             }
         }
         let id = |i: usize, j: usize| (j * n + i % n) as u32;
-        let mut faces = Vec::new();
-        for i in 0..n {
-            for j in 0..m {
-                let q = [id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)];
-                if quads {
-                    faces.push(q.to_vec());
-                } else if (i + j) % 2 == 0 {
-                    faces.push(vec![q[0], q[1], q[2]]);
-                    faces.push(vec![q[0], q[2], q[3]]);
-                } else {
-                    faces.push(vec![q[0], q[1], q[3]]);
-                    faces.push(vec![q[1], q[2], q[3]]);
-                }
-            }
-        }
-        Mesh::from_polygons(pos, &faces).unwrap()
+        Mesh::from_polygons(pos, &grid_faces(n, m, id, quads, true)).unwrap()
     }
 
     /// Octahedron, each face split into `k²` triangles, on the unit sphere.

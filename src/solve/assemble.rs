@@ -134,7 +134,10 @@ mod tests {
             assert_eq!(ours.to_dense(), faer.to_dense(), "n = {n}");
             for j in 0..n {
                 let rows = ours.symbolic().row_idx_of_col_raw(j);
-                assert!(rows.windows(2).all(|w| w[0] < w[1]), "column {j} sorted, unique");
+                assert!(
+                    rows.windows(2).all(|w| w[0] < w[1]),
+                    "column {j} sorted, unique"
+                );
             }
         }
         let mut bad = Triplets::new(false);
