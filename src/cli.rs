@@ -139,6 +139,8 @@ pub enum MethodArg {
     TutteCotan,
     TutteMvc,
     TutteFloater,
+    /// Flip-free symmetric Dirichlet (SLIM, Rabinovich et al. 2017) from a Tutte start; CPU.
+    Slim,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -186,10 +188,11 @@ pub struct ParamArgs {
     /// Boundary curve of Tutte maps.
     #[arg(long, value_enum, default_value_t = BoundaryArg::Circle)]
     pub boundary: BoundaryArg,
-    /// Maximum ARAP iterations.
+    /// Maximum iterations of ARAP and SLIM.
     #[arg(long, default_value_t = 100)]
     pub iterations: usize,
-    /// Stop ARAP when the relative energy decrease falls below this; 0 runs every iteration.
+    /// Stop ARAP or SLIM when the relative energy decrease falls below this; 0 runs every
+    /// iteration.
     #[arg(long, default_value_t = DEFAULT_TOL)]
     pub tol: f64,
     /// Start map of ARAP.
@@ -243,6 +246,7 @@ impl ParamArgs {
             MethodArg::TutteCotan => Method::Tutte(TutteWeights::Cotan),
             MethodArg::TutteMvc => Method::Tutte(TutteWeights::MeanValue),
             MethodArg::TutteFloater => Method::Tutte(TutteWeights::Floater),
+            MethodArg::Slim => Method::Slim,
         };
         ParamOptions {
             method,
@@ -255,6 +259,10 @@ impl ParamArgs {
                 iterations: self.iterations,
                 tol: self.tol,
                 fixed_vertex: None,
+            },
+            slim: crate::methods::slim::SlimOptions {
+                iterations: self.iterations,
+                tol: self.tol,
             },
             pins: self.pins,
             backend: match self.backend {
@@ -329,12 +337,20 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let mesh = io::load(&a.input)?;
     let load = t_load.elapsed().as_secs_f64();
     let opts = a.options();
-    let show_bar = !a.quiet && std::io::stderr().is_terminal() && opts.method == Method::Arap;
+    let iterative = matches!(opts.method, Method::Arap | Method::Slim);
+    let show_bar = !a.quiet && std::io::stderr().is_terminal() && iterative;
     let bar = show_bar.then(|| {
         let b = indicatif::ProgressBar::new(opts.arap.iterations as u64);
+        let label = if opts.method == Method::Slim {
+            "SLIM"
+        } else {
+            "ARAP"
+        };
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} ARAP [{bar:30}] {pos}/{len} {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(&format!(
+                "{{spinner}} {label} [{{bar:30}}] {{pos}}/{{len}} {{msg}}"
+            ))
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     });
@@ -388,6 +404,9 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         });
         write_json(r, &report)?;
     }
+    if !a.quiet && opts.method == Method::Slim {
+        eprintln!("unfold: backend: {} (SLIM runs on the CPU)", res.backend);
+    }
     if !a.quiet && opts.method == Method::Arap {
         eprintln!("unfold: backend: {}", res.backend);
         if a.backend == BackendArg::Auto
@@ -406,7 +425,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     if !a.quiet {
         let iters = res.iterations();
         eprintln!(
-            "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}, {} flipped, {:.3} s -> {}",
+            "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}{}, {} flipped, {:.3} s -> {}",
             method_name(a),
             a.input.display(),
             mesh.num_triangles(),
@@ -416,6 +435,10 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
             iters,
             m.arap,
             m.conformal,
+            match (opts.method, m.symmetric_dirichlet) {
+                (Method::Slim, Some(e)) => format!(", symmetric Dirichlet {e:.6}"),
+                _ => String::new(),
+            },
             m.flipped,
             res.timings.prepare + res.timings.setup + res.timings.solve,
             a.output.display()

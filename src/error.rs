@@ -27,6 +27,8 @@ pub enum MeshErrorKind {
     SeveralBoundaryLoops { loops: usize },
     /// A component of genus > 0 (handles): no planar map without a cut.
     HigherGenus { genus: usize },
+    /// A triangle of zero 3D area, where a method's energy is undefined (SLIM's is infinite).
+    DegenerateTriangle,
 }
 
 /// A mesh defect and where it is.
@@ -116,6 +118,10 @@ impl std::fmt::Display for MeshError {
             HigherGenus { genus } => write!(
                 f,
                 "component has genus {genus} (handles): it needs a cut to a disk first (`--cut auto`)"
+            )?,
+            DegenerateTriangle => write!(
+                f,
+                "triangle has zero area in 3D: the symmetric Dirichlet energy is undefined there (remove or fix it, or use lscm/arap)"
             )?,
             SeveralBoundaryLoops { loops } => write!(
                 f,

@@ -9,6 +9,7 @@ use crate::mesh::{Mesh, Topology};
 use crate::methods::Prepared;
 use crate::methods::arap::{Arap, ArapOptions, Stop};
 use crate::methods::lscm::lscm;
+use crate::methods::slim::{Slim, SlimOptions, start_map};
 use crate::methods::tutte::{Boundary, TutteWeights, tutte};
 
 /// A parameterization method.
@@ -21,6 +22,9 @@ pub enum Method {
     Lscm,
     /// A Tutte embedding with the given weights.
     Tutte(TutteWeights),
+    /// Flip-free symmetric Dirichlet by SLIM (Rabinovich et al. 2017) from a Tutte start
+    /// ([`crate::methods::slim`]); CPU only.
+    Slim,
 }
 
 /// The start map of ARAP.
@@ -39,6 +43,8 @@ pub struct ParamOptions {
     pub boundary: Boundary,
     pub init: Init,
     pub arap: ArapOptions,
+    /// Iterations and stopping rule of SLIM.
+    pub slim: SlimOptions,
     /// LSCM pins (global vertex indices); `None` picks the boundary diameter.
     pub pins: Option<(u32, u32)>,
     /// Where iterative methods run.
@@ -105,6 +111,7 @@ impl Default for ParamOptions {
             boundary: Boundary::Circle,
             init: Init::Lscm,
             arap: ArapOptions::default(),
+            slim: SlimOptions::default(),
             pins: None,
             backend: Backend::Auto,
             cut: CutMode::None,
@@ -128,10 +135,13 @@ pub struct ComponentResult {
     pub vertices: usize,
     pub triangles: usize,
     pub boundary_loops: usize,
-    /// ARAP iterations run (0 for direct methods).
+    /// Iterations run (ARAP, SLIM; 0 for direct methods).
     pub iterations: usize,
-    /// ARAP energy after each iteration, starting with the start map's.
+    /// The iterative method's energy after each iteration, starting with the start map's:
+    /// ARAP's for ARAP, the symmetric Dirichlet energy for SLIM.
     pub energies: Vec<f64>,
+    /// SLIM's start: the Tutte weights of the flip-free start map (cotangent, else uniform).
+    pub start_weights: Option<TutteWeights>,
     pub stop: Option<Stop>,
     /// LSCM pins used (global vertex indices), for LSCM and an LSCM start.
     pub pins: Option<(u32, u32)>,
@@ -297,7 +307,7 @@ pub fn param(
                 )
                 .into());
         }
-        let needs_disk = matches!(opts.method, Method::Tutte(_))
+        let needs_disk = matches!(opts.method, Method::Tutte(_) | Method::Slim)
             || (opts.method == Method::Arap && matches!(opts.init, Init::Tutte(_)));
         if needs_disk && comp.boundary_loops.len() > 1 {
             return Err(mesh
@@ -347,6 +357,7 @@ pub fn param(
             boundary_loops: p.topo.boundary_loops.len(),
             iterations: 0,
             energies: vec![],
+            start_weights: None,
             stop: None,
             pins: None,
             clamped_triangles: p.cot.clamped,
@@ -356,6 +367,37 @@ pub fn param(
                 let u = tutte(&p, w, opts.boundary)?;
                 timings.setup += t1.elapsed().as_secs_f64();
                 u
+            }
+            Method::Slim => {
+                if opts.backend == Backend::Gpu {
+                    return Err(Error::Invalid(
+                        "SLIM runs on the CPU only (no GPU path yet): use --backend cpu or auto"
+                            .into(),
+                    ));
+                }
+                let start = start_map(&p)?;
+                res.start_weights = Some(start.weights);
+                let mut slim = Slim::new(&p, &start.uv, opts.slim)?;
+                timings.setup += t1.elapsed().as_secs_f64();
+                let t2 = Instant::now();
+                let max = opts.slim.iterations;
+                let stop = slim.solve(max, |s| {
+                    progress(&Progress {
+                        component: ci,
+                        components: nsub,
+                        iteration: s.iteration,
+                        max_iterations: max,
+                        energy: s.energy,
+                    })
+                })?;
+                if stop == Stop::Cancelled {
+                    return Err(Error::Cancelled);
+                }
+                timings.solve += t2.elapsed().as_secs_f64();
+                res.iterations = slim.iterations();
+                res.energies = slim.energies().to_vec();
+                res.stop = Some(slim.stop_reason());
+                slim.uv().to_vec()
             }
             Method::Lscm => {
                 let l = lscm(&p, local_pins)?;

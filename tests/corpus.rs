@@ -1,5 +1,5 @@
-//! Every mesh of `../shared/meshes`: topology against the MANIFEST, Tutte flip-freedom on
-//! every disk, ARAP against libigl's published figures, and category E: a result or a typed
+//! Every mesh of `../shared/meshes`: topology against the MANIFEST, Tutte and SLIM
+//! flip-freedom on every disk, ARAP and SLIM against libigl's figures, and category E: a result or a typed
 //! error naming the MANIFEST's defect, never a panic.
 
 mod common;
@@ -10,6 +10,7 @@ use unfold::mesh::{Topology, io};
 use unfold::methods::Prepared;
 use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;
+use unfold::methods::slim::{Slim, SlimOptions, start_map};
 use unfold::methods::tutte::{Boundary, TutteWeights, square_dividing_edges, tutte};
 use unfold::param::{Init, Method, ParamOptions, param};
 use unfold::{Error, MeshErrorKind};
@@ -514,4 +515,107 @@ fn arap_exactly_100(p: &Prepared, start: &[[f64; 2]]) -> Arap {
         },
     )
     .unwrap()
+}
+
+/// Twice the signed UV area of every triangle, computed here (not by the code under test).
+fn signed_areas2(p: &Prepared, uv: &[[f64; 2]]) -> Vec<f64> {
+    p.mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| uv[v as usize]);
+            (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        })
+        .collect()
+}
+
+/// `uv` scaled uniformly so that its area is the 3D area.
+fn scaled_to_3d_area(p: &Prepared, uv: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let a: f64 = signed_areas2(p, uv).iter().sum::<f64>() / 2.0;
+    let s = (p.total_area() / a).sqrt();
+    uv.iter().map(|x| [x[0] * s, x[1] * s]).collect()
+}
+
+#[test]
+fn slim_never_flips_on_any_disk() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let disks = common::disks(&dir, usize::MAX);
+    assert!(disks.len() >= 10);
+    for path in disks {
+        let p = Prepared::new(io::load(&path).unwrap());
+        let start = start_map(&p).unwrap();
+        let mut slim = Slim::new(
+            &p,
+            &start.uv,
+            SlimOptions {
+                iterations: 15,
+                tol: 0.0,
+            },
+        )
+        .unwrap();
+        let mut last = slim.energy();
+        // Every iterate, not just the last: the line search must never let a triangle flip.
+        while let Some(s) = slim.step().unwrap() {
+            let worst = signed_areas2(&p, slim.uv())
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                worst > 0.0,
+                "{}: iteration {} has a triangle of area {worst}",
+                path.display(),
+                s.iteration
+            );
+            assert!(s.energy <= last, "{}: energy rose", path.display());
+            last = s.energy;
+        }
+        let frames = Frames::new(&p.mesh);
+        let m = metrics(&p.mesh, &p.topo, &frames, slim.uv());
+        assert_eq!(m.flipped, 0, "{}", path.display());
+        assert_eq!(m.boundary_crossings, 0, "{}", path.display());
+    }
+}
+
+/// libigl's SLIM (symmetric Dirichlet, 50 iterations from the cotangent-harmonic start on the
+/// circle), as given in issue 5.
+const LIBIGL_SLIM: [(&str, f64); 3] = [
+    ("bff_face.obj", 4.522),
+    ("bff_hemisphere.obj", 4.142),
+    ("bff_spothead.obj", 6.541),
+];
+
+#[test]
+fn slim_matches_libigl_figures() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    for (name, e_igl) in LIBIGL_SLIM {
+        let p = disk(&dir, name);
+        let start = start_map(&p).unwrap();
+        assert_eq!(
+            start.weights,
+            TutteWeights::Cotan,
+            "{name}: the cotan start is flip-free"
+        );
+        let mut slim = Slim::new(
+            &p,
+            &start.uv,
+            SlimOptions {
+                iterations: 50,
+                tol: 0.0,
+            },
+        )
+        .unwrap();
+        slim.solve(50, |_| true).unwrap();
+        let frames = Frames::new(&p.mesh);
+        let uv = scaled_to_3d_area(&p, slim.uv());
+        let m = metrics(&p.mesh, &p.topo, &frames, &uv);
+        let e = m.symmetric_dirichlet.expect("flip-free");
+        // The issue's bound: at most 1.005 times libigl's figure after the same iterations.
+        assert!(e <= 1.005 * e_igl, "{name}: E {e} vs libigl {e_igl}");
+        // And not implausibly below it (the same algorithm from the same start; a much lower
+        // figure would mean the energy is measured differently): within 0.5% below.
+        assert!(e >= 0.995 * e_igl, "{name}: E {e} vs libigl {e_igl}");
+    }
 }

@@ -3,6 +3,7 @@
 
 pub mod arap;
 pub mod lscm;
+pub mod slim;
 pub mod tutte;
 
 use crate::geometry::{CotanWeights, Frames};
