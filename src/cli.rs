@@ -756,6 +756,8 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             },
             "page": { "width": at.width, "height": at.height },
             "segmented_charts": at.segmented,
+            // "single", or both atlases built (compact and plain) and which was kept.
+            "variant": at.variant,
             "splits": at.splits,
             "charts": at.charts,
             // Input vertex of every UV vertex (`vt` line order).

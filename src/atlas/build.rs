@@ -139,7 +139,22 @@ pub struct Atlas {
     pub height: u32,
     /// Summed UV area over the area of the UVs' bounding box.
     pub efficiency: f64,
+    /// Which charts were built and kept: compact maps only, or compact and plain (see
+    /// [`atlas`]) with the one kept.
+    pub variant: Variant,
     pub timings: AtlasTimings,
+}
+
+/// Which atlas [`atlas`] built and kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// Compact charts cover under a fifth of the area: one atlas built.
+    Single,
+    /// Both built; the compact one kept.
+    CompactKept,
+    /// Both built; the plain one kept.
+    PlainKept,
 }
 
 impl Atlas {
@@ -261,13 +276,16 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let (all, splits) = gather(false);
     let mut packing = pack_all(&all)?;
     let (mut all, mut splits) = (all, splits);
+    let mut variant = Variant::Single;
     if plain.iter().any(Option::is_some) {
+        variant = Variant::CompactKept;
         let (alt, alt_splits) = gather(true);
         let p = pack_all(&alt)?;
         let score =
             |p: &super::pack::Packing, n: usize| p.efficiency - CHART_COST * (n.max(1) as f64).ln();
         if score(&p, alt.len()) > score(&packing, all.len()) {
             (all, splits, packing) = (alt, alt_splits, p);
+            variant = Variant::PlainKept;
         }
     }
     let t_pack = t2.elapsed().as_secs_f64();
@@ -304,6 +322,7 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         width: packing.width,
         height: packing.height,
         efficiency: packing.efficiency,
+        variant,
         timings: AtlasTimings {
             segment: t_seg,
             parameterize: t_param,

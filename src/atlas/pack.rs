@@ -234,7 +234,7 @@ fn search(
     let mut placements = Vec::with_capacity(charts.len());
     for (i, (c, &(k, texel))) in charts.iter().zip(&placed).enumerate() {
         let angle = job.angles[i] + k as f64 * std::f64::consts::FRAC_PI_2;
-        let t = Transform::new(&c.uv, angle, d_ok, opts.padding);
+        let t = Transform::new(&c.uv, job.angles[i], d_ok, opts.padding).turned(k);
         uv.push(
             c.uv.iter()
                 .map(|&p| {
@@ -418,12 +418,12 @@ pub fn min_area_angle(points: &[[f64; 2]]) -> f64 {
     best_angle
 }
 
-/// Chart UV → texel coordinates of its mask: rotate, scale by the density, shift so the
-/// minimum sits at `(padding, padding)`.
+/// Chart UV → texel coordinates of its mask, `q = M p + shift`: rotate, scale by the density,
+/// shift so the minimum sits at `(padding, padding)`; turns by quarter turns inside the mask's
+/// box ([`Transform::turned`]).
+#[derive(Debug, Clone, Copy)]
 struct Transform {
-    cos: f64,
-    sin: f64,
-    d: f64,
+    m: [[f64; 2]; 2],
     shift: [f64; 2],
     size: [u32; 2],
     /// Width and height of the turned, scaled chart (without padding).
@@ -451,19 +451,35 @@ impl Transform {
             ((hi[1] - lo[1]).ceil() as u32).max(1) + 2 * padding,
         ];
         Transform {
-            cos,
-            sin,
-            d,
+            m: [[cos * d, -sin * d], [sin * d, cos * d]],
             shift: [pad - lo[0], pad - lo[1]],
             size,
             extent: [hi[0] - lo[0], hi[1] - lo[1]],
         }
     }
 
+    /// The map turned by `k` quarter turns (counter-clockwise) about the centre of its
+    /// `W × H` mask box: `(x, y) ↦ (H − y, x)` per turn, so texel `(x, y)` goes to
+    /// `(H − 1 − y, x)` and the turned chart's mask is exactly the mask turned
+    /// ([`Mask::turned`]); the padding margins stay at least `padding` wide.
+    fn turned(&self, k: u32) -> Transform {
+        let mut t = *self;
+        for _ in 0..k % 4 {
+            let h = t.size[1] as f64;
+            t = Transform {
+                m: [[-t.m[1][0], -t.m[1][1]], [t.m[0][0], t.m[0][1]]],
+                shift: [h - t.shift[1], t.shift[0]],
+                size: [t.size[1], t.size[0]],
+                extent: [t.extent[1], t.extent[0]],
+            };
+        }
+        t
+    }
+
     fn apply(&self, p: [f64; 2]) -> [f64; 2] {
         [
-            (self.cos * p[0] - self.sin * p[1]) * self.d + self.shift[0],
-            (self.sin * p[0] + self.cos * p[1]) * self.d + self.shift[1],
+            self.m[0][0] * p[0] + self.m[0][1] * p[1] + self.shift[0],
+            self.m[1][0] * p[0] + self.m[1][1] * p[1] + self.shift[1],
         ]
     }
 }
@@ -552,6 +568,41 @@ impl Mask {
                     acc |= h.row(s)[w];
                 }
                 out.bits[y as usize * self.words + w] = acc;
+            }
+        }
+        out
+    }
+
+    /// The mask turned by `k` quarter turns as [`Transform::turned`]: bit `(x, y)` goes to
+    /// `(rows − 1 − y, x)` per turn; set runs are copied a bit at a time.
+    fn turned(&self, k: u32) -> Mask {
+        let k = k % 4;
+        if k == 0 {
+            return self.clone();
+        }
+        let (w, h) = (self.width, self.rows);
+        let mut out = if k == 2 {
+            Mask::new(w, h)
+        } else {
+            Mask::new(h, w)
+        };
+        for y in 0..h {
+            for (a, b) in self.row_runs(y) {
+                match k {
+                    // (x, y) -> (W − 1 − x, H − 1 − y): a run reversed in the mirrored row.
+                    2 => out.set_range(h - 1 - y, w - 1 - b, w - 1 - a),
+                    _ => {
+                        for x in a..=b {
+                            let (nx, ny) = if k == 1 {
+                                (h - 1 - y, x)
+                            } else {
+                                (y, w - 1 - x)
+                            };
+                            out.bits[ny as usize * out.words + nx as usize / 64] |=
+                                1u64 << (nx % 64);
+                        }
+                    }
+                }
             }
         }
         out
@@ -666,8 +717,9 @@ fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
         let v = tri.map(|i| p[i as usize]);
         let ylo = v[0][1].min(v[1][1]).min(v[2][1]) - HAIR;
         let yhi = v[0][1].max(v[1][1]).max(v[2][1]) + HAIR;
-        let y0 = (ylo.floor().max(0.0) as u32).min(hmax);
-        let y1 = (yhi.floor().max(0.0) as u32).min(hmax);
+        // `x.max(0) as u32` is `floor(x).max(0)` (the cast truncates) without a libm call.
+        let y0 = (ylo.max(0.0) as u32).min(hmax);
+        let y1 = (yhi.max(0.0) as u32).min(hmax);
         for y in y0..=y1 {
             let (s0, s1) = (y as f64 - HAIR, y as f64 + 1.0 + HAIR);
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -690,8 +742,8 @@ fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
             if lo > hi {
                 continue;
             }
-            let xa = ((lo - HAIR).floor().max(0.0) as u32).min(wmax);
-            let xb = ((hi + HAIR).floor().max(0.0) as u32).min(wmax);
+            let xa = ((lo - HAIR).max(0.0) as u32).min(wmax);
+            let xb = ((hi + HAIR).max(0.0) as u32).min(wmax);
             m.set_range(y, xa, xb);
         }
     }
@@ -738,12 +790,7 @@ fn max_rects(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
     for &c in order {
         let mut best: Option<(u32, u32, u32, [u32; 4])> = None; // (short, long, k, rect)
         for k in 0..2u32 {
-            let t = Transform::new(
-                &charts[c].uv,
-                angles[c] + k as f64 * std::f64::consts::FRAC_PI_2,
-                d,
-                padding,
-            );
+            let t = Transform::new(&charts[c].uv, angles[c], d, padding).turned(k);
             let (w, h) = (t.size[0], t.size[1]);
             for f in &free {
                 if w <= f[2] && h <= f[3] {
@@ -808,8 +855,9 @@ fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
     let size: Vec<(u32, [u32; 2])> = (0..n)
         .map(|c| {
             let s = |k: u32| {
-                let a = job.angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
-                Transform::new(&job.charts[c].uv, a, d, job.padding).size
+                Transform::new(&job.charts[c].uv, job.angles[c], d, job.padding)
+                    .turned(k)
+                    .size
             };
             let (s0, s1) = (s(0), s(1));
             if s1[1] < s0[1] { (1, s1) } else { (0, s0) }
@@ -857,9 +905,17 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         // placement by the atlas extent it leaves). They run two at a time (in parallel); the
         // second pair stops its scans where no position can beat the first pair's best: the
         // same result whatever the number of threads.
+        // The chart is rasterised and dilated once; its turns are those masks turned.
+        let t0 = Transform::new(&charts[c].uv, angles[c], d, padding);
+        let fits = |t: &Transform| t.size[0] <= width && t.size[1] <= height;
+        let base = (fits(&t0) || fits(&t0.turned(1))).then(|| {
+            let m = rasterize(&charts[c], &t0);
+            let g = m.dilate(padding);
+            (m, g)
+        });
         let attempt = |k: u32, best: Option<Key>| -> Option<(Key, [u32; 2], Mask)> {
-            let angle = angles[c] + k as f64 * std::f64::consts::FRAC_PI_2;
-            let t = Transform::new(&charts[c].uv, angle, d, padding);
+            let t = t0.turned(k);
+            let (m0, g0) = base.as_ref()?;
             if t.size[0] > width || t.size[1] > height {
                 return None;
             }
@@ -871,8 +927,8 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
                 let by_rows = (b.rows + 1).saturating_sub(rows) * width as u64;
                 by_rows.max(b.pos + 1)
             });
-            let m = rasterize(&charts[c], &t);
-            let grown = m.dilate(padding);
+            let m = m0.turned(k);
+            let grown = g0.turned(k);
             first_fit(&page, &grown, limit).map(|(x, y)| {
                 let key = Key {
                     rows: match rank {
@@ -1200,6 +1256,66 @@ mod tests {
                 }
             }
             assert_eq!(page.free[y as usize], naive(&m, y));
+        }
+    }
+
+    #[test]
+    fn turned_masks_are_the_masks_of_the_turned_charts() {
+        let mut seed = 17u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..30 {
+            // A fan of thin random triangles: many rows, partial texels, runs across words.
+            let n = 3 + case % 7;
+            let mut uv = vec![[rnd() * 3.0, rnd() * 2.0]];
+            let mut tris = Vec::new();
+            for i in 0..n {
+                uv.push([rnd() * 9.0 - 3.0, rnd() * 7.0 - 2.0]);
+                if i > 0 {
+                    tris.push([0, i as u32, i as u32 + 1]);
+                }
+            }
+            let c = ChartUv { uv, tris };
+            let t0 = Transform::new(&c.uv, rnd() * 6.0, 9.0 + 20.0 * rnd(), 2);
+            let m0 = rasterize(&c, &t0);
+            for k in 0..4 {
+                let t = t0.turned(k);
+                let m = m0.turned(k);
+                assert_eq!((m.width, m.rows), (t.size[0], t.size[1]));
+                // Conservative for the turned chart: every sampled point of every turned
+                // triangle lies in a set texel (the turn maps texels onto texels).
+                for tri in &c.tris {
+                    let v = tri.map(|i| t.apply(c.uv[i as usize]));
+                    for _ in 0..200 {
+                        let (mut a, mut b) = (rnd(), rnd());
+                        if a + b > 1.0 {
+                            (a, b) = (1.0 - a, 1.0 - b);
+                        }
+                        let p = [0, 1]
+                            .map(|o| v[0][o] + a * (v[1][o] - v[0][o]) + b * (v[2][o] - v[0][o]));
+                        let (x, y) = (p[0] as u32, p[1] as u32);
+                        assert!(
+                            m.get(x.min(m.width - 1), y.min(m.rows - 1)),
+                            "case {case}, turn {k}"
+                        );
+                    }
+                }
+                // Exactly the mask rasterised from the turned map, up to the rounding hair:
+                // texels that differ must be within 1e-6 of a triangle (none in practice).
+                let direct = rasterize(&c, &t);
+                let differ = (0..m.rows)
+                    .flat_map(|y| (0..m.width).map(move |x| (x, y)))
+                    .filter(|&(x, y)| m.get(x, y) != direct.get(x, y))
+                    .count();
+                assert!(differ <= 2, "case {case}, turn {k}: {differ} texels differ");
+                // Four turns are the identity; dilation commutes with turning.
+                assert_eq!(m.turned(4 - k), m0, "case {case}, turn {k}");
+                assert_eq!(m0.dilate(2).turned(k), m.dilate(2), "case {case}, turn {k}");
+            }
         }
     }
 
