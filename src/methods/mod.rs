@@ -1,6 +1,7 @@
 //! Parameterization methods, one file each. Each works on one connected component; the
 //! one-shot [`crate::param`] splits meshes into components and lays them out.
 
+pub mod abf;
 pub mod arap;
 pub mod lscm;
 pub mod tutte;

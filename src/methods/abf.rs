@@ -1,0 +1,1048 @@
+//! Angle based flattening: ABF++ (Sheffer, Lévy, Mogilnitsky and Bogomyakov 2005) and linear
+//! ABF (Zayer, Lévy and Seidel 2007), with the angle-based LSCM reconstruction of ABF++.
+//!
+//! Unknowns: the corner angles `α` of every triangle. With `β` the 3D angles, scaled by
+//! `2π / Σ β` around interior vertices (the "optimal angles" of ABF++), both minimise
+//!
+//! ```text
+//! E(α) = Σ_c w_c (α_c − β_c)²,   w_c = 1 / β_c²,
+//! ```
+//!
+//! subject to, for every triangle `t` and every interior vertex `v`,
+//!
+//! ```text
+//! C_T(t) = α_t1 + α_t2 + α_t3 − π = 0                           (triangle)
+//! C_P(v) = Σ_{c at v} α_c − 2π = 0                               (vertex, planarity)
+//! C_L(v) = Σ_{c at v} ln sin α_next(c) − ln sin α_prev(c) = 0    (wheel, sine law)
+//! ```
+//!
+//! where `next(c)` / `prev(c)` are the next / previous corners of `c`'s triangle.
+//!
+//! **ABF++** runs Lagrange–Newton iterations on `∇L = 0`, `L = E + λ·C`, in the reduced form of
+//! the paper. With `H` the (diagonal) Hessian of `L` in `α`, `J = [J₁; J₂]` (triangle rows;
+//! vertex rows) and `g = ∇_α L`, the Newton system
+//!
+//! ```text
+//! H δα + J₁ᵀ δλ₁ + J₂ᵀ δλ₂ = −g,   J₁ δα = −C_T,   J₂ δα = −C_V
+//! ```
+//!
+//! is reduced by eliminating `δα = H⁻¹(−g − J₁ᵀδλ₁ − J₂ᵀδλ₂)` (diagonal), then `δλ₁`
+//! (`J₁H⁻¹J₁ᵀ` is diagonal: one triangle per row), leaving the SPD system in the `2 n_interior`
+//! vertex multipliers
+//!
+//! ```text
+//! (Σ_t J₂ₜ Mₜ J₂ₜᵀ) δλ₂ = Σ_t J₂ₜ qₜ + C_V,
+//! Mₜ = Hₜ⁻¹ − Hₜ⁻¹𝟙𝟙ᵀHₜ⁻¹ / (𝟙ᵀHₜ⁻¹𝟙),   qₜ = −Hₜ⁻¹gₜ − Hₜ⁻¹𝟙 (−𝟙ᵀHₜ⁻¹gₜ + C_T(t)) / (𝟙ᵀHₜ⁻¹𝟙),
+//! ```
+//!
+//! a sum of dense 6 × 6 blocks per triangle, solved by sparse Cholesky (symbolic analysis once,
+//! numeric refactorisation per iteration). By default `H = 2 diag(w)`, the energy's Hessian, as
+//! in the paper (an SQP step: quadratic convergence of the constraints, linear of the
+//! gradient). The wheel constraint's second derivatives are diagonal too (`−λ/sin² α`), so
+//! `exact_hessian: true` uses the Lagrangian's Hessian, floored at `w_c` to keep the reduced
+//! system positive definite; on the shared disk meshes neither choice is consistently faster
+//! (obtuse corners get an indefinite exact Hessian and hit the floor).
+//!
+//! **Linear ABF** linearises the sine law around `β` (`ln sin(β + e) ≈ ln sin β + cot β · e`)
+//! and minimises `Σ w e²` over the corrections `e = α − β` subject to the (now linear)
+//! constraints: exactly one step of the Newton iteration above from `α = β`, `λ = 0`, so it
+//! is solved through the same reduced SPD system (one sparse Cholesky, not a KKT LU).
+//!
+//! Angles are kept in `[ANGLE_EPS, π − ANGLE_EPS]` (3D angles and iterates are clamped there),
+//! as ABF implementations do, so `ln sin` and `cot` stay finite.
+//!
+//! **Reconstruction** ([`angles_to_uv`]) is the least-squares angle-based LSCM of ABF++, not a
+//! greedy propagation: for each triangle and each corner `k` (corners `k, k+1, k+2`
+//! counter-clockwise) the sine law and the angle at `k` give
+//! `sin α_{k+2} (u_{k+2} − u_k) = sin α_{k+1} e^{i α_k} (u_{k+1} − u_k)`; the residuals of all
+//! three relations of all triangles are minimised in least squares with two boundary vertices
+//! pinned ([`super::lscm::default_pins`]), by sparse Cholesky of the normal equations. The
+//! sine-law ratio is multiplied out (no division by small sines) and the weights are 1, so
+//! each residual is a length and larger triangles weigh more (roughly by area). The map is
+//! then scaled about the first pin so its signed area equals the 3D area.
+
+use faer::Mat;
+use faer::sparse::SparseColMat;
+
+use super::Prepared;
+use super::lscm::default_pins;
+use crate::error::{Error, MeshErrorKind, Result};
+use crate::solve::{Cholesky, Layout, Triplets};
+use std::f64::consts::PI;
+
+/// Smallest angle (radians) an angle may take; angles are clamped to `[ANGLE_EPS, π − ANGLE_EPS]`.
+pub const ANGLE_EPS: f64 = 1e-6;
+
+const NONE: u32 = u32::MAX;
+
+/// Options of [`abf_plus_plus`].
+#[derive(Debug, Clone)]
+pub struct AbfOptions {
+    /// Newton iterations before giving up with [`Error::Solver`].
+    pub max_iterations: usize,
+    /// Converged when the largest constraint residual (radians) is at most `tol` …
+    pub tol: f64,
+    /// … and the largest entry of `H⁻¹ ∇_α L` (the angle change the gradient asks for,
+    /// radians) is at most `grad_tol`.
+    pub grad_tol: f64,
+    /// Use the exact (diagonal) Hessian of the Lagrangian, floored at `w`, instead of the
+    /// paper's `2w`.
+    pub exact_hessian: bool,
+}
+
+impl Default for AbfOptions {
+    fn default() -> Self {
+        AbfOptions {
+            max_iterations: 50,
+            tol: 1e-10,
+            grad_tol: 1e-10,
+            exact_hessian: false,
+        }
+    }
+}
+
+/// An ABF result.
+#[derive(Debug, Clone)]
+pub struct Abf {
+    /// UVs from [`angles_to_uv`], scaled to the 3D area.
+    pub uv: Vec<[f64; 2]>,
+    /// Corner angles, `angles[t][k]` at corner `k` of triangle `t`.
+    pub angles: Vec<[f64; 3]>,
+    /// Newton iterations (1 for linear ABF).
+    pub iterations: usize,
+    /// Largest absolute triangle, vertex or wheel residual of `angles` ([`constraint_residuals`]).
+    pub constraint_residual: f64,
+    /// `Σ w (α − β)²`.
+    pub energy: f64,
+}
+
+/// Largest absolute residual of each constraint family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConstraintResiduals {
+    /// `|α_t1 + α_t2 + α_t3 − π|` over triangles.
+    pub triangle: f64,
+    /// `|Σ α − 2π|` over interior vertices.
+    pub vertex: f64,
+    /// `|Σ ln sin α_next − ln sin α_prev|` over interior vertices.
+    pub wheel: f64,
+}
+
+impl ConstraintResiduals {
+    pub fn max(&self) -> f64 {
+        self.triangle.max(self.vertex).max(self.wheel)
+    }
+}
+
+/// Interior-vertex numbering: vertices used by a triangle and not on a boundary.
+fn interior_index(p: &Prepared) -> (Vec<u32>, usize) {
+    let nv = p.mesh.num_vertices();
+    let mut used = vec![false; nv];
+    for t in &p.mesh.triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    let mut index = vec![NONE; nv];
+    let mut n = 0;
+    for v in 0..nv {
+        if used[v] && !p.topo.on_boundary.get(v).copied().unwrap_or(true) {
+            index[v] = n as u32;
+            n += 1;
+        }
+    }
+    (index, n)
+}
+
+/// Triangle residuals (`F`) and interleaved vertex / wheel residuals (`2 n_interior`).
+fn constraints(
+    tris: &[[u32; 3]],
+    interior: &[u32],
+    n_int: usize,
+    a: &[[f64; 3]],
+) -> (Vec<f64>, Vec<f64>) {
+    let mut ct = Vec::with_capacity(tris.len());
+    let mut cv = vec![0.0; 2 * n_int];
+    for (tri, al) in tris.iter().zip(a) {
+        ct.push(al[0] + al[1] + al[2] - PI);
+        let ls = al.map(|x| x.sin().ln());
+        for k in 0..3 {
+            let i = interior[tri[k] as usize];
+            if i != NONE {
+                let i = i as usize;
+                cv[2 * i] += al[k];
+                cv[2 * i + 1] += ls[(k + 1) % 3] - ls[(k + 2) % 3];
+            }
+        }
+    }
+    for i in 0..n_int {
+        cv[2 * i] -= 2.0 * PI;
+    }
+    (ct, cv)
+}
+
+fn max_abs(x: impl IntoIterator<Item = f64>) -> f64 {
+    x.into_iter().fold(0.0, |m, v| {
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(v.abs())
+        }
+    })
+}
+
+/// Residuals of the ABF constraints for `angles` (one `[f64; 3]` per triangle of `p.mesh`).
+pub fn constraint_residuals(p: &Prepared, angles: &[[f64; 3]]) -> Result<ConstraintResiduals> {
+    if angles.len() != p.mesh.num_triangles() {
+        return Err(Error::Invalid(format!(
+            "{} angle triples for {} triangles",
+            angles.len(),
+            p.mesh.num_triangles()
+        )));
+    }
+    let (interior, n) = interior_index(p);
+    let (ct, cv) = constraints(&p.mesh.triangles, &interior, n, angles);
+    Ok(ConstraintResiduals {
+        triangle: max_abs(ct),
+        vertex: max_abs(cv.iter().step_by(2).copied()),
+        wheel: max_abs(cv.iter().skip(1).step_by(2).copied()),
+    })
+}
+
+/// The 3D corner angles, `atan2(|a × b|, a · b)`.
+pub fn corner_angles_3d(p: &Prepared) -> Vec<[f64; 3]> {
+    p.mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let x = t.map(|v| glam::DVec3::from_array(p.mesh.positions[v as usize]));
+            let mut a = [0.0; 3];
+            for k in 0..3 {
+                let e1 = x[(k + 1) % 3] - x[k];
+                let e2 = x[(k + 2) % 3] - x[k];
+                a[k] = e1.cross(e2).length().atan2(e1.dot(e2));
+            }
+            a
+        })
+        .collect()
+}
+
+#[inline]
+fn clamp_angle(x: f64) -> f64 {
+    x.clamp(ANGLE_EPS, PI - ANGLE_EPS)
+}
+
+/// The problem data shared by ABF++ and linear ABF.
+struct System {
+    tris: Vec<[u32; 3]>,
+    interior: Vec<u32>,
+    n_int: usize,
+    beta: Vec<[f64; 3]>,
+    w: Vec<[f64; 3]>,
+}
+
+/// Gradient, Hessian diagonal and constraint values at one iterate.
+struct Kkt {
+    g: Vec<[f64; 3]>,
+    h: Vec<[f64; 3]>,
+    ct: Vec<f64>,
+    cv: Vec<f64>,
+}
+
+/// A Newton step.
+struct Step {
+    da: Vec<[f64; 3]>,
+    dlt: Vec<f64>,
+    dlv: Vec<f64>,
+}
+
+/// The reduced system's factor, kept across iterations.
+#[derive(Default)]
+struct Factor {
+    chol: Option<Cholesky>,
+    /// Diagonal shift used when the first factorisation needed one.
+    eps: f64,
+}
+
+impl System {
+    fn new(p: &Prepared) -> Result<System> {
+        if p.topo.boundary_loops.is_empty() {
+            return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
+        }
+        let (interior, n_int) = interior_index(p);
+        let mut beta: Vec<[f64; 3]> = corner_angles_3d(p)
+            .into_iter()
+            .map(|a| a.map(clamp_angle))
+            .collect();
+        if beta.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(Error::Invalid("non-finite 3D angle".into()));
+        }
+        let tris = p.mesh.triangles.clone();
+        // Optimal angles: scale the 3D angles around interior vertices to sum to 2π.
+        let mut sum = vec![0.0; n_int];
+        for (tri, b) in tris.iter().zip(&beta) {
+            for k in 0..3 {
+                let i = interior[tri[k] as usize];
+                if i != NONE {
+                    sum[i as usize] += b[k];
+                }
+            }
+        }
+        for (tri, b) in tris.iter().zip(beta.iter_mut()) {
+            for k in 0..3 {
+                let i = interior[tri[k] as usize];
+                if i != NONE {
+                    b[k] = clamp_angle(b[k] * (2.0 * PI / sum[i as usize]));
+                }
+            }
+        }
+        let w = beta.iter().map(|b| b.map(|x| 1.0 / (x * x))).collect();
+        Ok(System {
+            tris,
+            interior,
+            n_int,
+            beta,
+            w,
+        })
+    }
+
+    fn energy(&self, a: &[[f64; 3]]) -> f64 {
+        let mut e = 0.0;
+        for ((al, b), w) in a.iter().zip(&self.beta).zip(&self.w) {
+            for k in 0..3 {
+                e += w[k] * (al[k] - b[k]).powi(2);
+            }
+        }
+        e
+    }
+
+    /// Rows of `J₂` restricted to triangle `t`: `(row, coefficients on its 3 corners)`.
+    fn rows(&self, t: usize, cot: [f64; 3]) -> ([(usize, [f64; 3]); 6], usize) {
+        let mut rows = [(0usize, [0.0; 3]); 6];
+        let mut n = 0;
+        for k in 0..3 {
+            let i = self.interior[self.tris[t][k] as usize];
+            if i != NONE {
+                let mut e = [0.0; 3];
+                e[k] = 1.0;
+                rows[n] = (2 * i as usize, e);
+                let mut l = [0.0; 3];
+                l[(k + 1) % 3] = cot[(k + 1) % 3];
+                l[(k + 2) % 3] = -cot[(k + 2) % 3];
+                rows[n + 1] = (2 * i as usize + 1, l);
+                n += 2;
+            }
+        }
+        (rows, n)
+    }
+
+    fn kkt(&self, a: &[[f64; 3]], lt: &[f64], lv: &[f64], exact: bool) -> Kkt {
+        let (ct, cv) = constraints(&self.tris, &self.interior, self.n_int, a);
+        let nt = self.tris.len();
+        let mut g = Vec::with_capacity(nt);
+        let mut h = Vec::with_capacity(nt);
+        for t in 0..nt {
+            let iv = self.tris[t].map(|v| self.interior[v as usize]);
+            let lp = |k: usize| {
+                if iv[k] == NONE {
+                    0.0
+                } else {
+                    lv[2 * iv[k] as usize]
+                }
+            };
+            let ll = |k: usize| {
+                if iv[k] == NONE {
+                    0.0
+                } else {
+                    lv[2 * iv[k] as usize + 1]
+                }
+            };
+            let (mut gt, mut ht) = ([0.0; 3], [0.0; 3]);
+            for d in 0..3 {
+                let (s, c) = a[t][d].sin_cos();
+                // Corner d is next(c) for the vertex at corner d+2, prev(c) for the one at d+1.
+                let dl = ll((d + 2) % 3) - ll((d + 1) % 3);
+                let w2 = 2.0 * self.w[t][d];
+                gt[d] = w2 * (a[t][d] - self.beta[t][d]) + lt[t] + lp(d) + dl * c / s;
+                ht[d] = if exact {
+                    (w2 - dl / (s * s)).max(0.5 * w2)
+                } else {
+                    w2
+                };
+            }
+            g.push(gt);
+            h.push(ht);
+        }
+        Kkt { g, h, ct, cv }
+    }
+
+    /// The reduced system's solve and back-substitution.
+    fn step(&self, a: &[[f64; 3]], k: &Kkt, fac: &mut Factor, refine: usize) -> Result<Step> {
+        let nt = self.tris.len();
+        let m = 2 * self.n_int;
+        let cots: Vec<[f64; 3]> = a.iter().map(|al| al.map(|x| 1.0 / x.tan())).collect();
+        let mut trip = Triplets::new(true);
+        let mut rhs = Mat::<f64>::zeros(m, 1);
+        for r in 0..m {
+            rhs[(r, 0)] = k.cv[r];
+        }
+        for t in 0..nt {
+            let inv = k.h[t].map(|x| 1.0 / x);
+            let s = inv[0] + inv[1] + inv[2];
+            let ba = k.g[t].map(|x| -x);
+            let b1 = -k.ct[t];
+            let ib: f64 = (0..3).map(|d| inv[d] * ba[d]).sum();
+            let q: [f64; 3] = std::array::from_fn(|d| inv[d] * ba[d] - inv[d] * (ib - b1) / s);
+            let (rows, n) = self.rows(t, cots[t]);
+            for (ra, ja) in &rows[..n] {
+                let mj: [f64; 3] = std::array::from_fn(|d| inv[d] * ja[d]);
+                let smj = mj[0] + mj[1] + mj[2];
+                for (rb, jb) in &rows[..n] {
+                    // jaᵀ M jb = Σ inv ja jb − (Σ inv ja)(Σ inv jb) / s.
+                    let sjb: f64 = (0..3).map(|d| inv[d] * jb[d]).sum();
+                    let v: f64 = (0..3).map(|d| mj[d] * jb[d]).sum::<f64>() - smj * sjb / s;
+                    trip.push(*ra, *rb, v);
+                }
+                rhs[(*ra, 0)] += (0..3).map(|d| ja[d] * q[d]).sum::<f64>();
+            }
+        }
+        if m > 0 {
+            if fac.eps > 0.0 {
+                for r in 0..m {
+                    trip.push(r, r, fac.eps);
+                }
+            }
+            let mut mat: SparseColMat<usize, f64> = trip.build(m)?;
+            match fac.chol.as_mut() {
+                Some(c) => c.refactor(mat.as_ref())?,
+                None => {
+                    let (c, eps) = Cholesky::new_regularized(&mut mat).map_err(|e| {
+                        Error::Solver(format!(
+                            "ABF reduced system is singular ({e}): dependent constraints?"
+                        ))
+                    })?;
+                    fac.eps = eps;
+                    fac.chol = Some(c);
+                }
+            }
+            if let Some(c) = fac.chol.as_ref() {
+                c.solve_refined(mat.as_ref(), rhs.as_mut(), refine);
+            }
+        }
+        let dlv: Vec<f64> = (0..m).map(|r| rhs[(r, 0)]).collect();
+        let mut da = Vec::with_capacity(nt);
+        let mut dlt = Vec::with_capacity(nt);
+        for t in 0..nt {
+            let inv = k.h[t].map(|x| 1.0 / x);
+            let s = inv[0] + inv[1] + inv[2];
+            let ba = k.g[t].map(|x| -x);
+            let b1 = -k.ct[t];
+            let (rows, n) = self.rows(t, cots[t]);
+            // y = J₂ₜᵀ δλ₂.
+            let mut y = [0.0; 3];
+            for (r, j) in &rows[..n] {
+                for d in 0..3 {
+                    y[d] += j[d] * dlv[*r];
+                }
+            }
+            let l1 = (0..3).map(|d| inv[d] * (ba[d] - y[d])).sum::<f64>() - b1;
+            let l1 = l1 / s;
+            dlt.push(l1);
+            da.push(std::array::from_fn(|d| inv[d] * (ba[d] - l1 - y[d])));
+        }
+        if da.iter().flatten().any(|x: &f64| !x.is_finite()) {
+            return Err(Error::Solver("ABF Newton step is not finite".into()));
+        }
+        Ok(Step { da, dlt, dlv })
+    }
+}
+
+fn max_scaled_gradient(k: &Kkt) -> f64 {
+    max_abs(
+        k.g.iter()
+            .zip(&k.h)
+            .flat_map(|(g, h)| (0..3).map(move |d| g[d] / h[d])),
+    )
+}
+
+fn finish(p: &Prepared, s: &System, angles: Vec<[f64; 3]>, iterations: usize) -> Result<Abf> {
+    let constraint_residual = constraint_residuals(p, &angles)?.max();
+    let energy = s.energy(&angles);
+    let uv = angles_to_uv(p, &angles, None)?;
+    Ok(Abf {
+        uv,
+        angles,
+        iterations,
+        constraint_residual,
+        energy,
+    })
+}
+
+/// ABF++: Lagrange–Newton on the full nonlinear ABF problem with the reduced system (module
+/// docs), starting from `α = β`, `λ = 0`, then [`angles_to_uv`].
+pub fn abf_plus_plus(p: &Prepared, opts: &AbfOptions) -> Result<Abf> {
+    let s = System::new(p)?;
+    let nt = s.tris.len();
+    let mut a = s.beta.clone();
+    let mut lt = vec![0.0; nt];
+    let mut lv = vec![0.0; 2 * s.n_int];
+    let mut fac = Factor::default();
+    let mut it = 0;
+    loop {
+        let k = s.kkt(&a, &lt, &lv, opts.exact_hessian);
+        let res = max_abs(k.ct.iter().chain(&k.cv).copied());
+        let grad = max_scaled_gradient(&k);
+        if res <= opts.tol && grad <= opts.grad_tol {
+            break;
+        }
+        if it >= opts.max_iterations {
+            return Err(Error::Solver(format!(
+                "ABF++ did not converge in {it} iterations (constraint residual {res:.3e}, \
+                 gradient {grad:.3e})"
+            )));
+        }
+        let st = s.step(&a, &k, &mut fac, 1)?;
+        for (al, d) in a.iter_mut().zip(&st.da) {
+            for j in 0..3 {
+                al[j] = clamp_angle(al[j] + d[j]);
+            }
+        }
+        for (l, d) in lt.iter_mut().zip(&st.dlt) {
+            *l += d;
+        }
+        for (l, d) in lv.iter_mut().zip(&st.dlv) {
+            *l += d;
+        }
+        it += 1;
+    }
+    finish(p, &s, a, it)
+}
+
+/// Linear ABF: one solve of the linearised problem for `e = α − β` (module docs), clamped to
+/// `[ANGLE_EPS, π − ANGLE_EPS]`, then [`angles_to_uv`]. The triangle and vertex constraints hold
+/// exactly; the wheel constraint to first order only.
+pub fn linear_abf(p: &Prepared) -> Result<Abf> {
+    let s = System::new(p)?;
+    let lt = vec![0.0; s.tris.len()];
+    let lv = vec![0.0; 2 * s.n_int];
+    let k = s.kkt(&s.beta, &lt, &lv, false);
+    let st = s.step(&s.beta, &k, &mut Factor::default(), 2)?;
+    let a: Vec<[f64; 3]> = s
+        .beta
+        .iter()
+        .zip(&st.da)
+        .map(|(b, d)| std::array::from_fn(|j| clamp_angle(b[j] + d[j])))
+        .collect();
+    finish(p, &s, a, 1)
+}
+
+/// UVs from corner angles by the least-squares angle-based LSCM (module docs): `pins.0` at
+/// `(0, 0)`, `pins.1` on the positive `u` axis (default [`default_pins`]), then scaled about
+/// `pins.0` so the signed UV area equals the 3D area. Angles must lie in `(0, π)`.
+pub fn angles_to_uv(
+    p: &Prepared,
+    angles: &[[f64; 3]],
+    pins: Option<(u32, u32)>,
+) -> Result<Vec<[f64; 2]>> {
+    let n = p.mesh.num_vertices();
+    if p.topo.boundary_loops.is_empty() {
+        return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
+    }
+    if angles.len() != p.mesh.num_triangles() {
+        return Err(Error::Invalid(format!(
+            "{} angle triples for {} triangles",
+            angles.len(),
+            p.mesh.num_triangles()
+        )));
+    }
+    if let Some(t) = angles
+        .iter()
+        .position(|a| a.iter().any(|&x| !(x > 0.0 && x < PI)))
+    {
+        return Err(Error::Invalid(format!(
+            "angles of triangle {t} are not all in (0, π): {:?}",
+            angles[t]
+        )));
+    }
+    let (a, b) = match pins {
+        Some(pp) => pp,
+        None => default_pins(p)?,
+    };
+    if a as usize >= n || b as usize >= n || a == b {
+        return Err(Error::Invalid(format!(
+            "pins must be two distinct vertices below {n}; got {a},{b}"
+        )));
+    }
+    let d = glam::DVec3::from_array(p.mesh.positions[a as usize])
+        .distance(glam::DVec3::from_array(p.mesh.positions[b as usize]));
+    if !(d > 0.0) {
+        return Err(Error::Invalid(format!(
+            "pins {a} and {b} are at the same position"
+        )));
+    }
+    let pinned_val = |k: usize| {
+        if k / 2 == b as usize && k.is_multiple_of(2) {
+            d
+        } else {
+            0.0
+        }
+    };
+    let layout = Layout::new(
+        2 * n,
+        [
+            2 * a as usize,
+            2 * a as usize + 1,
+            2 * b as usize,
+            2 * b as usize + 1,
+        ],
+    );
+    let mut trip = Triplets::new(true);
+    let mut rhs = Mat::<f64>::zeros(layout.free, 1);
+    for (tri, al) in p.mesh.triangles.iter().zip(angles) {
+        let sn = al.map(f64::sin);
+        for k in 0..3 {
+            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+            // r = s₂ (u_{k2} − u_k) − z (u_{k1} − u_k), z = s₁ e^{iα_k}: coefficients on u_k,
+            // u_{k1}, u_{k2} are (z − s₂, −z, s₂).
+            let (zr, zi) = (sn[k1] * al[k].cos(), sn[k1] * al[k].sin());
+            let coef = [
+                (tri[k] as usize, zr - sn[k2], zi),
+                (tri[k1] as usize, -zr, -zi),
+                (tri[k2] as usize, sn[k2], 0.0),
+            ];
+            // Real rows of the complex residual: Re = Σ cr x − ci y, Im = Σ ci x + cr y.
+            for part in 0..2 {
+                let mut row = [(0usize, 0.0f64); 6];
+                for (j, &(v, cr, ci)) in coef.iter().enumerate() {
+                    row[2 * j] = (2 * v, if part == 0 { cr } else { ci });
+                    row[2 * j + 1] = (2 * v + 1, if part == 0 { -ci } else { cr });
+                }
+                for &(ri, vi) in &row {
+                    let Some(rr) = layout.get(ri) else { continue };
+                    for &(ci, vc) in &row {
+                        match layout.get(ci) {
+                            Some(cc) => trip.push(rr, cc, vi * vc),
+                            None => rhs[(rr, 0)] -= vi * vc * pinned_val(ci),
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut m = trip.build(layout.free)?;
+    let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
+        Error::Solver(format!(
+            "angle-based LSCM system is not positive definite ({e}); is the component connected?"
+        ))
+    })?;
+    chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
+    let mut uv = vec![[0.0; 2]; n];
+    for (i, x) in uv.iter_mut().enumerate() {
+        for o in 0..2 {
+            x[o] = match layout.get(2 * i + o) {
+                Some(r) => rhs[(r, 0)],
+                None => pinned_val(2 * i + o),
+            };
+        }
+    }
+    let mut area = 0.0;
+    for t in &p.mesh.triangles {
+        let [p0, p1, p2] = t.map(|v| uv[v as usize]);
+        area += 0.5 * ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]));
+    }
+    let area_3d = p.total_area();
+    if !(area > 0.0) || !area.is_finite() {
+        return Err(Error::Solver(format!(
+            "angle-based LSCM gave a map of signed area {area:e}"
+        )));
+    }
+    let f = (area_3d / area).sqrt();
+    for x in uv.iter_mut() {
+        x[0] *= f;
+        x[1] *= f;
+    }
+    if uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
+        return Err(Error::Solver(
+            "angle-based LSCM produced a non-finite solution".into(),
+        ));
+    }
+    Ok(uv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::align::{Fit, align, bbox_diagonal};
+    use crate::distortion::metrics;
+    use crate::mesh::Mesh;
+    use crate::solve::SparseLu;
+    use std::path::{Path, PathBuf};
+
+    fn rng(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// An `n × n` grid with in-plane jitter of ±0.2 spacing and random diagonals, laid in a
+    /// tilted plane of 3D (heights `z(x, y)` added when `bump`), with its 2D coordinates.
+    fn grid_disk(n: usize, seed: u64, bump: bool) -> (Prepared, Vec<[f64; 2]>) {
+        let mut r = rng(seed);
+        let mut xy = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (mut x, mut y) = (i as f64, j as f64);
+                if i > 0 && i < n {
+                    x += 0.4 * (r() - 0.5);
+                }
+                if j > 0 && j < n {
+                    y += 0.4 * (r() - 0.5);
+                }
+                xy.push([x, y]);
+            }
+        }
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        let mut tris = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+                if r() < 0.5 {
+                    tris.push([a, b, c]);
+                    tris.push([a, c, d]);
+                } else {
+                    tris.push([a, b, d]);
+                    tris.push([b, c, d]);
+                }
+            }
+        }
+        let e1 = glam::DVec3::new(1.0, 2.0, 0.5).normalize();
+        let e2 = e1.cross(glam::DVec3::new(0.3, -1.0, 2.0)).normalize();
+        let nrm = e1.cross(e2);
+        let o = glam::DVec3::new(3.0, -1.0, 2.0);
+        let pos = xy
+            .iter()
+            .map(|p| {
+                let h = if bump {
+                    0.3 * n as f64
+                        * ((p[0] / n as f64) * 2.5).sin()
+                        * ((p[1] / n as f64) * 2.0).cos()
+                } else {
+                    0.0
+                };
+                (o + p[0] * e1 + p[1] * e2 + h * nrm).to_array()
+            })
+            .collect();
+        let mesh = Mesh::from_triangles(pos, tris).expect("valid grid");
+        (Prepared::new(mesh), xy)
+    }
+
+    fn angles_2d(tris: &[[u32; 3]], xy: &[[f64; 2]]) -> Vec<[f64; 3]> {
+        tris.iter()
+            .map(|t| {
+                let q = t.map(|v| xy[v as usize]);
+                std::array::from_fn(|k| {
+                    let (a, b, c) = (q[k], q[(k + 1) % 3], q[(k + 2) % 3]);
+                    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+                    (u[0] * v[1] - u[1] * v[0]).atan2(u[0] * v[0] + u[1] * v[1])
+                })
+            })
+            .collect()
+    }
+
+    fn rel_dev(uv: &[[f64; 2]], xy: &[[f64; 2]]) -> f64 {
+        align(uv, xy, Fit::Similarity).max_deviation / bbox_diagonal(xy)
+    }
+
+    #[test]
+    fn planar_mesh_is_reproduced() {
+        let (p, xy) = grid_disk(14, 3, false);
+        // The grid's triangles are counter-clockwise in 2D (the jitter cannot fold them).
+        assert!(
+            angles_2d(&p.mesh.triangles, &xy)
+                .iter()
+                .flatten()
+                .all(|&a| a > 0.0)
+        );
+        let abf = abf_plus_plus(&p, &AbfOptions::default()).unwrap();
+        // β of a flat mesh satisfies every constraint up to rounding (~1e-15 < tol = 1e-10):
+        // no Newton step is needed (one would be allowed if rounding in the 3D angles hit tol).
+        assert!(abf.iterations <= 1, "{} iterations", abf.iterations);
+        assert!(abf.constraint_residual < 1e-12);
+        let lin = linear_abf(&p).unwrap();
+        // The reconstruction from exact angles is exact: only rounding in the angles (1e-15)
+        // and in the solve (condition ~ n² for the Laplacian-like system) remains, so a
+        // deviation of 1e-8 of the diameter leaves many orders of margin while any wrong
+        // angle or wrong orientation gives deviations of order 1.
+        for (name, uv) in [("ABF++", &abf.uv), ("linear ABF", &lin.uv)] {
+            let d = rel_dev(uv, &xy);
+            assert!(d < 1e-8, "{name}: relative deviation {d:e}");
+        }
+    }
+
+    #[test]
+    fn reconstruction_from_exact_angles() {
+        // Exact angles of a flat mesh given directly (not from 3D): the least-squares system
+        // has a zero-residual solution, unique once pinned; 1e-9 of the diameter is far above
+        // rounding and far below any error of a wrong relation (order 1).
+        let (p, xy) = grid_disk(10, 11, true);
+        let ang = angles_2d(&p.mesh.triangles, &xy);
+        let uv = angles_to_uv(&p, &ang, None).unwrap();
+        let d = rel_dev(&uv, &xy);
+        assert!(d < 1e-9, "relative deviation {d:e}");
+        // Explicit pins give the same shape; the first pin sits at the origin, the second on
+        // the +u axis (exactly: pinned values scaled by a positive factor).
+        let uv2 = angles_to_uv(&p, &ang, Some((0, 5))).unwrap();
+        assert_eq!(uv2[0], [0.0, 0.0]);
+        assert_eq!(uv2[5][1], 0.0);
+        assert!(uv2[5][0] > 0.0);
+        assert!(rel_dev(&uv2, &xy) < 1e-9);
+        // Bad input is an error, not a panic.
+        let mut bad = ang.clone();
+        bad[3][1] = 0.0;
+        assert!(matches!(
+            angles_to_uv(&p, &bad, None),
+            Err(Error::Invalid(_))
+        ));
+        assert!(angles_to_uv(&p, &ang[1..], None).is_err());
+    }
+
+    #[test]
+    fn closed_mesh_is_a_typed_error() {
+        let pos = vec![
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
+        let tris = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        let p = Prepared::new(Mesh::from_triangles(pos, tris).unwrap());
+        let closed =
+            |r: Result<_>| matches!(r, Err(Error::Mesh(ref e)) if e.kind == MeshErrorKind::Closed);
+        assert!(closed(
+            abf_plus_plus(&p, &AbfOptions::default()).map(|_| ())
+        ));
+        assert!(closed(linear_abf(&p).map(|_| ())));
+        let ang = vec![[PI / 3.0; 3]; 8];
+        assert!(closed(angles_to_uv(&p, &ang, None).map(|_| ())));
+    }
+
+    /// The full KKT system, assembled directly (no elimination) and solved by sparse LU.
+    fn kkt_step_direct(s: &System, a: &[[f64; 3]], k: &Kkt) -> Vec<f64> {
+        let nt = s.tris.len();
+        let na = 3 * nt;
+        let m = 2 * s.n_int;
+        let n = na + nt + m;
+        let mut trip = Triplets::new(false);
+        let mut rhs = Mat::<f64>::zeros(n, 1);
+        for t in 0..nt {
+            let cot = a[t].map(|x| 1.0 / x.tan());
+            for d in 0..3 {
+                trip.push(3 * t + d, 3 * t + d, k.h[t][d]);
+                rhs[(3 * t + d, 0)] = -k.g[t][d];
+                trip.push(3 * t + d, na + t, 1.0);
+                trip.push(na + t, 3 * t + d, 1.0);
+            }
+            rhs[(na + t, 0)] = -k.ct[t];
+            let (rows, nr) = s.rows(t, cot);
+            for (r, j) in &rows[..nr] {
+                for d in 0..3 {
+                    if j[d] != 0.0 {
+                        trip.push(3 * t + d, na + nt + r, j[d]);
+                        trip.push(na + nt + r, 3 * t + d, j[d]);
+                    }
+                }
+            }
+        }
+        for r in 0..m {
+            rhs[(na + nt + r, 0)] = -k.cv[r];
+        }
+        let lu = SparseLu::new(&trip.build(n).unwrap()).unwrap();
+        lu.solve_in_place(rhs.as_mut());
+        (0..n).map(|i| rhs[(i, 0)]).collect()
+    }
+
+    #[test]
+    fn reduced_step_matches_the_full_kkt_system() {
+        // A curved mesh, an iterate away from β and nonzero multipliers, so every term of the
+        // gradient, of the exact Hessian and of the constraints is exercised. Both solves are
+        // backward stable on a well-conditioned system of ~600 unknowns: 1e-9 relative to the
+        // step is far above rounding, far below any missing or wrong term.
+        let (p, _) = grid_disk(6, 5, true);
+        let s = System::new(&p).unwrap();
+        let mut r = rng(9);
+        let a: Vec<[f64; 3]> = s
+            .beta
+            .iter()
+            .map(|b| b.map(|x| x + 0.02 * (r() - 0.5)))
+            .collect();
+        let lt: Vec<f64> = (0..s.tris.len()).map(|_| r() - 0.5).collect();
+        let lv: Vec<f64> = (0..2 * s.n_int).map(|_| 0.2 * (r() - 0.5)).collect();
+        for exact in [true, false] {
+            let k = s.kkt(&a, &lt, &lv, exact);
+            let st = s.step(&a, &k, &mut Factor::default(), 2).unwrap();
+            let x = kkt_step_direct(&s, &a, &k);
+            let ours: Vec<f64> = st
+                .da
+                .iter()
+                .flatten()
+                .copied()
+                .chain(st.dlt.iter().copied())
+                .chain(st.dlv.iter().copied())
+                .collect();
+            let scale = max_abs(x.iter().copied());
+            let err = max_abs(ours.iter().zip(&x).map(|(u, v)| u - v));
+            assert!(err <= 1e-9 * scale, "exact {exact}: {err:e} vs {scale:e}");
+        }
+    }
+
+    #[test]
+    fn curved_grid_converges_with_either_hessian() {
+        // The paper's H = 2w (default) and the floored exact Hessian reach the same
+        // constrained minimum, whose angles agree to the tolerances (1e-10 on residual and
+        // gradient; 1e-7 allows for the conditioning of the minimiser in the angles).
+        let (p, _) = grid_disk(12, 8, true);
+        let a = abf_plus_plus(&p, &AbfOptions::default()).unwrap();
+        let opts = AbfOptions {
+            exact_hessian: true,
+            max_iterations: 200,
+            ..Default::default()
+        };
+        let b = abf_plus_plus(&p, &opts).unwrap();
+        assert!(a.iterations >= 2, "a curved mesh needs Newton steps");
+        let diff = max_abs(
+            a.angles
+                .iter()
+                .flatten()
+                .zip(b.angles.iter().flatten())
+                .map(|(x, y)| x - y),
+        );
+        assert!(diff < 1e-7, "angles differ by {diff:e}");
+        let r = constraint_residuals(&p, &a.angles).unwrap();
+        assert!(r.max() <= 1e-10, "{r:?}");
+        // Too few iterations is a typed error.
+        let few = AbfOptions {
+            max_iterations: 1,
+            ..Default::default()
+        };
+        assert!(matches!(abf_plus_plus(&p, &few), Err(Error::Solver(_))));
+    }
+
+    fn shared_dir() -> Option<PathBuf> {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/meshes"));
+        if dir.is_dir() {
+            return Some(dir.to_path_buf());
+        }
+        assert!(
+            std::env::var("UNFOLD_REQUIRE_SHARED").as_deref() != Ok("1"),
+            "{} is missing but UNFOLD_REQUIRE_SHARED=1",
+            dir.display()
+        );
+        eprintln!("skipping: {} not found", dir.display());
+        None
+    }
+
+    fn conformal(p: &Prepared, uv: &[[f64; 2]]) -> (f64, usize) {
+        let m = metrics(&p.mesh, &p.topo, &p.frames, uv);
+        (m.conformal, m.flipped)
+    }
+
+    /// LSCM scaled to the 3D area, for comparison.
+    fn lscm_scaled(p: &Prepared) -> Vec<[f64; 2]> {
+        let mut uv = super::super::lscm::lscm(p, None).unwrap().uv;
+        let m = metrics(&p.mesh, &p.topo, &p.frames, &uv);
+        let f = (m.area_3d / m.uv_area).sqrt();
+        for x in uv.iter_mut() {
+            x[0] *= f;
+            x[1] *= f;
+        }
+        uv
+    }
+
+    fn check_disk(dir: &Path, name: &str, strict: bool, opts: &AbfOptions) -> String {
+        let mesh = crate::mesh::io::load(&dir.join(name)).unwrap();
+        let p = Prepared::new(mesh);
+        let t0 = std::time::Instant::now();
+        let abf = abf_plus_plus(&p, opts).unwrap();
+        let t_abf = t0.elapsed().as_secs_f64();
+        let t0 = std::time::Instant::now();
+        let lin = linear_abf(&p).unwrap();
+        let t_lin = t0.elapsed().as_secs_f64();
+        // Converged to tol = 1e-10 on each residual; the requirement is 1e-8.
+        let r = constraint_residuals(&p, &abf.angles).unwrap();
+        assert!(r.max() <= 1e-8, "{name}: {r:?}");
+        assert_eq!(abf.constraint_residual, r.max());
+        // Linear ABF meets the linear constraints exactly (up to rounding: sums of a few
+        // angles, 1e-12 is generous), the wheel only to first order.
+        let rl = constraint_residuals(&p, &lin.angles).unwrap();
+        assert!(rl.triangle <= 1e-12 && rl.vertex <= 1e-12, "{name}: {rl:?}");
+        let (ca, fa) = conformal(&p, &abf.uv);
+        let (cl, fl) = conformal(&p, &lin.uv);
+        let (cs, fs) = conformal(&p, &lscm_scaled(&p));
+        // Zayer et al. report linear ABF close to ABF++ at low distortion: 5%, plus an
+        // absolute 1e-16 (|s1 − s2| ~ 1e-8) for flat meshes, whose energies are rounding
+        // noise (~1e-23) where a relative bound means nothing.
+        let within = ca > 0.01 || (cl - ca).abs() <= 0.05 * ca + 1e-16;
+        if strict {
+            assert!(within, "{name}: linear {cl:e} vs ABF++ {ca:e}");
+        }
+        format!(
+            "| {name} | {} | {} | {:.1e} | {ca:.3e} | {cl:.3e}{} | {cs:.3e} | {fa}/{fl}/{fs} | {t_abf:.2} | {t_lin:.2} | {:.1e} |",
+            p.mesh.num_triangles(),
+            abf.iterations,
+            r.max(),
+            if within { "" } else { " (>5%)" },
+            rl.wheel
+        )
+    }
+
+    #[test]
+    fn disk_meshes_converge() {
+        let Some(dir) = shared_dir() else { return };
+        for name in [
+            "gc_cat_head.obj",
+            "bff_hemisphere.obj",
+            "c3d_alligator.obj",
+            "bff_spothead.obj",
+        ] {
+            eprintln!("{}", check_disk(&dir, name, true, &AbfOptions::default()));
+        }
+    }
+
+    /// All category-A meshes with timings (`cargo test --lib abf_report -- --ignored
+    /// --nocapture`; `ABF_MESHES="a b"` picks meshes).
+    #[test]
+    #[ignore]
+    fn abf_report() {
+        let Some(dir) = shared_dir() else { return };
+        eprintln!(
+            "| mesh | faces | ABF++ it | residual | conf ABF++ | conf linABF | conf LSCM | flipped (ABF++/lin/LSCM) | t ABF++ s | t lin s | lin wheel res |"
+        );
+        let names = std::env::var("ABF_MESHES").unwrap_or_else(|_| {
+            "gc_cat_head gp_bunny_tutte bff_hemisphere c3d_alligator bff_spothead bff_maze \
+             os_demosthenes_lowres igl_camelhead wrapd_hilbert bff_face os_mountain graphite_violin"
+                .into()
+        });
+        // ABF_EXACT_HESSIAN=1: the floored exact Hessian instead of the paper's H = 2w.
+        let opts = AbfOptions {
+            exact_hessian: std::env::var("ABF_EXACT_HESSIAN").as_deref() == Ok("1"),
+            max_iterations: 500,
+            ..Default::default()
+        };
+        for n in names.split_whitespace() {
+            eprintln!("{}", check_disk(&dir, &format!("{n}.obj"), false, &opts));
+        }
+    }
+}
