@@ -3,6 +3,7 @@
 
 pub mod arap;
 pub mod lscm;
+pub mod scp;
 pub mod tutte;
 
 use crate::geometry::{CotanWeights, Frames};
