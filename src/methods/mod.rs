@@ -4,6 +4,7 @@
 pub mod abf;
 pub mod arap;
 pub mod lscm;
+pub mod scp;
 pub mod slim;
 pub mod tutte;
 
