@@ -102,6 +102,14 @@ def run_xatlas(V, F, res, pad, scaled):
 
 def run_bpy(V, F, res, pad):
     import bpy
+    return run_bpy_op(V, F, lambda: bpy.ops.uv.smart_project(island_margin=pad / res,
+                                                              margin_method="FRACTION"))
+
+
+def run_bpy_op(V, F, op):
+    """Builds the mesh in Blender, selects everything in edit mode, times `op()` (a UV operator)
+    and reads the UVs back, welded per vertex and identical UV (Blender's own island notion)."""
+    import bpy
     import bmesh
     from bpy_extras.bmesh_utils import bmesh_linked_uv_islands
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -122,7 +130,7 @@ def run_bpy(V, F, res, pad):
     bpy.ops.object.mode_set(mode="EDIT")
     bpy.ops.mesh.select_all(action="SELECT")
     t0 = time.perf_counter()
-    bpy.ops.uv.smart_project(island_margin=pad / res, margin_method="FRACTION")
+    op()
     secs = time.perf_counter() - t0
     bm = bmesh.from_edit_mesh(me)
     islands = len(bmesh_linked_uv_islands(bm, bm.loops.layers.uv.active))
@@ -139,7 +147,6 @@ def run_bpy(V, F, res, pad):
     tri = np.flatnonzero(total == 3)
     corners = lv[start[tri, None] + np.arange(3)].astype(np.int64)
     face_of, mism = match_faces(F, corners)
-    # weld loop UVs that share a vertex and identical UV (Blender's own island notion)
     keys = np.column_stack([lv.astype(np.float64), luv])
     uniq, loop_vt = np.unique(keys, axis=0, return_inverse=True)
     face_uv = np.full((len(F), 3), -1, dtype=np.int64)

@@ -8,10 +8,11 @@ Usage:
   python3 benches/slim_ref.py energy MESH_WITH_UV.obj
       prints JSON with the energy of the file's UVs.
 
-The energy is computed here, independently of unfold: the area-weighted mean of
+The energies are computed here, independently of unfold: the area-weighted mean of
 s1² + s2² + s1⁻² + s2⁻² = ‖J‖²_F (1 + det(J)⁻²) over the triangles, after the UVs are scaled
 uniformly so that their area equals the 3D area (the issue's normalisation). Also reported:
-triangles with non-positive UV area ("flipped").
+triangles with non-positive UV area ("flipped"); `energy` also prints the conformal energy
+(s1 − s2)²/2 (signed s2) at the same scale, and ABF's angle energy (see abf_energy).
 
 Written against the nanobind binding libigl 2.6.x (`import igl`):
   slim_precompute(V, F:int32, V_init, slim_energy, b:int32, bc, soft_p) -> SLIMData
@@ -61,8 +62,10 @@ def read_obj(path):
     return V, F, UV, FT
 
 
-def energy(V, F, UV, FT):
-    """Scaled mean symmetric Dirichlet energy and flip count (see the module doc)."""
+def energy(V, F, UV, FT, conformal=False):
+    """Scaled mean symmetric Dirichlet energy and flip count (see the module doc); with
+    `conformal`, also the scaled mean conformal energy (s1 − s2)²/2 = ‖J‖²/2 − det J (LSCM's,
+    with signed s2; finite with flips too)."""
     x0, x1, x2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     a, b = x1 - x0, x2 - x0
     la = np.linalg.norm(a, axis=1)
@@ -88,7 +91,40 @@ def energy(V, F, UV, FT):
     with np.errstate(divide="ignore", invalid="ignore"):
         sd = fro * (1.0 + 1.0 / (det * det))
     e = float(np.sum(area * sd) / area.sum()) if flipped == 0 else float("inf")
+    if conformal:
+        c = float(np.sum(area * (0.5 * fro - det)) / area.sum())
+        return e, flipped, c
     return e, flipped
+
+
+def corner_angles(P, F):
+    """Unsigned corner angles (#F, 3) of the triangles F over points P (2D or 3D)."""
+    if P.shape[1] == 2:
+        P = np.column_stack([P, np.zeros(len(P))])
+    out = np.empty((len(F), 3))
+    for k in range(3):
+        u = P[F[:, (k + 1) % 3]] - P[F[:, k]]
+        v = P[F[:, (k + 2) % 3]] - P[F[:, k]]
+        out[:, k] = np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
+    return out
+
+
+def abf_energy(V, F, UV, FT):
+    """ABF's energy Σ (α − β)² / β² (Sheffer and de Sturler 2001): α the UV angles, β the 3D
+    angles scaled to sum to 2π around interior vertices (vertices of no boundary edge)."""
+    beta = corner_angles(V, F)
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uniq, cnt = np.unique(e, axis=0, return_counts=True)
+    boundary = np.zeros(len(V), bool)
+    boundary[uniq[cnt == 1].ravel()] = True
+    total = np.zeros(len(V))
+    np.add.at(total, F.ravel(), beta.ravel())
+    inner = ~boundary[F]
+    beta = np.where(inner, beta * (2 * np.pi / np.where(total[F] > 0, total[F], 1)), beta)
+    uv = np.zeros((len(V), 2))
+    uv[F.ravel()] = UV[FT.ravel()]
+    alpha = corner_angles(uv, F)
+    return float(np.sum((alpha - beta) ** 2 / beta ** 2))
 
 
 def main():
@@ -104,8 +140,9 @@ def main():
     args = ap.parse_args()
     if args.cmd == "energy":
         V, F, UV, FT = read_obj(args.mesh)
-        en, fl = energy(V, F, UV, FT)
-        print(json.dumps({"mesh": args.mesh, "energy": en, "flipped": fl}))
+        en, fl, c = energy(V, F, UV, FT, conformal=True)
+        print(json.dumps({"mesh": args.mesh, "energy": en, "flipped": fl, "conformal": c,
+                          "abf_energy": abf_energy(V, F, UV, FT)}))
         return
     import igl
 

@@ -141,6 +141,12 @@ pub enum MethodArg {
     TutteFloater,
     /// Flip-free symmetric Dirichlet (SLIM, Rabinovich et al. 2017) from a Tutte start; CPU.
     Slim,
+    /// ABF++ (Sheffer et al. 2005), angles to UVs by angle-based LSCM.
+    Abf,
+    /// Linear ABF (Zayer, Lévy and Seidel 2007): one sparse solve for the angles.
+    LinearAbf,
+    /// Spectral conformal parameterization (Mullen et al. 2008).
+    Scp,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -247,6 +253,9 @@ impl ParamArgs {
             MethodArg::TutteMvc => Method::Tutte(TutteWeights::MeanValue),
             MethodArg::TutteFloater => Method::Tutte(TutteWeights::Floater),
             MethodArg::Slim => Method::Slim,
+            MethodArg::Abf => Method::Abf,
+            MethodArg::LinearAbf => Method::LinearAbf,
+            MethodArg::Scp => Method::Scp,
         };
         ParamOptions {
             method,

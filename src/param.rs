@@ -7,8 +7,10 @@ use crate::error::{Error, MeshErrorKind, Result};
 use crate::mesh::validate::{Validation, validate};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::Prepared;
+use crate::methods::abf::{AbfOptions, abf_plus_plus, linear_abf};
 use crate::methods::arap::{Arap, ArapOptions, Stop};
 use crate::methods::lscm::lscm;
+use crate::methods::scp::{ScpOptions, scp};
 use crate::methods::slim::{Slim, SlimOptions, start_map};
 use crate::methods::tutte::{Boundary, TutteWeights, tutte};
 
@@ -25,6 +27,13 @@ pub enum Method {
     /// Flip-free symmetric Dirichlet by SLIM (Rabinovich et al. 2017) from a Tutte start
     /// ([`crate::methods::slim`]); CPU only.
     Slim,
+    /// ABF++ (Sheffer et al. 2005): angles by Lagrange–Newton, then angle-based LSCM.
+    Abf,
+    /// Linear ABF (Zayer, Lévy and Seidel 2007): one sparse solve, then angle-based LSCM.
+    LinearAbf,
+    /// Spectral conformal parameterization (Mullen et al. 2008): the free-boundary conformal
+    /// map as the first non-trivial generalised eigenvector.
+    Scp,
 }
 
 /// The start map of ARAP.
@@ -142,6 +151,12 @@ pub struct ComponentResult {
     pub energies: Vec<f64>,
     /// SLIM's start: the Tutte weights of the flip-free start map (cotangent, else uniform).
     pub start_weights: Option<TutteWeights>,
+    /// ABF++ / linear ABF: the largest triangle, vertex or wheel constraint residual of the
+    /// angles (radians).
+    pub constraint_residual: Option<f64>,
+    /// SCP: the eigenvalue `λ` and the generalised eigen-residual reached.
+    pub eigenvalue: Option<f64>,
+    pub eigen_residual: Option<f64>,
     pub stop: Option<Stop>,
     /// LSCM pins used (global vertex indices), for LSCM and an LSCM start.
     pub pins: Option<(u32, u32)>,
@@ -358,6 +373,9 @@ pub fn param(
             iterations: 0,
             energies: vec![],
             start_weights: None,
+            constraint_residual: None,
+            eigenvalue: None,
+            eigen_residual: None,
             stop: None,
             pins: None,
             clamped_triangles: p.cot.clamped,
@@ -398,6 +416,26 @@ pub fn param(
                 res.energies = slim.energies().to_vec();
                 res.stop = Some(slim.stop_reason());
                 slim.uv().to_vec()
+            }
+            Method::Abf | Method::LinearAbf => {
+                let a = if opts.method == Method::Abf {
+                    abf_plus_plus(&p, &AbfOptions::default())?
+                } else {
+                    linear_abf(&p)?
+                };
+                timings.solve += t1.elapsed().as_secs_f64();
+                res.iterations = a.iterations;
+                res.energies = vec![a.energy];
+                res.constraint_residual = Some(a.constraint_residual);
+                a.uv
+            }
+            Method::Scp => {
+                let s = scp(&p, &ScpOptions::default())?;
+                timings.solve += t1.elapsed().as_secs_f64();
+                res.iterations = s.iterations;
+                res.eigenvalue = Some(s.eigenvalue);
+                res.eigen_residual = Some(s.residual);
+                s.uv
             }
             Method::Lscm => {
                 let l = lscm(&p, local_pins)?;

@@ -487,3 +487,63 @@ fn atlas_writes_per_corner_uvs_an_xref_and_a_report_that_metrics_agrees_with() {
     );
     assert!(!d.path().join("nm-out.obj").exists());
 }
+
+#[test]
+fn slim_abf_linear_abf_and_scp_run_from_the_command_line() {
+    // The bundled demo mesh (Spot's head, a disk): no dependence on ../shared.
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("spot.obj");
+    std::fs::write(&input, unfold::cli::DEMO_MESH).unwrap();
+    for method in ["slim", "abf", "linear-abf", "scp"] {
+        let out = d.path().join(format!("{method}.obj"));
+        let report = d.path().join(format!("{method}.json"));
+        let a = unfold()
+            .arg("param")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--method", method, "--iterations", "10", "--report"])
+            .arg(&report)
+            .assert()
+            .success();
+        let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+        assert!(err.contains(&format!("unfold: {method} on")), "{err}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(r["method"], method);
+        assert_eq!(r["metrics"]["flipped"], 0, "{method}");
+        let c = &r["components"][0];
+        match method {
+            "slim" => {
+                assert!(err.contains("SLIM runs on the CPU"), "{err}");
+                assert_eq!(c["iterations"], 10);
+                assert_eq!(c["start_weights"], "cotan");
+                // The energies never rise, and the last is the metric's symmetric Dirichlet.
+                let e: Vec<f64> = c["energies"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                assert!(e.windows(2).all(|w| w[1] <= w[0]), "{e:?}");
+                let sd = r["metrics"]["symmetric_dirichlet"].as_f64().unwrap();
+                assert!((sd - e[e.len() - 1]).abs() <= 1e-9 * sd, "{sd} vs {e:?}");
+            }
+            "abf" => assert!(c["constraint_residual"].as_f64().unwrap() <= 1e-8),
+            "scp" => assert!(c["eigen_residual"].as_f64().unwrap() <= 1e-8),
+            _ => assert!(c["constraint_residual"].as_f64().is_some()),
+        }
+    }
+    // SLIM has no GPU path: asking for one is a clear error, not a silent CPU run.
+    let a = unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(d.path().join("g.obj"))
+        .args(["--method", "slim", "--backend", "gpu"])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("SLIM runs on the CPU only"), "{err}");
+    assert!(!d.path().join("g.obj").exists());
+}
