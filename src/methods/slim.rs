@@ -37,7 +37,6 @@ use faer::sparse::SparseColMat;
 use super::Prepared;
 use super::arap::Stop;
 use super::tutte::{Boundary, TutteWeights, tutte};
-use crate::distortion::signed_svd2;
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
 
@@ -200,6 +199,39 @@ fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] 
     ]
 }
 
+/// SLIM's local step for one Jacobian `J` (`det J > 0`): the reweighting `M = W²` and the
+/// closest rotation `R`, without trigonometry.
+///
+/// With `E, H, F, G = (a + d)/2, (c − b)/2, (a − d)/2, (c + b)/2` for `J = [[a, b], [c, d]]`,
+/// `q = |(E, H)|`, `r = |(F, G)|`, the signed singular values are `s1 = q + r`,
+/// `s2 = det J / s1` and `R = [[E, −H], [H, E]] / q`. `M = U diag(w²(s1), w²(s2)) Uᵀ` with
+/// `w²(s) = 1 + s⁻¹ + s⁻² + s⁻³` is a function of `S = J Jᵀ` (eigenvalues `s_i²`, vectors
+/// `U`), so `M = α I + β S` with the divided difference
+/// `β = (w²(s1) − w²(s2)) / (s1² − s2²) = −(1 + 2q/D + (4q² − D)/D²) / (2qD)`, `D = det J`
+/// (no cancellation, and `g′` itself when `s1 = s2`), and `α = w²(s1) − β s1²`.
+pub fn weights_and_rotation(j: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
+    let [[a, b], [c, d]] = j;
+    let (e, h) = (0.5 * (a + d), 0.5 * (c - b));
+    let (f, g) = (0.5 * (a - d), 0.5 * (c + b));
+    let q = e.hypot(h);
+    let s1 = q + f.hypot(g);
+    let det = a * d - b * c;
+    let w2 = |s: f64| {
+        let i = 1.0 / s;
+        1.0 + i * (1.0 + i * (1.0 + i))
+    };
+    let beta = -(1.0 + 2.0 * q / det + (4.0 * q * q - det) / (det * det)) / (2.0 * q * det);
+    let alpha = w2(s1) - beta * s1 * s1;
+    // S = J Jᵀ.
+    let (s00, s01, s11) = (a * a + b * b, a * c + b * d, c * c + d * d);
+    let m = [
+        [alpha + beta * s00, beta * s01],
+        [beta * s01, alpha + beta * s11],
+    ];
+    let r = [[e / q, -h / q], [h / q, e / q]];
+    (m, r)
+}
+
 /// The SLIM solver object: built once (gradients, pattern, symbolic factorisation), then driven
 /// by the caller one iteration at a time.
 pub struct Slim {
@@ -360,31 +392,7 @@ impl Slim {
         let rhs = &mut self.rhs;
         rhs.fill(0.0);
         for t in 0..self.tris.len() {
-            let svd = signed_svd2(jacobian(self.tris[t], &self.grad[t], &self.uv));
-            let u = svd.u;
-            let w2 = svd.s.map(|s| (s + 1.0) * (s * s + 1.0) / (s * s * s));
-            // M = W² = U diag(w²) Uᵀ; R = U Vᵀ.
-            let m = [
-                [
-                    u[0][0] * u[0][0] * w2[0] + u[0][1] * u[0][1] * w2[1],
-                    u[0][0] * u[1][0] * w2[0] + u[0][1] * u[1][1] * w2[1],
-                ],
-                [
-                    u[1][0] * u[0][0] * w2[0] + u[1][1] * u[0][1] * w2[1],
-                    u[1][0] * u[1][0] * w2[0] + u[1][1] * u[1][1] * w2[1],
-                ],
-            ];
-            let v = svd.v;
-            let r = [
-                [
-                    u[0][0] * v[0][0] + u[0][1] * v[0][1],
-                    u[0][0] * v[1][0] + u[0][1] * v[1][1],
-                ],
-                [
-                    u[1][0] * v[0][0] + u[1][1] * v[0][1],
-                    u[1][0] * v[1][0] + u[1][1] * v[1][1],
-                ],
-            ];
+            let (m, r) = weights_and_rotation(jacobian(self.tris[t], &self.grad[t], &self.uv));
             let g = self.grad[t];
             let at = self.area[t];
             let tri = self.tris[t];
@@ -568,6 +576,47 @@ mod tests {
             }
         }
         Mesh::from_triangles(pos, tris).expect("grid")
+    }
+
+    #[test]
+    fn weights_and_rotation_match_the_svd() {
+        // Against the SVD form U diag(w²(s1), w²(s2)) Uᵀ, R = U Vᵀ (distortion::signed_svd2).
+        let mut r = rng(21);
+        let mut cases: Vec<[[f64; 2]; 2]> = (0..5000)
+            .map(|_| {
+                let k = 10f64.powf(4.0 * r() - 2.0);
+                [
+                    [k * (r() - 0.3), k * (r() - 0.5)],
+                    [k * (r() - 0.5), k * (r() - 0.3)],
+                ]
+            })
+            .filter(|j| j[0][0] * j[1][1] - j[0][1] * j[1][0] > 0.0)
+            .collect();
+        // Similarities (s1 = s2, the divided difference's limit) and near-isometries.
+        cases.push([[1.0, 0.0], [0.0, 1.0]]);
+        cases.push([[0.6, -0.8], [0.8, 0.6]]);
+        cases.push([[2.0, -1e-9], [1e-9, 2.0]]);
+        cases.push([[1.0 + 1e-12, 0.0], [0.0, 1.0]]);
+        for j in cases {
+            let svd = crate::distortion::signed_svd2(j);
+            let (u, v) = (svd.u, svd.v);
+            let w2 = svd.s.map(|s| (s + 1.0) * (s * s + 1.0) / (s * s * s));
+            let (m, rot) = weights_and_rotation(j);
+            for a in 0..2 {
+                for b in 0..2 {
+                    let want_m = u[a][0] * u[b][0] * w2[0] + u[a][1] * u[b][1] * w2[1];
+                    let want_r = u[a][0] * v[b][0] + u[a][1] * v[b][1];
+                    // 1e-9 relative to the largest weight: both are f64 closed forms; the SVD's
+                    // angles lose ~1e-12 of relative accuracy where s1 ≈ s2.
+                    assert!(
+                        (m[a][b] - want_m).abs() <= 1e-9 * w2[0].max(w2[1]),
+                        "{j:?}: M[{a}][{b}] {} vs {want_m}",
+                        m[a][b]
+                    );
+                    assert!((rot[a][b] - want_r).abs() <= 1e-9, "{j:?}: R[{a}][{b}]");
+                }
+            }
+        }
     }
 
     #[test]
