@@ -67,7 +67,7 @@ use faer::sparse::SparseColMat;
 use super::Prepared;
 use super::lscm::default_pins;
 use crate::error::{Error, MeshErrorKind, Result};
-use crate::solve::{Cholesky, Layout, Triplets};
+use crate::solve::{Cholesky, Layout, Reassembler, Triplets};
 use std::f64::consts::PI;
 
 /// Smallest angle (radians) an angle may take; angles are clamped to `[ANGLE_EPS, π − ANGLE_EPS]`.
@@ -255,12 +255,22 @@ struct Step {
     dlv: Vec<f64>,
 }
 
-/// The reduced system's factor, kept across iterations.
-#[derive(Default)]
+/// The reduced system's factor and assembly, kept across iterations.
 struct Factor {
     chol: Option<Cholesky>,
+    asm: Reassembler,
     /// Diagonal shift used when the first factorisation needed one.
     eps: f64,
+}
+
+impl Factor {
+    fn new() -> Factor {
+        Factor {
+            chol: None,
+            asm: Reassembler::new(true),
+            eps: 0.0,
+        }
+    }
 }
 
 impl System {
@@ -380,7 +390,8 @@ impl System {
         let nt = self.tris.len();
         let m = 2 * self.n_int;
         let cots: Vec<[f64; 3]> = a.iter().map(|al| al.map(|x| 1.0 / x.tan())).collect();
-        let mut trip = Triplets::new(true);
+        let trip = &mut fac.asm;
+        trip.begin();
         let mut rhs = Mat::<f64>::zeros(m, 1);
         for r in 0..m {
             rhs[(r, 0)] = k.cv[r];
@@ -406,12 +417,11 @@ impl System {
             }
         }
         if m > 0 {
-            if fac.eps > 0.0 {
-                for r in 0..m {
-                    trip.push(r, r, fac.eps);
-                }
+            // Pushed every time (0 until a shift is needed): the same pattern each iteration.
+            for r in 0..m {
+                trip.push(r, r, fac.eps);
             }
-            let mut mat: SparseColMat<usize, f64> = trip.build(m)?;
+            let mut mat: SparseColMat<usize, f64> = trip.finish(m)?.clone();
             match fac.chol.as_mut() {
                 Some(c) => c.refactor(mat.as_ref())?,
                 None => {
@@ -485,7 +495,7 @@ pub fn abf_plus_plus(p: &Prepared, opts: &AbfOptions) -> Result<Abf> {
     let mut a = s.beta.clone();
     let mut lt = vec![0.0; nt];
     let mut lv = vec![0.0; 2 * s.n_int];
-    let mut fac = Factor::default();
+    let mut fac = Factor::new();
     let mut it = 0;
     loop {
         let k = s.kkt(&a, &lt, &lv, opts.exact_hessian);
@@ -525,7 +535,7 @@ pub fn linear_abf(p: &Prepared) -> Result<Abf> {
     let lt = vec![0.0; s.tris.len()];
     let lv = vec![0.0; 2 * s.n_int];
     let k = s.kkt(&s.beta, &lt, &lv, false);
-    let st = s.step(&s.beta, &k, &mut Factor::default(), 2)?;
+    let st = s.step(&s.beta, &k, &mut Factor::new(), 2)?;
     let a: Vec<[f64; 3]> = s
         .beta
         .iter()
@@ -892,7 +902,7 @@ mod tests {
         let lv: Vec<f64> = (0..2 * s.n_int).map(|_| 0.2 * (r() - 0.5)).collect();
         for exact in [true, false] {
             let k = s.kkt(&a, &lt, &lv, exact);
-            let st = s.step(&a, &k, &mut Factor::default(), 2).unwrap();
+            let st = s.step(&a, &k, &mut Factor::new(), 2).unwrap();
             let x = kkt_step_direct(&s, &a, &k);
             let ours: Vec<f64> = st
                 .da

@@ -110,9 +110,124 @@ impl Triplets {
     }
 }
 
+/// Assembles a matrix of one pattern again and again (Newton iterations): the first assembly
+/// goes through [`Triplets::build`] and remembers where each pushed entry landed; later ones,
+/// which must push the same entries in the same order, add straight into the values.
+pub struct Reassembler {
+    trip: Triplets,
+    /// Value slot of each kept push, once the pattern is known.
+    slots: Option<Vec<usize>>,
+    matrix: Option<SparseColMat<usize, f64>>,
+    next: usize,
+}
+
+impl Reassembler {
+    pub fn new(lower_only: bool) -> Reassembler {
+        Reassembler {
+            trip: Triplets::new(lower_only),
+            slots: None,
+            matrix: None,
+            next: 0,
+        }
+    }
+
+    /// Starts an assembly: values (or entries) cleared.
+    pub fn begin(&mut self) {
+        self.next = 0;
+        self.trip.entries.clear();
+        if let Some(m) = self.matrix.as_mut() {
+            m.val_mut().fill(0.0);
+        }
+    }
+
+    #[inline]
+    pub fn push(&mut self, row: usize, col: usize, val: f64) {
+        match (&self.slots, self.matrix.as_mut()) {
+            (Some(slots), Some(m)) => {
+                if self.trip.lower_only && row < col {
+                    return;
+                }
+                if let Some(&s) = slots.get(self.next) {
+                    m.val_mut()[s] += val;
+                }
+                self.next += 1;
+            }
+            _ => self.trip.push(row, col, val),
+        }
+    }
+
+    /// The assembled `n × n` matrix; an error if the pushes differ from the first assembly's.
+    pub fn finish(&mut self, n: usize) -> Result<&SparseColMat<usize, f64>> {
+        if self.slots.is_none() {
+            let m = self.trip.build(n)?;
+            let sym = m.symbolic();
+            let (col_ptr, rows) = (sym.col_ptr(), sym.row_idx());
+            let slots = self
+                .trip
+                .entries
+                .iter()
+                .map(|t| {
+                    let col = &rows[col_ptr[t.col]..col_ptr[t.col + 1]];
+                    col.binary_search(&t.row)
+                        .map(|i| col_ptr[t.col] + i)
+                        .unwrap_or(0)
+                })
+                .collect();
+            self.slots = Some(slots);
+            self.matrix = Some(m);
+            self.trip.entries = Vec::new();
+        } else if self.slots.as_ref().map(Vec::len) != Some(self.next) {
+            return Err(Error::Solver(format!(
+                "reassembly pushed {} entries where the pattern has {}",
+                self.next,
+                self.slots.as_ref().map_or(0, Vec::len)
+            )));
+        }
+        self.matrix
+            .as_ref()
+            .filter(|m| m.nrows() == n)
+            .ok_or_else(|| Error::Solver(format!("reassembly of a {n} × {n} matrix changed size")))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reassembly_equals_a_fresh_build() {
+        let mut seed = 3u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            seed >> 33
+        };
+        let n = 30;
+        let pos: Vec<(usize, usize)> = (0..400)
+            .map(|_| ((rnd() % n as u64) as usize, (rnd() % n as u64) as usize))
+            .collect();
+        let mut re = Reassembler::new(true);
+        for round in 0..3 {
+            re.begin();
+            let mut fresh = Triplets::new(true);
+            for (k, &(r, c)) in pos.iter().enumerate() {
+                let v = ((k * 7 + round * 13) % 11) as f64 - 5.0;
+                re.push(r, c, v);
+                fresh.push(r, c, v);
+            }
+            let a = re.finish(n).expect("same pattern").to_dense();
+            assert_eq!(
+                a,
+                fresh.build(n).expect("fresh").to_dense(),
+                "round {round}"
+            );
+        }
+        // A different sequence of pushes is refused.
+        re.begin();
+        re.push(1, 0, 1.0);
+        assert!(re.finish(n).is_err());
+    }
 
     #[test]
     fn build_matches_faer_triplet_assembly() {

@@ -6,5 +6,5 @@
 pub mod assemble;
 pub mod cholesky;
 
-pub use assemble::{Layout, Triplets};
+pub use assemble::{Layout, Reassembler, Triplets};
 pub use cholesky::{Cholesky, SparseLu};
