@@ -224,13 +224,22 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         first: &face_first,
         area: crate::geometry::Frames::new(mesh).area.iter().sum(),
     };
-    let run = |r: &Vec<u32>, compact: bool| {
-        unwrap_region(&faces, r.clone(), opts, compact, &mut Vec::new())
-    };
-    let first: Vec<Unwrapped> = regions
+    let run = |r: &Vec<u32>, compact: bool| unwrap_region(&faces, r.clone(), opts, compact);
+    // A region of at least COMPACT_SHARE of the area with holes will (almost always) be kept
+    // whole, so the plain atlas will be built: its plain unwrap runs beside the compact one.
+    // The results do not depend on this (each unwrap is deterministic), only the wall time.
+    let both: Vec<(Unwrapped, Option<Unwrapped>)> = regions
         .par_iter()
-        .map(|r| run(r, true))
+        .map(|r| {
+            if likely_compact(&faces, r)? {
+                let (a, b) = rayon::join(|| run(r, true), || run(r, false));
+                Ok((a?, Some(b?)))
+            } else {
+                Ok((run(r, true)?, None))
+            }
+        })
         .collect::<Result<_>>()?;
+    let (first, early): (Vec<Unwrapped>, Vec<Option<Unwrapped>>) = both.into_iter().unzip();
     // Compact maps (holes kept, or short seams) give fewer charts, but pack badly when nothing
     // fills the holes or the shape is a long arc: the regions that have one are also unwrapped
     // plainly (spanning-tree cuts, splits), both atlases are packed, and the one with the
@@ -241,10 +250,16 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let plain: Vec<Option<Unwrapped>> = regions
         .par_iter()
         .zip(&first)
-        .map(|(r, u)| {
-            (compact >= COMPACT_SHARE * faces.area && u.compact_area > 0.0)
-                .then(|| run(r, false))
-                .transpose()
+        .zip(early)
+        .map(|((r, u), e)| {
+            if compact >= COMPACT_SHARE * faces.area && u.compact_area > 0.0 {
+                match e {
+                    Some(p) => Ok(Some(p)),
+                    None => run(r, false).map(Some),
+                }
+            } else {
+                Ok(None)
+            }
         })
         .collect::<Result<_>>()?;
     let t_param = t1.elapsed().as_secs_f64();
@@ -274,13 +289,18 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         pack(&charts, &opts.pack)
     };
     let (all, splits) = gather(false);
-    let mut packing = pack_all(&all)?;
+    let two = plain.iter().any(Option::is_some);
+    let (alt, alt_splits) = gather(true);
+    // Both atlases are packed side by side (each packing is deterministic on its own).
+    let (packing, alt_packing) = rayon::join(
+        || pack_all(&all),
+        || two.then(|| pack_all(&alt)).transpose(),
+    );
+    let mut packing = packing?;
     let (mut all, mut splits) = (all, splits);
     let mut variant = Variant::Single;
-    if plain.iter().any(Option::is_some) {
+    if let Some(p) = alt_packing? {
         variant = Variant::CompactKept;
-        let (alt, alt_splits) = gather(true);
-        let p = pack_all(&alt)?;
         let score =
             |p: &super::pack::Packing, n: usize| p.efficiency - CHART_COST * (n.max(1) as f64).ln();
         if score(&p, alt.len()) > score(&packing, all.len()) {
@@ -346,6 +366,29 @@ impl Faces<'_> {
     }
 }
 
+/// Whether a region covers at least COMPACT_SHARE of the mesh's area and is one genus-0 piece
+/// with holes: its compact map keeps the holes, and then the plain atlas is built too.
+fn likely_compact(faces: &Faces, region: &[u32]) -> Result<bool> {
+    let mesh = faces.mesh;
+    let area: f64 = region
+        .iter()
+        .flat_map(|&f| faces.tris(f))
+        .map(|t| {
+            let [a, b, c] = mesh.triangles[t as usize]
+                .map(|v| glam::DVec3::from_array(mesh.positions[v as usize]));
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    if area < COMPACT_SHARE * faces.area {
+        return Ok(false);
+    }
+    let sub = submesh(faces, region)?;
+    let topo = Topology::new(&sub.mesh);
+    Ok(topo.components.len() == 1
+        && topo.components[0].genus.abs() < 0.25
+        && topo.boundary_loops.len() >= 2)
+}
+
 /// A region of whole faces as a mesh of its own.
 fn submesh(faces: &Faces, region: &[u32]) -> Result<Sub> {
     let mesh = faces.mesh;
@@ -404,90 +447,93 @@ struct Sub {
     face_tri: Vec<usize>,
 }
 
-/// Flattens one region (whole faces) into valid charts (`out` is scratch). With `compact`,
-/// a genus-0 chart with holes keeps them when its map is valid, and a chart whose map fails
-/// on the spanning-tree cut tries the short cut before it is split.
+/// Flattens one region (whole faces) into valid charts. With `compact`, a genus-0 chart with
+/// holes keeps them when its map is valid, and a chart whose map fails on the spanning-tree
+/// cut tries the short cut before it is split. The parts of a region (components, pieces of
+/// a cut, the halves of a split) are flattened in parallel and concatenated in order: the
+/// same charts in the same order whatever the number of threads.
 fn unwrap_region(
     faces: &Faces,
     region: Vec<u32>,
     opts: &AtlasOptions,
     compact: bool,
-    out: &mut Vec<Piece>,
 ) -> Result<Unwrapped> {
-    let mut splits = 0;
-    let mut compact_area = 0.0;
-    let mut stack = vec![region];
-    while let Some(region) = stack.pop() {
-        let Sub {
-            mesh: sub,
-            xref,
-            tris,
-            face_tri,
-        } = submesh(faces, &region)?;
-        let topo = Topology::new(&sub);
-        // The region's faces by the label of their first triangle, at least two parts when
-        // there are two faces (halving the face list if every face got one label), so that
-        // every pass makes progress.
-        let parts_of = |label: &[u32], n: usize| -> Vec<Vec<u32>> {
-            let mut parts = vec![Vec::new(); n];
-            for (&f, &t) in region.iter().zip(&face_tri) {
-                parts[label[t] as usize].push(f);
-            }
-            let mut parts: Vec<Vec<u32>> = parts.into_iter().filter(|p| !p.is_empty()).collect();
-            if parts.len() == 1
-                && let Some(mut a) = parts.pop()
-            {
-                let b = a.split_off(a.len() / 2);
-                parts = vec![a, b];
-            }
-            parts
-        };
-        if topo.components.len() > 1 {
-            // One region per connected component.
-            stack.extend(
-                parts_of(&topo.tri_component, topo.components.len())
-                    .into_iter()
-                    .rev(),
-            );
-            continue;
+    let Sub {
+        mesh: sub,
+        xref,
+        tris,
+        face_tri,
+    } = submesh(faces, &region)?;
+    let topo = Topology::new(&sub);
+    // The region's faces by the label of their first triangle, at least two parts when there
+    // are two faces (halving the face list if every face got one label), so that every pass
+    // makes progress.
+    let parts_of = |label: &[u32], n: usize| -> Vec<Vec<u32>> {
+        let mut parts = vec![Vec::new(); n];
+        for (&f, &t) in region.iter().zip(&face_tri) {
+            parts[label[t] as usize].push(f);
         }
-        let outcome = flatten(&sub, &topo, opts, faces.area, compact)?;
-        let flat = match outcome {
-            Outcome::Compact(f) => {
-                compact_area += f
-                    .triangles
-                    .iter()
-                    .map(|t| signed_area(&f.uv, t))
-                    .sum::<f64>();
-                f
-            }
-            // The cut came apart (fans meeting at a vertex only): one region per piece.
-            Outcome::Parts(comp, n) if region.len() > 1 => {
-                stack.extend(parts_of(&comp, n).into_iter().rev());
-                continue;
-            }
-            Outcome::Invalid(hint) if region.len() > 1 => {
-                splits += 1;
-                stack.extend(parts_of(&bisect(&sub, &topo, hint), 2).into_iter().rev());
-                continue;
-            }
-            Outcome::Flat(f) => f,
-            // A single face that no map makes valid (degenerate in 3D): kept as it is.
-            Outcome::Parts(..) | Outcome::Invalid(_) => single_face(&sub),
+        let mut parts: Vec<Vec<u32>> = parts.into_iter().filter(|p| !p.is_empty()).collect();
+        if parts.len() == 1
+            && let Some(mut a) = parts.pop()
+        {
+            let b = a.split_off(a.len() / 2);
+            parts = vec![a, b];
+        }
+        parts
+    };
+    let each = |parts: Vec<Vec<u32>>, splits: usize| -> Result<Unwrapped> {
+        let done: Vec<Unwrapped> = parts
+            .into_par_iter()
+            .map(|p| unwrap_region(faces, p, opts, compact))
+            .collect::<Result<_>>()?;
+        let mut u = Unwrapped {
+            pieces: Vec::new(),
+            splits,
+            compact_area: 0.0,
         };
-        out.push(Piece {
+        for d in done {
+            u.pieces.extend(d.pieces);
+            u.splits += d.splits;
+            u.compact_area += d.compact_area;
+        }
+        Ok(u)
+    };
+    if topo.components.len() > 1 {
+        // One region per connected component.
+        return each(parts_of(&topo.tri_component, topo.components.len()), 0);
+    }
+    let mut compact_area = 0.0;
+    let outcome = flatten(&sub, &topo, opts, faces.area, compact)?;
+    let flat = match outcome {
+        Outcome::Compact(f) => {
+            compact_area += f
+                .triangles
+                .iter()
+                .map(|t| signed_area(&f.uv, t))
+                .sum::<f64>();
+            f
+        }
+        // The cut came apart (fans meeting at a vertex only): one region per piece.
+        Outcome::Parts(comp, n) if region.len() > 1 => return each(parts_of(&comp, n), 0),
+        Outcome::Invalid(hint) if region.len() > 1 => {
+            return each(parts_of(&bisect(&sub, &topo, hint), 2), 1);
+        }
+        Outcome::Flat(f) => f,
+        // A single face that no map makes valid (degenerate in 3D): kept as it is.
+        Outcome::Parts(..) | Outcome::Invalid(_) => single_face(&sub),
+    };
+    Ok(Unwrapped {
+        splits: 0,
+        compact_area,
+        pieces: vec![Piece {
             local: flat.triangles,
             xref: flat.xref.iter().map(|&v| xref[v as usize]).collect(),
             tris,
             uv: flat.uv,
             stretch: flat.stretch,
             method: flat.method,
-        });
-    }
-    Ok(Unwrapped {
-        splits,
-        compact_area,
-        pieces: std::mem::take(out),
+        }],
     })
 }
 
