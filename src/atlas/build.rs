@@ -840,9 +840,15 @@ pub fn stretch_l2(mesh: &Mesh, frames: &crate::geometry::Frames, uv: &[[f64; 2]]
     if den > 0.0 { (num / den).sqrt() } else { 1.0 }
 }
 
+/// Splits of charts of at least this many triangles are kept balanced ([`bisect`]).
+const BALANCE_MIN: usize = 4000;
+/// The smallest share of a large chart's triangles a split may peel off ([`bisect`]).
+const BALANCE_SHARE: f64 = 0.2;
+
 /// Two halves of a connected submesh: breadth-first from two triangles at once — on either
 /// side of the fault when one is known, else far apart (the farthest from triangle 0, then the
-/// farthest from that); label 1 marks the second half.
+/// farthest from that), or far apart when the fault's halves would be unbalanced (see the
+/// body); label 1 marks the second half.
 fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
     let nt = sub.num_triangles();
     let bfs = |seeds: &[usize]| {
@@ -875,6 +881,21 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
     };
     let b = if b == a { (a + 1) % nt } else { b };
     let (label, _) = bfs(&[a, b]);
+    // A split at a local fault tends to peel a small piece off a large chart, leaving the rest
+    // to be flattened, found invalid and split again, level after level (0.3 s a level at 20k
+    // faces). Where the smaller part would hold under BALANCE_SHARE of a chart of at least
+    // BALANCE_MIN triangles, the chart is split across its middle instead (seeds far apart);
+    // a fault left in one half is met again there.
+    let ones = label.iter().filter(|&&l| l == 1).count();
+    let small = ones.min(nt - ones);
+    if nt >= BALANCE_MIN && (small as f64) < BALANCE_SHARE * nt as f64 {
+        let (_, a) = bfs(&[0]);
+        let (_, b) = bfs(&[a]);
+        if a != b {
+            let (label, _) = bfs(&[a, b]);
+            return label.iter().map(|&l| (l == 1) as u32).collect();
+        }
+    }
     label.iter().map(|&l| (l == 1) as u32).collect()
 }
 
