@@ -79,7 +79,8 @@ def energy(V, F, UV, FT, conformal=False):
     d1, d2 = u1 - u0, u2 - u0
     uv_area2 = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     flipped = int(np.sum(~(uv_area2 > 0)))
-    s = np.sqrt(area.sum() / (0.5 * uv_area2.sum()))
+    # |area|: a mirrored map (negative total) is scaled too, and its flips counted above.
+    s = np.sqrt(area.sum() / abs(0.5 * uv_area2.sum()))
     d1, d2 = d1 * s, d2 * s
     # J = [d1 d2] [q1 q2]^-1, [q1 q2] = [[q1x, q2x], [0, q2y]].
     det_q = q1x * q2y

@@ -184,6 +184,22 @@ struct Piece {
 /// Non-manifold edges are a typed error; vertices where several fans meet and separate
 /// components simply become separate charts.
 pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
+    // Splits recurse (in parallel) once per level: threads with deep stacks, as many as the
+    // caller's pool has (the result does not depend on their number).
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(rayon::current_num_threads())
+        .stack_size(ATLAS_STACK)
+        .build()
+    {
+        Ok(pool) => pool.install(|| atlas_in_pool(mesh, opts)),
+        Err(_) => atlas_in_pool(mesh, opts),
+    }
+}
+
+/// Stack of each atlas thread: room for thousands of nested splits.
+const ATLAS_STACK: usize = 64 << 20;
+
+fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let t0 = Instant::now();
     if let Some(m) = opts.max_stretch
         && !(m >= 1.0)
@@ -227,19 +243,21 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let run = |r: &Vec<u32>, compact: bool| unwrap_region(&faces, r.clone(), opts, compact);
     // A region of at least COMPACT_SHARE of the area with holes will (almost always) be kept
     // whole, so the plain atlas will be built: its plain unwrap runs beside the compact one.
-    // The results do not depend on this (each unwrap is deterministic), only the wall time.
-    let both: Vec<(Unwrapped, Option<Unwrapped>)> = regions
+    // The results do not depend on this (each unwrap is deterministic), only the wall time; a
+    // speculative unwrap's error counts only where its result is used.
+    type Both = (Unwrapped, Option<Result<Unwrapped>>);
+    let both: Vec<Both> = regions
         .par_iter()
         .map(|r| {
             if likely_compact(&faces, r)? {
                 let (a, b) = rayon::join(|| run(r, true), || run(r, false));
-                Ok((a?, Some(b?)))
+                Ok((a?, Some(b)))
             } else {
                 Ok((run(r, true)?, None))
             }
         })
         .collect::<Result<_>>()?;
-    let (first, early): (Vec<Unwrapped>, Vec<Option<Unwrapped>>) = both.into_iter().unzip();
+    let (first, early): (Vec<Unwrapped>, Vec<Option<Result<Unwrapped>>>) = both.into_iter().unzip();
     // Compact maps (holes kept, or short seams) give fewer charts, but pack badly when nothing
     // fills the holes or the shape is a long arc: the regions that have one are also unwrapped
     // plainly (spanning-tree cuts, splits), both atlases are packed, and the one with the
@@ -254,7 +272,7 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         .map(|((r, u), e)| {
             if compact >= COMPACT_SHARE * faces.area && u.compact_area > 0.0 {
                 match e {
-                    Some(p) => Ok(Some(p)),
+                    Some(p) => p.map(Some),
                     None => run(r, false).map(Some),
                 }
             } else {

@@ -310,6 +310,14 @@ pub fn scp(p: &Prepared, opts: &ScpOptions) -> Result<Scp> {
             opts.tol, opts.max_iterations
         )));
     }
+    // B spans 2·nb − 2 directions besides the constants; the block needs BLOCK of them.
+    let nb: usize = p.topo.boundary_loops.iter().map(Vec::len).sum();
+    if 2 * nb < BLOCK + 2 {
+        return Err(Error::Invalid(format!(
+            "SCP needs at least {} boundary vertices (this mesh has {nb}); use lscm",
+            (BLOCK + 2).div_ceil(2)
+        )));
+    }
     if p.topo.components.len() > 1 {
         return Err(Error::Invalid(format!(
             "SCP maps one connected component; this mesh has {}",
@@ -1078,6 +1086,21 @@ mod tests {
             scp(&two, &ScpOptions::default()),
             Err(Error::Invalid(_))
         ));
+    }
+
+    #[test]
+    fn too_few_boundary_vertices_are_named() {
+        // One triangle: 3 boundary vertices span 4 non-constant directions, the block needs 6.
+        let m = Mesh::from_triangles(
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            vec![[0, 1, 2]],
+        )
+        .expect("triangle");
+        let e = scp(&Prepared::new(m), &ScpOptions::default()).expect_err("refused");
+        assert!(
+            e.to_string().contains("at least 4 boundary vertices"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -52,7 +52,7 @@ pub const MAX_HALVINGS: usize = 12;
 /// Options of the SLIM iteration.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct SlimOptions {
-    /// Maximum number of iterations (default 50).
+    /// Maximum number of iterations (default 100, as ARAP's and the CLI's `--iterations`).
     pub iterations: usize,
     /// Stop when the relative energy decrease falls below this (default [`DEFAULT_TOL`]); 0 runs
     /// every iteration.
@@ -62,7 +62,7 @@ pub struct SlimOptions {
 impl Default for SlimOptions {
     fn default() -> Self {
         SlimOptions {
-            iterations: 50,
+            iterations: 100,
             tol: DEFAULT_TOL,
         }
     }

@@ -156,7 +156,9 @@ impl Reassembler {
         }
     }
 
-    /// The assembled `n × n` matrix; an error if the pushes differ from the first assembly's.
+    /// The assembled `n × n` matrix; an error if the number of pushes differs from the first
+    /// assembly's. Pushing the same `(row, col)` sequence is the caller's contract (only its
+    /// length is checked).
     pub fn finish(&mut self, n: usize) -> Result<&SparseColMat<usize, f64>> {
         if self.slots.is_none() {
             let m = self.trip.build(n)?;
@@ -223,7 +225,7 @@ mod tests {
                 "round {round}"
             );
         }
-        // A different sequence of pushes is refused.
+        // A different number of pushes is refused.
         re.begin();
         re.push(1, 0, 1.0);
         assert!(re.finish(n).is_err());
