@@ -56,7 +56,7 @@
 //! counter-clockwise) the sine law and the angle at `k` give
 //! `sin α_{k+2} (u_{k+2} − u_k) = sin α_{k+1} e^{i α_k} (u_{k+1} − u_k)`; the residuals of all
 //! three relations of all triangles are minimised in least squares with two boundary vertices
-//! pinned ([`super::lscm::default_pins`]), by sparse Cholesky of the normal equations. The
+//! pinned ([`default_pins`](super::lscm::default_pins)), by sparse Cholesky of the normal equations. The
 //! sine-law ratio is multiplied out (no division by small sines) and the weights are 1, so
 //! each residual is a length and larger triangles weigh more (roughly by area). The map is
 //! then scaled about the first pin so its signed area equals the 3D area.
@@ -65,9 +65,9 @@ use faer::Mat;
 use faer::sparse::SparseColMat;
 
 use super::Prepared;
-use super::lscm::default_pins;
+use super::lscm::TwoPins;
 use crate::error::{Error, MeshErrorKind, Result};
-use crate::solve::{Cholesky, Layout, Reassembler, Triplets};
+use crate::solve::{Cholesky, Reassembler, Triplets};
 use std::f64::consts::PI;
 
 /// Smallest angle (radians) an angle may take; angles are clamped to `[ANGLE_EPS, π − ANGLE_EPS]`.
@@ -421,21 +421,24 @@ impl System {
             for r in 0..m {
                 trip.push(r, r, fac.eps);
             }
-            let mut mat: SparseColMat<usize, f64> = trip.finish(m)?.clone();
+            let mat = fac.asm.finish(m)?;
             match fac.chol.as_mut() {
-                Some(c) => c.refactor(mat.as_ref())?,
+                // Later iterations: the shift (if any) is in the pushed diagonal already.
+                Some(c) => {
+                    c.refactor(mat.as_ref())?;
+                    c.solve_refined(mat.as_ref(), rhs.as_mut(), refine);
+                }
                 None => {
-                    let (c, eps) = Cholesky::new_regularized(&mut mat).map_err(|e| {
+                    let mut first: SparseColMat<usize, f64> = mat.clone();
+                    let (c, eps) = Cholesky::new_regularized(&mut first).map_err(|e| {
                         Error::Solver(format!(
                             "ABF reduced system is singular ({e}): dependent constraints?"
                         ))
                     })?;
+                    c.solve_refined(first.as_ref(), rhs.as_mut(), refine);
                     fac.eps = eps;
                     fac.chol = Some(c);
                 }
-            }
-            if let Some(c) = fac.chol.as_ref() {
-                c.solve_refined(mat.as_ref(), rhs.as_mut(), refine);
             }
         }
         let dlv: Vec<f64> = (0..m).map(|r| rhs[(r, 0)]).collect();
@@ -546,7 +549,7 @@ pub fn linear_abf(p: &Prepared) -> Result<Abf> {
 }
 
 /// UVs from corner angles by the least-squares angle-based LSCM (module docs): `pins.0` at
-/// `(0, 0)`, `pins.1` on the positive `u` axis (default [`default_pins`]), then scaled about
+/// `(0, 0)`, `pins.1` on the positive `u` axis (default [`default_pins`](super::lscm::default_pins)), then scaled about
 /// `pins.0` so the signed UV area equals the 3D area. Angles must lie in `(0, π)`.
 pub fn angles_to_uv(
     p: &Prepared,
@@ -573,38 +576,8 @@ pub fn angles_to_uv(
             angles[t]
         )));
     }
-    let (a, b) = match pins {
-        Some(pp) => pp,
-        None => default_pins(p)?,
-    };
-    if a as usize >= n || b as usize >= n || a == b {
-        return Err(Error::Invalid(format!(
-            "pins must be two distinct vertices below {n}; got {a},{b}"
-        )));
-    }
-    let d = glam::DVec3::from_array(p.mesh.positions[a as usize])
-        .distance(glam::DVec3::from_array(p.mesh.positions[b as usize]));
-    if !(d > 0.0) {
-        return Err(Error::Invalid(format!(
-            "pins {a} and {b} are at the same position"
-        )));
-    }
-    let pinned_val = |k: usize| {
-        if k / 2 == b as usize && k.is_multiple_of(2) {
-            d
-        } else {
-            0.0
-        }
-    };
-    let layout = Layout::new(
-        2 * n,
-        [
-            2 * a as usize,
-            2 * a as usize + 1,
-            2 * b as usize,
-            2 * b as usize + 1,
-        ],
-    );
+    let pins = TwoPins::new(p, pins, "angle-based LSCM")?;
+    let layout = &pins.layout;
     let mut trip = Triplets::new(true);
     let mut rhs = Mat::<f64>::zeros(layout.free, 1);
     for (tri, al) in p.mesh.triangles.iter().zip(angles) {
@@ -627,33 +600,14 @@ pub fn angles_to_uv(
                     row[2 * j + 1] = (2 * v + 1, if part == 0 { -ci } else { cr });
                 }
                 for &(ri, vi) in &row {
-                    let Some(rr) = layout.get(ri) else { continue };
                     for &(ci, vc) in &row {
-                        match layout.get(ci) {
-                            Some(cc) => trip.push(rr, cc, vi * vc),
-                            None => rhs[(rr, 0)] -= vi * vc * pinned_val(ci),
-                        }
+                        pins.add(ri, ci, vi * vc, &mut trip, &mut rhs);
                     }
                 }
             }
         }
     }
-    let mut m = trip.build(layout.free)?;
-    let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
-        Error::Solver(format!(
-            "angle-based LSCM system is not positive definite ({e}); is the component connected?"
-        ))
-    })?;
-    chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
-    let mut uv = vec![[0.0; 2]; n];
-    for (i, x) in uv.iter_mut().enumerate() {
-        for o in 0..2 {
-            x[o] = match layout.get(2 * i + o) {
-                Some(r) => rhs[(r, 0)],
-                None => pinned_val(2 * i + o),
-            };
-        }
-    }
+    let mut uv = pins.solve(&trip, rhs, n, "angle-based LSCM")?;
     let mut area = 0.0;
     for t in &p.mesh.triangles {
         let [p0, p1, p2] = t.map(|v| uv[v as usize]);
@@ -820,25 +774,7 @@ mod tests {
 
     #[test]
     fn closed_mesh_is_a_typed_error() {
-        let pos = vec![
-            [1.0, 0.0, 0.0],
-            [-1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-        ];
-        let tris = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        let p = Prepared::new(Mesh::from_triangles(pos, tris).unwrap());
+        let p = Prepared::new(crate::methods::tests::octahedron());
         let closed =
             |r: Result<_>| matches!(r, Err(Error::Mesh(ref e)) if e.kind == MeshErrorKind::Closed);
         assert!(closed(

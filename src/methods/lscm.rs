@@ -35,56 +35,106 @@ pub fn default_pins(p: &Prepared) -> Result<(u32, u32)> {
     }
 }
 
-/// LSCM with `pins.0` at `(0, 0)` and `pins.1` at `(d, 0)`, `d = |x_pin1 − x_pin0|`.
-pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
-    let n = p.mesh.num_vertices();
-    if p.topo.boundary_loops.is_empty() {
-        return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
+/// Two pinned vertices of a least-squares map over the unknowns `u_i` at `2i`, `v_i` at
+/// `2i + 1`: `a` at `(0, 0)`, `b` at `(d, 0)`, `d = |x_b − x_a|` (LSCM and the angle-based
+/// LSCM of ABF share it).
+pub(crate) struct TwoPins {
+    pub a: u32,
+    pub b: u32,
+    pub d: f64,
+    /// The free unknowns (all but the pins' four).
+    pub layout: Layout,
+}
+
+impl TwoPins {
+    /// `pins`, or [`default_pins`]; `what` names the method in errors.
+    pub fn new(p: &Prepared, pins: Option<(u32, u32)>, what: &str) -> Result<TwoPins> {
+        let n = p.mesh.num_vertices();
+        let (a, b) = match pins {
+            Some(pp) => pp,
+            None => default_pins(p)?,
+        };
+        if a as usize >= n || b as usize >= n || a == b {
+            return Err(Error::Invalid(format!(
+                "{what} pins must be two distinct vertices below {n}; got {a},{b}"
+            )));
+        }
+        let d = glam::DVec3::from_array(p.mesh.positions[a as usize])
+            .distance(glam::DVec3::from_array(p.mesh.positions[b as usize]));
+        if !(d > 0.0) {
+            return Err(Error::Invalid(format!(
+                "{what} pins {a} and {b} are at the same position"
+            )));
+        }
+        let (ia, ib) = (2 * a as usize, 2 * b as usize);
+        Ok(TwoPins {
+            a,
+            b,
+            d,
+            layout: Layout::new(2 * n, [ia, ia + 1, ib, ib + 1]),
+        })
     }
-    let (a, b) = match pins {
-        Some(pp) => pp,
-        None => default_pins(p)?,
-    };
-    if a as usize >= n || b as usize >= n || a == b {
-        return Err(Error::Invalid(format!(
-            "LSCM pins must be two distinct vertices below {n}; got {a},{b}"
-        )));
-    }
-    let (xa, xb) = (p.mesh.positions[a as usize], p.mesh.positions[b as usize]);
-    let d = ((xa[0] - xb[0]).powi(2) + (xa[1] - xb[1]).powi(2) + (xa[2] - xb[2]).powi(2)).sqrt();
-    if !(d > 0.0) {
-        return Err(Error::Invalid(format!(
-            "LSCM pins {a} and {b} are at the same position"
-        )));
-    }
-    // Unknowns: u_i at 2i, v_i at 2i + 1.
-    let pinned_val = |k: usize| -> f64 {
-        let v = k / 2;
-        if v == b as usize && k.is_multiple_of(2) {
-            d
+
+    /// The value of pinned unknown `k`.
+    pub fn value(&self, k: usize) -> f64 {
+        if k / 2 == self.b as usize && k.is_multiple_of(2) {
+            self.d
         } else {
             0.0
         }
-    };
-    let layout = Layout::new(
-        2 * n,
-        [
-            2 * a as usize,
-            2 * a as usize + 1,
-            2 * b as usize,
-            2 * b as usize + 1,
-        ],
-    );
-    let mut trip = Triplets::new(true);
-    let mut rhs = Mat::<f64>::zeros(layout.free, 1);
-    let add = |r: usize, c: usize, val: f64, trip: &mut Triplets, rhs: &mut Mat<f64>| {
-        if let Some(rr) = layout.get(r) {
-            match layout.get(c) {
+    }
+
+    /// Adds `val` to entry `(r, c)` of the full system: into `trip` between free unknowns, to
+    /// the right-hand side where `c` is pinned.
+    #[inline]
+    pub fn add(&self, r: usize, c: usize, val: f64, trip: &mut Triplets, rhs: &mut Mat<f64>) {
+        if let Some(rr) = self.layout.get(r) {
+            match self.layout.get(c) {
                 Some(cc) => trip.push(rr, cc, val),
-                None => rhs[(rr, 0)] -= val * pinned_val(c),
+                None => rhs[(rr, 0)] -= val * self.value(c),
             }
         }
-    };
+    }
+
+    /// Factors the assembled system (lower triangle in `trip`), solves it with two refinement
+    /// steps (least-squares maps of long, winding boundaries are ill-conditioned) and returns
+    /// the UVs of all `n` vertices, pins included.
+    pub fn solve(
+        &self,
+        trip: &Triplets,
+        mut rhs: Mat<f64>,
+        n: usize,
+        what: &str,
+    ) -> Result<Vec<[f64; 2]>> {
+        let mut m = trip.build(self.layout.free)?;
+        let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
+            Error::Solver(format!(
+                "{what} system is not positive definite ({e}); is the component connected?"
+            ))
+        })?;
+        chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
+        let mut uv = vec![[0.0; 2]; n];
+        for (i, x) in uv.iter_mut().enumerate() {
+            for o in 0..2 {
+                x[o] = match self.layout.get(2 * i + o) {
+                    Some(r) => rhs[(r, 0)],
+                    None => self.value(2 * i + o),
+                };
+            }
+        }
+        if uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
+            return Err(Error::Solver(format!(
+                "{what} produced a non-finite solution"
+            )));
+        }
+        Ok(uv)
+    }
+}
+
+/// Every entry of the LSCM Hessian of `E_C = ½ E_D − A_uv` over the unknowns `u_i` at `2i`,
+/// `v_i` at `2i + 1`, given to `add(row, col, value)` (both triangles of the symmetric matrix):
+/// the cotangent Dirichlet part for `u` and `v`, minus the signed-area part.
+pub fn conformal_hessian(p: &Prepared, mut add: impl FnMut(usize, usize, f64)) {
     for (t, tri) in p.mesh.triangles.iter().enumerate() {
         let c = p.cot.w[t];
         let s = p.cot.area_scale(t);
@@ -94,43 +144,35 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
             let w = 0.5 * c[k];
             for o in 0..2 {
                 let (ri, rj) = (2 * i + o, 2 * j + o);
-                add(ri, ri, w, &mut trip, &mut rhs);
-                add(rj, rj, w, &mut trip, &mut rhs);
-                add(ri, rj, -w, &mut trip, &mut rhs);
-                add(rj, ri, -w, &mut trip, &mut rhs);
+                add(ri, ri, w);
+                add(rj, rj, w);
+                add(ri, rj, -w);
+                add(rj, ri, -w);
             }
             // Signed-area part −s·A_uv, A_uv = ½ Σ_{edges i→j} (u_i v_j − u_j v_i).
             let (i, j) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
             let h = 0.5 * s;
-            add(2 * i, 2 * j + 1, -h, &mut trip, &mut rhs);
-            add(2 * j + 1, 2 * i, -h, &mut trip, &mut rhs);
-            add(2 * j, 2 * i + 1, h, &mut trip, &mut rhs);
-            add(2 * i + 1, 2 * j, h, &mut trip, &mut rhs);
+            add(2 * i, 2 * j + 1, -h);
+            add(2 * j + 1, 2 * i, -h);
+            add(2 * j, 2 * i + 1, h);
+            add(2 * i + 1, 2 * j, h);
         }
     }
-    let mut m = trip.build(layout.free)?;
-    let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
-        Error::Solver(format!(
-            "LSCM system is not positive definite ({e}); is the component connected?"
-        ))
-    })?;
-    // Two refinement steps: LSCM systems of long, winding boundaries are ill-conditioned.
-    chol.solve_refined(m.as_ref(), rhs.as_mut(), 2);
-    let mut uv = vec![[0.0; 2]; n];
-    for i in 0..n {
-        for o in 0..2 {
-            uv[i][o] = match layout.get(2 * i + o) {
-                Some(r) => rhs[(r, 0)],
-                None => pinned_val(2 * i + o),
-            };
-        }
+}
+
+/// LSCM with `pins.0` at `(0, 0)` and `pins.1` at `(d, 0)`, `d = |x_pin1 − x_pin0|`.
+pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
+    if p.topo.boundary_loops.is_empty() {
+        return Err(p.mesh.error_at_face(MeshErrorKind::Closed, 0).into());
     }
-    if uv.iter().any(|x| !x[0].is_finite() || !x[1].is_finite()) {
-        return Err(Error::Solver("LSCM produced a non-finite solution".into()));
-    }
+    let pins = TwoPins::new(p, pins, "LSCM")?;
+    let mut trip = Triplets::new(true);
+    let mut rhs = Mat::<f64>::zeros(pins.layout.free, 1);
+    conformal_hessian(p, |r, c, v| pins.add(r, c, v, &mut trip, &mut rhs));
+    let uv = pins.solve(&trip, rhs, p.mesh.num_vertices(), "LSCM")?;
     Ok(Lscm {
         uv,
-        pins: (a, b),
-        pin_distance: d,
+        pins: (pins.a, pins.b),
+        pin_distance: pins.d,
     })
 }

@@ -94,8 +94,31 @@ pub fn diameter_pair(points: &[[f64; 3]], ids: &[u32]) -> Option<(u32, u32, f64)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// A closed octahedron, outward oriented (test input for the closed-mesh errors).
+    pub(crate) fn octahedron() -> Mesh {
+        let pos = vec![
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
+        let tris = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        Mesh::from_triangles(pos, tris).expect("octahedron")
+    }
 
     #[test]
     fn diameter_matches_brute_force() {

@@ -377,32 +377,11 @@ pub fn scp(p: &Prepared, opts: &ScpOptions) -> Result<Scp> {
 
     // L_C, assembled as in LSCM (Dirichlet part minus the signed-area part), no pins.
     let mut trip = Triplets::new(true);
-    let mut add = |r: usize, c: usize, val: f64| {
+    super::lscm::conformal_hessian(p, |r, c, val| {
         if let (Some(rr), Some(cc)) = (layout.get(r), layout.get(c)) {
             trip.push(rr, cc, val);
         }
-    };
-    for (t, tri) in p.mesh.triangles.iter().enumerate() {
-        let c = p.cot.w[t];
-        let s = p.cot.area_scale(t);
-        for k in 0..3 {
-            let (i, j) = (tri[(k + 1) % 3] as usize, tri[(k + 2) % 3] as usize);
-            let w = 0.5 * c[k];
-            for o in 0..2 {
-                let (ri, rj) = (2 * i + o, 2 * j + o);
-                add(ri, ri, w);
-                add(rj, rj, w);
-                add(ri, rj, -w);
-                add(rj, ri, -w);
-            }
-            let (i, j) = (tri[k] as usize, tri[(k + 1) % 3] as usize);
-            let h = 0.5 * s;
-            add(2 * i, 2 * j + 1, -h);
-            add(2 * j + 1, 2 * i, -h);
-            add(2 * j, 2 * i + 1, h);
-            add(2 * i + 1, 2 * j, h);
-        }
-    }
+    });
     let l = trip.build(m)?;
     let mut row_sum = vec![0.0f64; m];
     for j in 0..m {
@@ -1105,26 +1084,7 @@ mod tests {
 
     #[test]
     fn closed_mesh_is_a_typed_error() {
-        // Octahedron, outward oriented.
-        let pos = vec![
-            [1.0, 0.0, 0.0],
-            [-1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, -1.0, 0.0],
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-        ];
-        let tris = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        let p = Prepared::new(Mesh::from_triangles(pos, tris).expect("mesh"));
+        let p = Prepared::new(crate::methods::tests::octahedron());
         match scp(&p, &ScpOptions::default()) {
             Err(Error::Mesh(e)) => assert_eq!(e.kind, MeshErrorKind::Closed),
             other => panic!("expected a Closed mesh error, got {other:?}"),
