@@ -211,7 +211,32 @@ fn search(
                 )));
             };
             // Between the density that fits and the smallest known not to.
-            let bad = if d == 0.75 * hi { hi * 1.0001 } else { d * 2.0 };
+            let (mut d, mut p) = (d, p);
+            let mut bad = if d == 0.75 * hi { hi * 1.0001 } else { d * 2.0 };
+            // The charts' area grows as d², so a packing that uses a share `f` of the page
+            // rows suggests the densest fit near d / √f: tried just below that (and 2% below
+            // it if that fails), it narrows the bracket in a few steps instead of bisecting
+            // from a factor of 2.
+            for _ in 0..4 {
+                let f = job.rows_used(d, &p) as f64 / height as f64;
+                let guess = (d / f.sqrt() * 0.995).min(bad / 1.0001);
+                if guess <= d * 1.002 {
+                    break;
+                }
+                match job.place(guess) {
+                    Some(q) => (d, p) = (guess, q),
+                    None => {
+                        bad = guess;
+                        let lower = guess * 0.98;
+                        if lower > d * 1.002
+                            && let Some(q) = job.place(lower)
+                        {
+                            (d, p) = (lower, q);
+                        }
+                        break;
+                    }
+                }
+            }
             (d, p, bad)
         }
     };
@@ -766,6 +791,20 @@ struct Job<'a> {
 }
 
 impl Job<'_> {
+    /// Page rows that the placements `placed` at density `d` cover, padding included.
+    fn rows_used(&self, d: f64, placed: &[(u32, [u32; 2])]) -> u32 {
+        placed
+            .iter()
+            .enumerate()
+            .map(|(c, &(k, pos))| {
+                let t = Transform::new(&self.charts[c].uv, self.angles[c], d, self.padding);
+                pos[1] + t.turned(k).size[1]
+            })
+            .max()
+            .unwrap_or(0)
+            .max(1)
+    }
+
     /// Packs at density `d`; per chart (in input order), the 90° step and texel corner, or
     /// `None` when something does not fit.
     fn place(&self, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
@@ -1059,10 +1098,11 @@ fn shifted(bits: &[u64], s: u32, w: usize) -> u64 {
 
 /// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
 /// Rows `y` where some mask row's longest run exceeds the page row's longest free run are
-/// skipped whole. Otherwise every `x` of row `y` is tested at once, a word of 64 positions
-/// at a time: a run of set bits `[a, b]` of mask row `r` fits at `x` when the page row
-/// `y + r` has a clear window of `b − a + 1` texels at `x + a`; the candidates are the AND
-/// over all runs, and the scan moves on as soon as none is left.
+/// skipped whole. Otherwise the positions of row `y` are tested 64 at a time, one word of
+/// candidates `x` after another: a run of set bits `[a, b]` of mask row `r` fits at `x` when
+/// the page row `y + r` has a clear window of `b − a + 1` texels at `x + a`, so a word's
+/// candidates are the AND over all runs, and its test stops at the first run that empties
+/// it. Runs are tried longest first, starting, for each word, from the one that emptied it on the row before.
 fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
     let (pw, ph) = (page.bits.width, page.bits.rows);
     if m.width > pw || m.rows > ph {
@@ -1073,23 +1113,34 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
         .iter()
         .map(|r| r.iter().map(|&(a, b)| b - a + 1).max().unwrap_or(0))
         .collect();
-    let rows = m.rows as usize;
+    // Every run as a probe: (mask row, first texel, start of its second window, level).
+    let mut probes: Vec<(u32, u32, u32, usize, u32)> = runs
+        .iter()
+        .enumerate()
+        .flat_map(|(r, rr)| {
+            rr.iter().map(move |&(a, b)| {
+                let len = b - a + 1;
+                let j = (31 - len.leading_zeros()) as usize;
+                (r as u32, a, a + len - (1 << j), j, len)
+            })
+        })
+        .collect();
+    // Longest first (the most selective), ties in row order: a stable sort.
+    probes.sort_by_key(|p| std::cmp::Reverse(p.4));
+    let n = probes.len();
+    let mut hints = vec![0usize; page.bits.words];
     // The row with the longest run rejects most `y` on its own.
     let widest = (0..m.rows)
         .max_by_key(|&r| longest[r as usize])
         .unwrap_or(0);
-    let mut hint = widest as usize;
     // Candidate positions `0..=pw − m.width`.
     let xmax = pw - m.width;
-    let words = page.bits.words;
-    let mut full = vec![!0u64; words];
     let last = xmax as usize / 64;
-    full[last] = if xmax % 64 == 63 {
+    let tail = if xmax % 64 == 63 {
         !0
     } else {
         (1u64 << (xmax % 64 + 1)) - 1
     };
-    let mut acc = vec![0u64; words];
     for y in 0..=ph - m.rows {
         if y as u64 * pw as u64 >= limit {
             return None;
@@ -1099,37 +1150,23 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
         {
             continue;
         }
-        acc[..=last].copy_from_slice(&full[..=last]);
-        let (mut wlo, mut whi) = (0usize, last);
-        // The row that emptied the candidates last is tried first: it usually does again.
-        for i in 0..rows {
-            let r = (hint + i) % rows;
-            for &(a, b) in &runs[r] {
-                let len = b - a + 1;
-                let j = (31 - len.leading_zeros()) as usize;
-                let win = page.window(y + r as u32, j);
-                let far = a + len - (1 << j);
-                for w in wlo..=whi {
-                    acc[w] &= shifted(win, a, w) & shifted(win, far, w);
-                }
-                while wlo <= whi && acc[wlo] == 0 {
-                    wlo += 1;
-                }
-                while whi > wlo && acc[whi] == 0 {
-                    whi -= 1;
-                }
-                if wlo > whi {
-                    hint = r;
+        for w in 0..=last {
+            let hint = hints[w];
+            let mut acc = if w == last { tail } else { !0 };
+            for i in 0..n {
+                let k = if hint + i < n { hint + i } else { hint + i - n };
+                let (r, a, far, j, _) = probes[k];
+                let win = page.window(y + r, j);
+                acc &= shifted(win, a, w) & shifted(win, far, w);
+                if acc == 0 {
+                    hints[w] = k;
                     break;
                 }
             }
-            if wlo > whi {
-                break;
+            if acc != 0 {
+                let x = 64 * w as u32 + acc.trailing_zeros();
+                return (y as u64 * pw as u64 + (x as u64) < limit).then_some((x, y));
             }
-        }
-        if wlo <= whi && acc[wlo] != 0 {
-            let x = 64 * wlo as u32 + acc[wlo].trailing_zeros();
-            return (y as u64 * pw as u64 + (x as u64) < limit).then_some((x, y));
         }
     }
     None
