@@ -768,24 +768,27 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             // "single", or both atlases built (compact and plain) and which was kept.
             "variant": at.variant,
             "splits": at.splits,
+            // Small charts joined to a neighbour after the splits.
+            "absorbed": at.absorbed,
             "charts": at.charts,
             // Input vertex of every UV vertex (`vt` line order).
             "xref": at.xref,
             "triangle_chart": at.triangle_chart,
-            "timings": { "load": load, "segment": at.timings.segment, "parameterize": at.timings.parameterize, "pack": at.timings.pack, "atlas": at.timings.total, "write": write },
+            "timings": { "load": load, "segment": at.timings.segment, "parameterize": at.timings.parameterize, "absorb": at.timings.absorb, "pack": at.timings.pack, "atlas": at.timings.total, "write": write },
             "quality": q,
         });
         write_json(r, &report)?;
     }
     if !a.quiet {
         eprintln!(
-            "unfold: atlas of {} ({} triangles), {:?} charts on the CPU: {} charts ({} from segmentation, {} splits), efficiency {:.4}, ARAP {:.6}, L2 stretch {:.4}, {} flipped, {} overlaps, {:.3} s -> {}",
+            "unfold: atlas of {} ({} triangles), {:?} charts on the CPU: {} charts ({} from segmentation, {} splits, {} absorbed), efficiency {:.4}, ARAP {:.6}, L2 stretch {:.4}, {} flipped, {} overlaps, {:.3} s -> {}",
             a.input.display(),
             mesh.num_triangles(),
             opts.method,
             at.charts.len(),
             at.segmented,
             at.splits,
+            at.absorbed,
             q.efficiency,
             q.arap,
             q.stretch,

@@ -24,6 +24,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::charts::{ChartOptions, segment};
+use super::merge::{SMALL_SHARE, absorb_small};
 use super::pack::{ChartUv, PackOptions, pack};
 use crate::distortion::{
     boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
@@ -115,6 +116,8 @@ pub struct ChartInfo {
 pub struct AtlasTimings {
     pub segment: f64,
     pub parameterize: f64,
+    /// Absorbing small charts into their neighbours.
+    pub absorb: f64,
     pub pack: f64,
     pub total: f64,
 }
@@ -135,6 +138,8 @@ pub struct Atlas {
     pub segmented: usize,
     /// Charts split because their map was not valid (or too stretched).
     pub splits: usize,
+    /// Small charts absorbed into a neighbour after the splits (`super::merge`).
+    pub absorbed: usize,
     pub width: u32,
     pub height: u32,
     /// Summed UV area over the area of the UVs' bounding box.
@@ -166,17 +171,18 @@ impl Atlas {
 }
 
 /// A parameterized chart before packing.
-struct Piece {
+#[derive(Clone)]
+pub(super) struct Piece {
     /// Input triangles.
-    tris: Vec<u32>,
+    pub(super) tris: Vec<u32>,
     /// Input vertex of each UV vertex.
-    xref: Vec<u32>,
+    pub(super) xref: Vec<u32>,
     /// Triangles over the UV vertices, aligned with `tris`.
-    local: Vec<[u32; 3]>,
+    pub(super) local: Vec<[u32; 3]>,
     /// UVs at the 3D scale (UV area = 3D area).
-    uv: Vec<[f64; 2]>,
-    stretch: f64,
-    method: ChartMethod,
+    pub(super) uv: Vec<[f64; 2]>,
+    pub(super) stretch: f64,
+    pub(super) method: ChartMethod,
 }
 
 /// Builds an atlas of `mesh`: every triangle lands in exactly one chart.
@@ -235,10 +241,11 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let t_seg = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();
+    let tri_area = crate::geometry::Frames::new(mesh).area;
     let faces = Faces {
         mesh,
         first: &face_first,
-        area: crate::geometry::Frames::new(mesh).area.iter().sum(),
+        area: tri_area.iter().sum(),
     };
     let run = |r: &Vec<u32>, compact: bool| unwrap_region(&faces, r.clone(), opts, compact);
     // A region of at least COMPACT_SHARE of the area with holes will (almost always) be kept
@@ -296,7 +303,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         }
         (all, splits)
     };
-    let pack_all = |all: &[&Piece]| {
+    let pack_all = |all: &[Piece]| {
         let charts: Vec<ChartUv> = all
             .iter()
             .map(|p| ChartUv {
@@ -306,23 +313,40 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
             .collect();
         pack(&charts, &opts.pack)
     };
-    let (all, splits) = gather(false);
+    // Small charts join a neighbour where the union is a valid chart (super::merge).
+    let absorb =
+        |all: &[&Piece]| absorb_small(all, mesh, &topo, &tri_area, opts, faces.area, SMALL_SHARE);
     let two = plain.iter().any(Option::is_some);
-    let (alt, alt_splits) = gather(true);
+    let ((all, splits, absorbed), alt) = rayon::join(
+        || {
+            let (all, splits) = gather(false);
+            let (all, absorbed) = absorb(&all);
+            (all, splits, absorbed)
+        },
+        || {
+            two.then(|| {
+                let (alt, splits) = gather(true);
+                let (alt, absorbed) = absorb(&alt);
+                (alt, splits, absorbed)
+            })
+        },
+    );
+    let t_absorb = t2.elapsed().as_secs_f64();
+    let t2 = Instant::now();
     // Both atlases are packed side by side (each packing is deterministic on its own).
     let (packing, alt_packing) = rayon::join(
         || pack_all(&all),
-        || two.then(|| pack_all(&alt)).transpose(),
+        || alt.as_ref().map(|a| pack_all(&a.0)).transpose(),
     );
     let mut packing = packing?;
-    let (mut all, mut splits) = (all, splits);
+    let (mut all, mut splits, mut absorbed) = (all, splits, absorbed);
     let mut variant = Variant::Single;
-    if let Some(p) = alt_packing? {
+    if let (Some(p), Some((alt, alt_splits, alt_absorbed))) = (alt_packing?, alt) {
         variant = Variant::CompactKept;
         let score =
             |p: &super::pack::Packing, n: usize| p.efficiency - CHART_COST * (n.max(1) as f64).ln();
         if score(&p, alt.len()) > score(&packing, all.len()) {
-            (all, splits, packing) = (alt, alt_splits, p);
+            (all, splits, absorbed, packing) = (alt, alt_splits, alt_absorbed, p);
             variant = Variant::PlainKept;
         }
     }
@@ -357,6 +381,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         charts: infos,
         segmented,
         splits,
+        absorbed,
         width: packing.width,
         height: packing.height,
         efficiency: packing.efficiency,
@@ -364,6 +389,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         timings: AtlasTimings {
             segment: t_seg,
             parameterize: t_param,
+            absorb: t_absorb,
             pack: t_pack,
             total: t0.elapsed().as_secs_f64(),
         },
@@ -777,7 +803,7 @@ fn single_face(sub: &Mesh) -> Flat {
 
 /// The map scaled to the 3D area and its stretch, if it is valid (module docs).
 /// `topo` is `None` for a single face (which cannot cross itself).
-fn valid(
+pub(super) fn valid(
     mesh: &Mesh,
     tris: &[[u32; 3]],
     uv: &[[f64; 2]],
@@ -982,7 +1008,7 @@ fn find_fault(p: &Prepared, uv: &[[f64; 2]]) -> Option<[u32; 2]> {
 }
 
 /// UV area (here equal to the 3D area) over the area of the minimum-area bounding rectangle.
-fn rect_fill(uv: &[[f64; 2]], area: f64) -> f64 {
+pub(super) fn rect_fill(uv: &[[f64; 2]], area: f64) -> f64 {
     let angle = super::pack::min_area_angle(uv);
     let (sn, cs) = angle.sin_cos();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);

@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod charts;
+mod merge;
 pub mod pack;
 pub mod quality;
 
