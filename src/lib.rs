@@ -19,6 +19,7 @@ pub mod gpu;
 pub mod mesh;
 pub mod methods;
 pub mod param;
+pub mod render;
 pub mod solve;
 
 pub use error::{Error, GpuError, MeshError, MeshErrorKind, Result};
