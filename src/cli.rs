@@ -77,6 +77,51 @@ pub enum Command {
     },
     /// Build a texture atlas: charts, cut to disks, flattened, split until valid, packed.
     Atlas(AtlasArgs),
+    /// Draw the UV layout of an OBJ with `vt` to a PNG: [0,1]² when the UVs are inside it,
+    /// else their bounding box; v up; flipped triangles magenta with a marker.
+    Render(RenderArgs),
+}
+
+/// Fill colours of `unfold render`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ColorArg {
+    /// One colour per chart (connected component in UV).
+    Chart,
+    /// Sander et al. 2001 L2 stretch sqrt((1/s1² + 1/s2²)/2) of the surface-to-UV map scaled
+    /// to equal total area (1: isometric).
+    Stretch,
+    /// Quasi-conformal distortion s1/s2 (1: conformal).
+    Conformal,
+    /// log2(s1·s2) at equal total area: UV over 3D area, diverging around 0.
+    Area,
+}
+
+impl ColorArg {
+    fn coloring(self) -> crate::render::Coloring {
+        use crate::render::{Coloring, Heat};
+        match self {
+            ColorArg::Chart => Coloring::Chart,
+            ColorArg::Stretch => Coloring::Heat(Heat::Stretch),
+            ColorArg::Conformal => Coloring::Heat(Heat::Conformal),
+            ColorArg::Area => Coloring::Heat(Heat::Area),
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Input OBJ with texture coordinates (`vt` on every face corner).
+    pub input: PathBuf,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Image side in pixels (16 to 8192).
+    #[arg(long, default_value_t = crate::render::DEFAULT_SIZE)]
+    pub size: u32,
+    /// Fill colours; heat maps (stretch, conformal, area; singular values s1 >= s2 of each
+    /// triangle's surface-to-UV Jacobian) get a colour bar with their range.
+    #[arg(long, value_enum, default_value_t = ColorArg::Chart)]
+    pub color: ColorArg,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -124,6 +169,9 @@ pub struct AtlasArgs {
     /// Write a JSON report here (charts, xref, timings, quality).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Also draw the atlas (one colour per chart) to this PNG (1024 px).
+    #[arg(long)]
+    pub preview: Option<PathBuf>,
     /// No summary line.
     #[arg(short, long)]
     pub quiet: bool,
@@ -216,6 +264,9 @@ pub struct ParamArgs {
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Also draw the UV layout, coloured by L2 stretch, to this PNG (1024 px).
+    #[arg(long)]
+    pub preview: Option<PathBuf>,
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -307,6 +358,7 @@ pub fn main() -> i32 {
             ..
         }) => atlas_metrics_cmd(&mesh, min_distance, json),
         Some(Command::Atlas(a)) => atlas_cmd(&a),
+        Some(Command::Render(a)) => render_cmd(&a),
         Some(Command::Compare {
             mesh,
             iterations,
@@ -387,6 +439,13 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let t_write = Instant::now();
     io::write_obj_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
+    if let Some(p) = &a.preview {
+        let opts = crate::render::RenderOptions {
+            coloring: crate::render::Coloring::Heat(crate::render::Heat::Stretch),
+            ..Default::default()
+        };
+        crate::render::write_png(&crate::render::render_uv(uv_mesh, &res.uv, &opts)?, p)?;
+    }
     if let Some(r) = &a.report {
         let areas = component_areas(uv_mesh, &topo, &frames);
         let report = json!({
@@ -506,6 +565,7 @@ fn demo() -> Result<()> {
         init: InitArg::Lscm,
         pins: None,
         report: None,
+        preview: None,
         quiet: true,
         backend: BackendArg::Auto,
         cut: CutArg::None,
@@ -741,6 +801,20 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let t_write = Instant::now();
     io::write_obj_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
+    if let Some(p) = &a.preview {
+        // The atlas's own triangles over its UV vertices, at their input vertices' positions.
+        let pos = (at.xref.iter())
+            .map(|&v| {
+                mesh.positions
+                    .get(v as usize)
+                    .copied()
+                    .unwrap_or([f64::NAN; 3])
+            })
+            .collect();
+        let uv_mesh = Mesh::from_triangles(pos, at.triangles.clone())?;
+        let img = crate::render::render_uv(&uv_mesh, &at.uv, &Default::default())?;
+        crate::render::write_png(&img, p)?;
+    }
     let tri_uv: Vec<[[f64; 2]; 3]> = at
         .triangles
         .iter()
@@ -795,6 +869,17 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             a.output.display()
         );
     }
+    Ok(())
+}
+
+/// `unfold render`.
+fn render_cmd(a: &RenderArgs) -> Result<()> {
+    let opts = crate::render::RenderOptions {
+        size: a.size,
+        coloring: a.color.coloring(),
+        ..Default::default()
+    };
+    crate::render::render_file(&a.input, &a.output, &opts)?;
     Ok(())
 }
 
