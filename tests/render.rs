@@ -492,3 +492,16 @@ fn a_few_extreme_triangles_do_not_set_the_heat_range() {
     assert_eq!(at(centroid(&uvs[57])), [60, 180, 90]);
     assert_eq!(at(centroid(&uvs[100])), [210, 40, 30]);
 }
+
+#[test]
+fn far_away_uvs_in_the_unit_square_domain_do_not_break_the_render() {
+    let t = [[0.1, 0.1], [0.4, 0.1], [0.1, 0.4]];
+    let (m, mut uv) = soup(&[t, t], &[t, t]);
+    uv[3] = [1e300, 0.5];
+    let o = RenderOptions {
+        domain: Domain::UnitSquare,
+        ..opts(64, Coloring::Heat(Heat::Conformal))
+    };
+    let img = render(&m, &uv, &o);
+    assert!(count(&img, WHITE) > 64 * 64 / 2);
+}

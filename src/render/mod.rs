@@ -296,11 +296,12 @@ impl Layout {
         })
     }
 
-    /// Pixel coordinates of a UV point (`None` if not finite).
+    /// Pixel coordinates of a UV point (`None` if not finite in `f32`).
     fn map(&self, p: [f64; 2]) -> Option<(f32, f32)> {
         let x = self.x0 + (p[0] - self.u0) / self.extent * self.side;
         let y = (1.0 - (p[1] - self.v0) / self.extent) * self.side;
-        (x.is_finite() && y.is_finite()).then_some((x as f32, y as f32))
+        let (x, y) = (x as f32, y as f32);
+        (x.is_finite() && y.is_finite()).then_some((x, y))
     }
 }
 
