@@ -80,6 +80,40 @@ pub enum Command {
     /// Draw the UV layout of an OBJ with `vt` to a PNG: [0,1]² when the UVs are inside it,
     /// else their bounding box; v up; flipped triangles magenta with a marker.
     Render(RenderArgs),
+    /// Run `param` or `atlas` on every mesh of a folder, each in its own process, going on
+    /// past bad files; writes OUT_DIR/summary.csv and summary.json; exits 1 if any failed.
+    Batch(BatchArgs),
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BatchModeArg {
+    Param,
+    Atlas,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct BatchArgs {
+    /// Folder of meshes (.obj, .off, .ply, .gltf, .glb; not recursive).
+    pub input_dir: PathBuf,
+    /// Folder for the outputs (same file names), their reports (NAME.report.json) and the
+    /// summary; must not be the input folder.
+    pub output_dir: PathBuf,
+    /// Run `unfold param` or `unfold atlas` on each mesh.
+    #[arg(long, value_enum, default_value_t = BatchModeArg::Param)]
+    pub mode: BatchModeArg,
+    /// Files processed at once (each run uses every core itself).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Stop a file's run after this many seconds (the child process is killed).
+    #[arg(long)]
+    pub timeout: Option<f64>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Options of every run, as for `unfold param` or `unfold atlas` (for example
+    /// `--method lscm` or `--resolution 2048`); `-o` and `--report` are the batch's.
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub options: Vec<String>,
 }
 
 /// Fill colours of `unfold render`.
@@ -359,6 +393,7 @@ pub fn main() -> i32 {
         }) => atlas_metrics_cmd(&mesh, min_distance, json),
         Some(Command::Atlas(a)) => atlas_cmd(&a),
         Some(Command::Render(a)) => render_cmd(&a),
+        Some(Command::Batch(a)) => batch_cmd(&a),
         Some(Command::Compare {
             mesh,
             iterations,
@@ -871,6 +906,66 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             at.timings.total,
             a.output.display()
         );
+    }
+    Ok(())
+}
+
+/// `unfold batch`: the options are checked by parsing them as a run's before any file starts.
+fn batch_cmd(a: &BatchArgs) -> Result<()> {
+    let mode = match a.mode {
+        BatchModeArg::Param => crate::batch::Mode::Param,
+        BatchModeArg::Atlas => crate::batch::Mode::Atlas,
+    };
+    let mut probe = vec!["unfold", mode.name(), "in.obj", "-o", "out.obj"];
+    probe.extend(a.options.iter().map(String::as_str));
+    if let Err(e) = Cli::try_parse_from(&probe) {
+        return Err(Error::Invalid(format!(
+            "batch options {:?} are not valid for `unfold {}`: {}",
+            a.options,
+            mode.name(),
+            e.to_string().lines().next().unwrap_or("")
+        )));
+    }
+    let timeout = match a.timeout {
+        Some(t) if !(t > 0.0 && t.is_finite()) => {
+            return Err(Error::Invalid(format!(
+                "--timeout must be a positive number of seconds, got {t}"
+            )));
+        }
+        Some(t) => Some(std::time::Duration::from_secs_f64(t)),
+        None => None,
+    };
+    let exe = std::env::current_exe().map_err(|e| Error::io("unfold executable", e))?;
+    let opts = crate::batch::BatchOptions {
+        mode,
+        input_dir: a.input_dir.clone(),
+        output_dir: a.output_dir.clone(),
+        jobs: a.jobs,
+        timeout,
+        options: a.options.clone(),
+        exe,
+        progress: !a.quiet && std::io::stderr().is_terminal(),
+    };
+    let results = crate::batch::run(&opts)?;
+    let failed = results
+        .iter()
+        .filter(|r| r.status != crate::batch::Status::Ok)
+        .count();
+    if !a.quiet {
+        eprintln!(
+            "unfold batch: {} of {} files done, {} failed; summary in {}",
+            results.len() - failed,
+            results.len(),
+            failed,
+            a.output_dir.join("summary.csv").display()
+        );
+    }
+    if failed > 0 {
+        return Err(Error::Invalid(format!(
+            "{failed} of {} files failed (see {})",
+            results.len(),
+            a.output_dir.join("summary.csv").display()
+        )));
     }
     Ok(())
 }

@@ -10,6 +10,7 @@
 pub mod align;
 pub mod atlas;
 pub mod backend;
+pub mod batch;
 pub mod cli;
 pub mod compare;
 pub mod distortion;

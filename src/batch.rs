@@ -1,0 +1,416 @@
+//! `unfold batch`: one `unfold param` or `unfold atlas` run per mesh of a folder, each in its
+//! own child process (so a per-file timeout can stop it: a thread inside a factorisation
+//! cannot be stopped), `jobs` at a time, going on past files that fail, with a summary of
+//! every file written as CSV and JSON (atomically) beside the outputs.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+use crate::mesh::io;
+
+/// Which command runs on each mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    Param,
+    Atlas,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Param => "param",
+            Mode::Atlas => "atlas",
+        }
+    }
+}
+
+/// A batch job.
+#[derive(Debug, Clone)]
+pub struct BatchOptions {
+    pub mode: Mode,
+    pub input_dir: PathBuf,
+    pub output_dir: PathBuf,
+    /// Files processed at once (at least 1).
+    pub jobs: usize,
+    /// Wall-clock limit per file; the child is killed past it.
+    pub timeout: Option<Duration>,
+    /// Extra options of every `param` / `atlas` run (`-o` and `--report` are the batch's).
+    pub options: Vec<String>,
+    /// The `unfold` executable to run (normally the running one).
+    pub exe: PathBuf,
+    /// Draw a progress bar (on a terminal).
+    pub progress: bool,
+}
+
+/// How one file ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Ok,
+    Failed,
+    Timeout,
+}
+
+/// One row of the summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FileResult {
+    pub file: PathBuf,
+    pub output: PathBuf,
+    pub status: Status,
+    /// The child's error message (its last `unfold: error:` line), if it failed.
+    pub error: Option<String>,
+    pub faces: Option<u64>,
+    /// Wall-clock seconds of the child.
+    pub seconds: f64,
+    /// `param`: the final energy of ARAP or SLIM, the conformal energy of LSCM, SCP and ABF,
+    /// the ARAP energy of a Tutte map; `atlas`: the atlas's ARAP energy (best scale).
+    pub energy: Option<f64>,
+    pub flips: Option<u64>,
+}
+
+/// Mesh files the readers know, by extension.
+const EXTENSIONS: &[&str] = &["obj", "off", "ply", "gltf", "glb"];
+
+/// The meshes of `dir` (by extension, not recursing), sorted by name.
+pub fn mesh_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let mut out = Vec::new();
+    for entry in rd {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let p = entry.path();
+        let known = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+        if known && p.is_file() {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Output of `input` in `out_dir`: the same file name (OFF, which has no UVs, gets `.obj`
+/// appended), so no two inputs share an output.
+pub fn output_for(input: &Path, out_dir: &Path) -> PathBuf {
+    let name = input
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    let off = input
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("off"));
+    let mut name = name;
+    if off {
+        name.push(".obj");
+    }
+    out_dir.join(name)
+}
+
+/// Runs the batch: every mesh of `input_dir`, the summary in `output_dir/summary.{csv,json}`.
+/// Returns every file's result (an error only where the batch itself cannot run).
+pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
+    if opts.jobs == 0 {
+        return Err(Error::Invalid("--jobs must be at least 1".into()));
+    }
+    if let Some(t) = opts.timeout
+        && t.is_zero()
+    {
+        return Err(Error::Invalid("--timeout must be positive".into()));
+    }
+    for o in &opts.options {
+        if matches!(o.as_str(), "-o" | "--output" | "--report" | "--in-place")
+            || o.starts_with("--output=")
+            || o.starts_with("--report=")
+        {
+            return Err(Error::Invalid(format!(
+                "batch options cannot include {o}: the batch names each output and report"
+            )));
+        }
+    }
+    let files = mesh_files(&opts.input_dir)?;
+    std::fs::create_dir_all(&opts.output_dir).map_err(|e| Error::io(&opts.output_dir, e))?;
+    let same = match (
+        opts.input_dir.canonicalize(),
+        opts.output_dir.canonicalize(),
+    ) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Err(Error::Invalid(format!(
+            "the output folder {} is the input folder: unfold never overwrites its inputs",
+            opts.output_dir.display()
+        )));
+    }
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "unfold batch {bar:30} {pos}/{len} files, {elapsed} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<FileResult>>> = Mutex::new(vec![None; files.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..opts.jobs.min(files.len().max(1)) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(f) = files.get(i) else { break };
+                    let r = run_one(opts, f);
+                    if r.status != Status::Ok {
+                        bar.println(format!(
+                            "unfold batch: {} {}: {}",
+                            f.display(),
+                            match r.status {
+                                Status::Timeout => "timed out",
+                                _ => "failed",
+                            },
+                            r.error.as_deref().unwrap_or("")
+                        ));
+                    }
+                    if let Ok(mut v) = results.lock()
+                        && let Some(slot) = v.get_mut(i)
+                    {
+                        *slot = Some(r);
+                    }
+                    bar.inc(1);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let results: Vec<FileResult> = results
+        .into_inner()
+        .map_err(|_| Error::Invalid("internal: a batch worker panicked".into()))?
+        .into_iter()
+        .flatten()
+        .collect();
+    write_summary(opts, &results)?;
+    Ok(results)
+}
+
+/// One child process: `unfold MODE FILE -o OUT --report OUT.json -q OPTIONS`.
+fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
+    let output = output_for(file, &opts.output_dir);
+    let mut report = output.clone().into_os_string();
+    report.push(".report.json");
+    let report = PathBuf::from(report);
+    let mut res = FileResult {
+        file: file.to_path_buf(),
+        output: output.clone(),
+        status: Status::Failed,
+        error: None,
+        faces: None,
+        seconds: 0.0,
+        energy: None,
+        flips: None,
+    };
+    // A stale report from an earlier run must not be read as this run's.
+    let _ = std::fs::remove_file(&report);
+    let t0 = Instant::now();
+    let child = Command::new(&opts.exe)
+        .arg(opts.mode.name())
+        .arg(file)
+        .arg("-o")
+        .arg(&output)
+        .arg("--report")
+        .arg(&report)
+        .arg("-q")
+        .args(&opts.options)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn();
+    let mut child = match child {
+        Ok(c) => c,
+        Err(e) => {
+            res.error = Some(format!("cannot start {}: {e}", opts.exe.display()));
+            return res;
+        }
+    };
+    // Stderr is drained on its own thread so a chatty child cannot fill the pipe and stall.
+    let stderr = child.stderr.take().map(|mut s| {
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = s.read_to_string(&mut text);
+            text
+        })
+    });
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break Some(st),
+            Ok(None) => {
+                if let Some(t) = opts.timeout
+                    && t0.elapsed() > t
+                {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    break None;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(e) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                res.error = Some(format!("waiting for the child failed: {e}"));
+                break None;
+            }
+        }
+    };
+    res.seconds = t0.elapsed().as_secs_f64();
+    let text = stderr.and_then(|h| h.join().ok()).unwrap_or_default();
+    match status {
+        None if res.error.is_none() => {
+            res.status = Status::Timeout;
+            res.error = Some(format!(
+                "stopped after {:.1} s (--timeout)",
+                opts.timeout.map_or(0.0, |t| t.as_secs_f64())
+            ));
+        }
+        None => {}
+        Some(st) if st.success() => {
+            res.status = Status::Ok;
+            read_report(opts.mode, &report, &mut res);
+        }
+        Some(st) => {
+            let line = text
+                .lines()
+                .rev()
+                .find(|l| l.contains("error"))
+                .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()));
+            res.error = Some(match (line, st.code()) {
+                (Some(l), _) => l.trim().trim_start_matches("unfold: error: ").to_string(),
+                (None, Some(c)) => format!("exit code {c}"),
+                (None, None) => "killed by a signal".to_string(),
+            });
+        }
+    }
+    res
+}
+
+/// Faces, energy and flips from a child's JSON report.
+fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return;
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return;
+    };
+    res.faces = v.pointer("/mesh/faces").and_then(|x| x.as_u64());
+    match mode {
+        Mode::Param => {
+            // The iterative methods' own final energy; else the energy the method minimises
+            // (conformal for LSCM, SCP and ABF), or ARAP's for the Tutte maps.
+            let method = v.pointer("/method").and_then(|m| m.as_str()).unwrap_or("");
+            let fallback = if ["lscm", "asap", "scp", "abf", "linear-abf"].contains(&method) {
+                "/metrics/conformal"
+            } else {
+                "/metrics/arap"
+            };
+            res.energy = v
+                .pointer("/energies")
+                .and_then(|e| e.as_array())
+                .and_then(|e| e.last())
+                .and_then(|x| x.as_f64())
+                .or_else(|| v.pointer(fallback).and_then(|x| x.as_f64()));
+            res.flips = v.pointer("/metrics/flipped").and_then(|x| x.as_u64());
+        }
+        Mode::Atlas => {
+            res.energy = v.pointer("/quality/arap").and_then(|x| x.as_f64());
+            res.flips = v.pointer("/quality/flipped").and_then(|x| x.as_u64());
+        }
+    }
+}
+
+/// A CSV field: quoted when it holds a comma, quote or line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn write_summary(opts: &BatchOptions, results: &[FileResult]) -> Result<()> {
+    use std::io::Write;
+    let csv = opts.output_dir.join("summary.csv");
+    io::atomic_write(&csv, |w| {
+        let e = |err: std::io::Error| Error::io(&csv, err);
+        writeln!(w, "file,status,error,faces,seconds,energy,flips,output").map_err(e)?;
+        for r in results {
+            let opt = |x: Option<String>| x.unwrap_or_default();
+            writeln!(
+                w,
+                "{},{},{},{},{:.3},{},{},{}",
+                csv_field(&r.file.display().to_string()),
+                match r.status {
+                    Status::Ok => "ok",
+                    Status::Failed => "failed",
+                    Status::Timeout => "timeout",
+                },
+                csv_field(r.error.as_deref().unwrap_or("")),
+                opt(r.faces.map(|x| x.to_string())),
+                r.seconds,
+                opt(r.energy.map(|x| format!("{x:e}"))),
+                opt(r.flips.map(|x| x.to_string())),
+                csv_field(&r.output.display().to_string()),
+            )
+            .map_err(e)?;
+        }
+        Ok(())
+    })?;
+    let failed = results.iter().filter(|r| r.status != Status::Ok).count();
+    let json = serde_json::json!({
+        "mode": opts.mode,
+        "input_dir": opts.input_dir,
+        "output_dir": opts.output_dir,
+        "options": opts.options,
+        "files": results.len(),
+        "failed": failed,
+        "results": results,
+    });
+    crate::cli::write_json(&opts.output_dir.join("summary.json"), &json)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_with_commas_and_quotes_are_quoted() {
+        assert_eq!(csv_field("plain"), "plain");
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
+    }
+
+    #[test]
+    fn outputs_keep_the_file_name_and_off_gets_obj() {
+        let out = Path::new("/o");
+        assert_eq!(
+            output_for(Path::new("/i/a.obj"), out),
+            Path::new("/o/a.obj")
+        );
+        assert_eq!(
+            output_for(Path::new("/i/a.off"), out),
+            Path::new("/o/a.off.obj")
+        );
+        assert_eq!(
+            output_for(Path::new("/i/b.PLY"), out),
+            Path::new("/o/b.PLY")
+        );
+    }
+}
