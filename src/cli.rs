@@ -385,7 +385,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let frames = Frames::new(uv_mesh);
     let m = distortion::metrics(uv_mesh, &topo, &frames, &res.uv);
     let t_write = Instant::now();
-    io::write_obj_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
+    io::write_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(r) = &a.report {
         let areas = component_areas(uv_mesh, &topo, &frames);
@@ -739,7 +739,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let at = crate::atlas::atlas(&mesh, &opts)?;
     let corner = at.corner_uv(&mesh);
     let t_write = Instant::now();
-    io::write_obj_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
+    io::write_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
     let tri_uv: Vec<[[f64; 2]; 3]> = at
         .triangles

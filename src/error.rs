@@ -164,8 +164,9 @@ pub enum GpuError {
 /// The crate's error.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file could not be parsed.
-    #[error("{}:{line}: {msg}", path.display())]
+    /// A file could not be parsed. `line` is 1-based, 0 where there is no line (binary PLY: the
+    /// message then starts with `byte offset N:`).
+    #[error("{}{}: {msg}", path.display(), if *line > 0 { format!(":{line}") } else { String::new() })]
     Parse {
         path: PathBuf,
         line: usize,

@@ -1,4 +1,5 @@
-//! Mesh files: OBJ and OFF readers, an OBJ writer that adds one UV per vertex, and atomic output.
+//! Mesh files: OBJ and OFF readers, an OBJ writer that adds one UV per vertex, the dispatch by
+//! extension to these and to [`super::ply`], and atomic output.
 //!
 //! OBJ is read through `tobj`; a fast line scan of the same text supplies what `tobj` does not
 //! (file lines, global vertex indices, unreferenced vertices) and reports malformed lines with
@@ -16,9 +17,10 @@ use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Loads a mesh; the format follows the extension (`.obj` or `.off`, any case).
+/// Loads a mesh; the format follows the extension (`.obj`, `.off` or `.ply`, any case).
 ///
-/// The mesh gets `source`, `format`, `face_line` and `vertex_line` (1-based lines).
+/// The mesh gets `source`, `format`, `face_line` and `vertex_line` (1-based lines; 0 for binary
+/// PLY).
 pub fn load(path: &Path) -> Result<Mesh> {
     let ext = path
         .extension()
@@ -27,18 +29,31 @@ pub fn load(path: &Path) -> Result<Mesh> {
     let format = match ext.as_deref() {
         Some("obj") => Format::Obj,
         Some("off") => Format::Off,
+        Some("ply") => Format::Ply,
         _ => {
             return Err(Error::Invalid(format!(
-                "{}: unsupported mesh file extension (supported: .obj, .off)",
+                "{}: unsupported mesh file extension (supported: .obj, .off, .ply)",
                 path.display()
             )));
         }
     };
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut mesh = if format == Format::Obj {
-        parse_obj(&bytes, path)?
-    } else {
-        parse_off(&bytes, path)?
+    parse_bytes(&bytes, format, path)
+}
+
+/// Parses the bytes of a mesh file as `load` does; `path` is for messages and `Mesh::source`
+/// (nothing is read from it). `Format::Memory` is an `Error::Invalid`.
+pub fn parse_bytes(bytes: &[u8], format: Format, path: &Path) -> Result<Mesh> {
+    let mut mesh = match format {
+        Format::Obj => parse_obj(bytes, path)?,
+        Format::Off => parse_off(bytes, path)?,
+        Format::Ply => super::ply::parse_ply(bytes, path)?,
+        Format::Memory => {
+            return Err(Error::Invalid(format!(
+                "{}: no file format given",
+                path.display()
+            )));
+        }
     };
     mesh.source = Some(path.to_path_buf());
     mesh.format = format;
@@ -1095,7 +1110,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Corners of face `f`, or an error if the mesh's CSR is inconsistent.
-fn face_corners(mesh: &Mesh, f: usize) -> Result<&[u32]> {
+pub(crate) fn face_corners(mesh: &Mesh, f: usize) -> Result<&[u32]> {
     let range = match (mesh.face_offsets.get(f), mesh.face_offsets.get(f + 1)) {
         (Some(&a), Some(&b)) => mesh.face_vertices.get(a as usize..b as usize),
         _ => None,
@@ -1121,6 +1136,46 @@ pub fn write_obj_with_uv(mesh: &Mesh, uv: &[[f64; 2]], out: &Path) -> Result<()>
 /// As [`write_obj_with_uv`], with `corner[j]` the `vt` (0-based) of polygon corner `j` (in
 /// `face_vertices` order) when given: UVs cut along seams, positions and faces as in the input.
 pub fn write_obj_with_uv_corners(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+) -> Result<()> {
+    check_uv_args(mesh, uv, corner, out)?;
+    match (&mesh.source, mesh.format) {
+        (Some(src), Format::Obj) => {
+            let file = File::open(src).map_err(|e| Error::io(src, e))?;
+            let reader = BufReader::with_capacity(1 << 16, file);
+            atomic_write(out, |w| stream_obj(mesh, uv, corner, src, reader, w, out))
+        }
+        _ => atomic_write(out, |w| write_fresh_obj(mesh, uv, corner, w, out)),
+    }
+}
+
+/// Writes `mesh` with UVs in the format `out`'s extension names: `.obj`
+/// ([`write_obj_with_uv_corners`]) or `.ply` ([`super::ply::write_ply_with_uv_corners`]).
+pub fn write_with_uv_corners(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+) -> Result<()> {
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("obj") => write_obj_with_uv_corners(mesh, uv, corner, out),
+        Some("ply") => super::ply::write_ply_with_uv_corners(mesh, uv, corner, out),
+        _ => Err(Error::Invalid(format!(
+            "{}: unsupported output file extension (supported: .obj, .ply)",
+            out.display()
+        ))),
+    }
+}
+
+/// The writers' shared checks: UV and corner counts, and `out` not being the mesh's source.
+pub(crate) fn check_uv_args(
     mesh: &Mesh,
     uv: &[[f64; 2]],
     corner: Option<&[u32]>,
@@ -1154,14 +1209,7 @@ pub fn write_obj_with_uv_corners(
             src.display()
         )));
     }
-    match (&mesh.source, mesh.format) {
-        (Some(src), Format::Obj) => {
-            let file = File::open(src).map_err(|e| Error::io(src, e))?;
-            let reader = BufReader::with_capacity(1 << 16, file);
-            atomic_write(out, |w| stream_obj(mesh, uv, corner, src, reader, w, out))
-        }
-        _ => atomic_write(out, |w| write_fresh_obj(mesh, uv, corner, w, out)),
-    }
+    Ok(())
 }
 
 fn write_vts(w: &mut impl Write, uv: &[[f64; 2]], eol: &[u8]) -> std::io::Result<()> {
@@ -1622,11 +1670,14 @@ f 3 4 1\ng second\nv 2 0 0\nv 2 1 0\nf 2 5 6 3\nusemtl blue\nf 6 3 2\no third\nu
     #[test]
     fn extension_and_missing_file() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write(&dir, "a.ply", b"ply\n");
+        let p = write(&dir, "a.stl", b"solid\n");
         let e = load(&p).unwrap_err();
         assert!(
-            matches!(&e, Error::Invalid(s) if s.contains("a.ply") && s.contains(".obj") && s.contains(".off"))
+            matches!(&e, Error::Invalid(s) if s.contains("a.stl") && s.contains(".obj") && s.contains(".off") && s.contains(".ply"))
         );
+        // A `.ply` goes to the PLY reader.
+        let p = write(&dir, "a.ply", b"ply\n");
+        assert!(matches!(load(&p), Err(Error::Parse { line: 1, .. })));
         let p = write(&dir, "A.OBJ", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
         assert_eq!(load(&p).unwrap().num_faces(), 1);
         let missing = dir.path().join("missing.obj");

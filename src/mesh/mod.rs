@@ -2,6 +2,7 @@
 
 pub mod cut;
 pub mod io;
+pub mod ply;
 pub mod topology;
 pub mod types;
 pub mod validate;

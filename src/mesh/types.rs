@@ -9,6 +9,7 @@ use std::path::PathBuf;
 pub enum Format {
     Obj,
     Off,
+    Ply,
     /// Built in memory.
     Memory,
 }

@@ -1,0 +1,1212 @@
+//! PLY reader and writer, after Paul Bourke's "PLY - Polygon File Format"
+//! (<https://paulbourke.net/dataformats/ply/>): `ascii 1.0`, `binary_little_endian 1.0` and
+//! `binary_big_endian 1.0`.
+//!
+//! Reading keeps `vertex` x y z (and s t / u v / texture_u texture_v as UVs when present) and the
+//! `face` list `vertex_indices` (or `vertex_index`) as polygons; every other element and property
+//! is skipped. ASCII data is read one element per line. Errors: ASCII ones carry the 1-based file
+//! line; binary ones are `Error::Parse` with `line: 0` and a message that starts with
+//! `byte offset N:` (offset from the start of the file), and binary mesh errors name the face or
+//! vertex index (their `line` is `None`). Header counts are checked against the bytes the file
+//! has before anything is allocated. NaN / infinite coordinates and empty meshes are kept, as in
+//! the OBJ and OFF readers: validation rejects them (`NonFiniteCoordinate`, `NoFaces`).
+
+use super::types::Format;
+use crate::error::{Error, MeshError, MeshErrorKind, Result};
+use crate::mesh::Mesh;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+/// A PLY scalar type (Bourke's names and their `int8`..`float64` aliases).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(s: &str) -> Option<Scalar> {
+        Some(match s {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+    fn is_int(self) -> bool {
+        !matches!(self, Scalar::F32 | Scalar::F64)
+    }
+    /// Inclusive range of an integer type.
+    fn int_range(self) -> (i64, i64) {
+        match self {
+            Scalar::I8 => (i8::MIN.into(), i8::MAX.into()),
+            Scalar::U8 => (0, u8::MAX.into()),
+            Scalar::I16 => (i16::MIN.into(), i16::MAX.into()),
+            Scalar::U16 => (0, u16::MAX.into()),
+            Scalar::I32 => (i32::MIN.into(), i32::MAX.into()),
+            Scalar::U32 => (0, u32::MAX.into()),
+            Scalar::F32 | Scalar::F64 => (i64::MIN, i64::MAX),
+        }
+    }
+}
+
+/// A value read from the file.
+#[derive(Debug, Clone, Copy)]
+enum Val {
+    Int(i64),
+    Float(f64),
+}
+
+impl Val {
+    fn as_f64(self) -> f64 {
+        match self {
+            Val::Int(i) => i as f64,
+            Val::Float(x) => x,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Property {
+    Scalar(Scalar),
+    List { count: Scalar, item: Scalar },
+}
+
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    count: u64,
+    /// Header line of the `element` line.
+    line: usize,
+    props: Vec<(String, Property)>,
+}
+
+impl Element {
+    fn scalar(&self, name: &str) -> Option<usize> {
+        self.props
+            .iter()
+            .position(|(n, p)| n == name && matches!(p, Property::Scalar(_)))
+    }
+    fn is_face(&self) -> bool {
+        self.name == "face"
+    }
+    /// The property index of the face corner list.
+    fn face_list(&self) -> Option<usize> {
+        self.props.iter().position(|(n, p)| {
+            (n == "vertex_indices" || n == "vertex_index") && matches!(p, Property::List { .. })
+        })
+    }
+    /// The fewest bytes one instance can take (binary: exact sizes; ASCII: a digit and a
+    /// separator per value; a list at least its count).
+    fn min_size(&self, ascii: bool) -> u128 {
+        let mut n = 0u128;
+        for (_, p) in &self.props {
+            n += match (p, ascii) {
+                (_, true) => 2,
+                (Property::Scalar(s), false) => s.size() as u128,
+                (Property::List { count, .. }, false) => count.size() as u128,
+            };
+        }
+        n
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Encoding {
+    Ascii,
+    Little,
+    Big,
+}
+
+struct Header {
+    encoding: Encoding,
+    elements: Vec<Element>,
+    /// Byte offset of the data section.
+    body: usize,
+    /// Number of header lines (the data section starts on the next line).
+    lines: usize,
+}
+
+fn perr(path: &Path, line: usize, msg: impl Into<String>) -> Error {
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        msg: msg.into(),
+    }
+}
+
+fn berr(path: &Path, offset: usize, msg: impl std::fmt::Display) -> Error {
+    perr(path, 0, format!("byte offset {offset}: {msg}"))
+}
+
+fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
+    let mut pos = 0usize;
+    let mut line = 0usize;
+    let mut encoding = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        if pos >= bytes.len() {
+            return Err(perr(
+                path,
+                line.max(1),
+                "unexpected end of file in the header: no `end_header` line",
+            ));
+        }
+        let rest = bytes.get(pos..).unwrap_or_default();
+        let (raw, next) = match rest.iter().position(|&b| b == b'\n') {
+            Some(i) => (rest.get(..i).unwrap_or_default(), pos + i + 1),
+            None => (rest, bytes.len()),
+        };
+        pos = next;
+        line += 1;
+        let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
+        let text = String::from_utf8_lossy(raw);
+        let mut w = text.split_ascii_whitespace();
+        let key = w.next().unwrap_or("");
+        if line == 1 {
+            if key != "ply" || w.next().is_some() {
+                return Err(perr(
+                    path,
+                    1,
+                    "not a PLY file: the first line must be `ply`",
+                ));
+            }
+            continue;
+        }
+        match key {
+            "format" => {
+                if encoding.is_some() {
+                    return Err(perr(path, line, "second `format` line"));
+                }
+                let enc = match w.next() {
+                    Some("ascii") => Encoding::Ascii,
+                    Some("binary_little_endian") => Encoding::Little,
+                    Some("binary_big_endian") => Encoding::Big,
+                    other => {
+                        return Err(perr(
+                            path,
+                            line,
+                            format!(
+                                "unknown PLY format `{}` (expected ascii, binary_little_endian or binary_big_endian)",
+                                other.unwrap_or("")
+                            ),
+                        ));
+                    }
+                };
+                match w.next() {
+                    Some("1.0") | Some("1") => {}
+                    v => {
+                        return Err(perr(
+                            path,
+                            line,
+                            format!(
+                                "unsupported PLY version `{}` (1.0 expected)",
+                                v.unwrap_or("")
+                            ),
+                        ));
+                    }
+                }
+                encoding = Some(enc);
+            }
+            "comment" | "obj_info" | "" => {}
+            "element" => {
+                let (Some(name), Some(count), None) = (w.next(), w.next(), w.next()) else {
+                    return Err(perr(path, line, "expected `element <name> <count>`"));
+                };
+                let count: u64 = count
+                    .parse()
+                    .map_err(|_| perr(path, line, format!("bad element count `{count}`")))?;
+                if elements.iter().any(|e| e.name == name) {
+                    return Err(perr(path, line, format!("second `{name}` element")));
+                }
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    line,
+                    props: Vec::new(),
+                });
+            }
+            "property" => {
+                let Some(el) = elements.last_mut() else {
+                    return Err(perr(path, line, "`property` before any `element`"));
+                };
+                let words: Vec<&str> = w.collect();
+                let ty = |s: &str| {
+                    Scalar::parse(s)
+                        .ok_or_else(|| perr(path, line, format!("unknown property type `{s}`")))
+                };
+                let (name, prop) = match words.as_slice() {
+                    ["list", c, i, name] => {
+                        let (count, item) = (ty(c)?, ty(i)?);
+                        if !count.is_int() {
+                            return Err(perr(path, line, "a list count type must be an integer"));
+                        }
+                        (*name, Property::List { count, item })
+                    }
+                    [t, name] if *t != "list" => (*name, Property::Scalar(ty(t)?)),
+                    _ => {
+                        return Err(perr(
+                            path,
+                            line,
+                            "expected `property <type> <name>` or `property list <count type> <item type> <name>`",
+                        ));
+                    }
+                };
+                if el.props.iter().any(|(n, _)| n == name) {
+                    return Err(perr(path, line, format!("second property `{name}`")));
+                }
+                el.props.push((name.to_string(), prop));
+            }
+            "end_header" => break,
+            other => {
+                return Err(perr(
+                    path,
+                    line,
+                    format!("unknown header keyword `{other}`"),
+                ));
+            }
+        }
+    }
+    let Some(encoding) = encoding else {
+        return Err(perr(path, line, "the header has no `format` line"));
+    };
+    Ok(Header {
+        encoding,
+        elements,
+        body: pos,
+        lines: line,
+    })
+}
+
+/// What the reader returns: the mesh and, when the vertices have them, their UVs.
+#[derive(Debug, Clone)]
+pub struct PlyData {
+    pub mesh: Mesh,
+    /// Per-vertex `(s, t)`, `(u, v)` or `(texture_u, texture_v)`, if the file has them.
+    pub uv: Option<Vec<[f64; 2]>>,
+}
+
+/// Where the data of one element instance is read from.
+trait Source {
+    /// Starts the next instance (ASCII: the next non-blank line).
+    fn begin(&mut self, what: &dyn Fn() -> String) -> Result<()>;
+    fn value(&mut self, ty: Scalar, what: &dyn Fn() -> String) -> Result<Val>;
+    /// Ends the instance (ASCII: nothing may be left on the line).
+    fn end(&mut self, what: &dyn Fn() -> String) -> Result<()>;
+    /// Checks that `n` more values of type `ty` can be there.
+    fn room(&self, n: u64, ty: Scalar, what: &dyn Fn() -> String) -> Result<()>;
+    fn err(&self, msg: String) -> Error;
+    /// Line for `Mesh::face_line` / `vertex_line` (0 for binary).
+    fn line(&self) -> u32;
+}
+
+struct Ascii<'a, 'p> {
+    rest: &'a [u8],
+    /// Line of the current instance.
+    line: usize,
+    tokens: std::vec::IntoIter<&'a [u8]>,
+    path: &'p Path,
+}
+
+impl Source for Ascii<'_, '_> {
+    fn begin(&mut self, what: &dyn Fn() -> String) -> Result<()> {
+        loop {
+            if self.rest.is_empty() {
+                return Err(perr(
+                    self.path,
+                    self.line,
+                    format!("unexpected end of file: expected {}", what()),
+                ));
+            }
+            let (l, rest) = match self.rest.iter().position(|&b| b == b'\n') {
+                Some(i) => (
+                    self.rest.get(..i).unwrap_or_default(),
+                    self.rest.get(i + 1..).unwrap_or_default(),
+                ),
+                None => (self.rest, &[][..]),
+            };
+            self.rest = rest;
+            self.line += 1;
+            let toks: Vec<&[u8]> = l
+                .split(|b| b.is_ascii_whitespace())
+                .filter(|t| !t.is_empty())
+                .collect();
+            if !toks.is_empty() {
+                self.tokens = toks.into_iter();
+                return Ok(());
+            }
+        }
+    }
+    fn value(&mut self, ty: Scalar, what: &dyn Fn() -> String) -> Result<Val> {
+        let Some(t) = self.tokens.next() else {
+            return Err(self.err(format!("the line ends before {}", what())));
+        };
+        let s = std::str::from_utf8(t).unwrap_or("");
+        if ty.is_int() {
+            let (lo, hi) = ty.int_range();
+            match s.parse::<i64>() {
+                Ok(i) if (lo..=hi).contains(&i) => Ok(Val::Int(i)),
+                _ => Err(self.err(format!(
+                    "bad {ty:?} value `{}` for {}",
+                    String::from_utf8_lossy(t),
+                    what()
+                ))),
+            }
+        } else {
+            s.parse::<f64>().map(Val::Float).map_err(|_| {
+                self.err(format!(
+                    "bad number `{}` for {}",
+                    String::from_utf8_lossy(t),
+                    what()
+                ))
+            })
+        }
+    }
+    fn end(&mut self, what: &dyn Fn() -> String) -> Result<()> {
+        match self.tokens.len() {
+            0 => Ok(()),
+            n => Err(self.err(format!(
+                "{n} value(s) left on the line after {} (one element per line)",
+                what()
+            ))),
+        }
+    }
+    fn room(&self, n: u64, _ty: Scalar, what: &dyn Fn() -> String) -> Result<()> {
+        if n > self.tokens.len() as u64 {
+            return Err(self.err(format!(
+                "{} says {n} items but the line has {} more value(s)",
+                what(),
+                self.tokens.len()
+            )));
+        }
+        Ok(())
+    }
+    fn err(&self, msg: String) -> Error {
+        perr(self.path, self.line, msg)
+    }
+    fn line(&self) -> u32 {
+        u32::try_from(self.line).unwrap_or(0)
+    }
+}
+
+struct Binary<'a, 'p> {
+    bytes: &'a [u8],
+    pos: usize,
+    big: bool,
+    path: &'p Path,
+}
+
+impl Binary<'_, '_> {
+    fn take<const N: usize>(&mut self) -> Option<[u8; N]> {
+        let end = self.pos.checked_add(N)?;
+        let b: [u8; N] = self.bytes.get(self.pos..end)?.try_into().ok()?;
+        self.pos = end;
+        Some(b)
+    }
+}
+
+impl Source for Binary<'_, '_> {
+    fn begin(&mut self, _what: &dyn Fn() -> String) -> Result<()> {
+        Ok(())
+    }
+    fn value(&mut self, ty: Scalar, what: &dyn Fn() -> String) -> Result<Val> {
+        let big = self.big;
+        macro_rules! rd {
+            ($t:ty, $n:literal) => {
+                self.take::<$n>().map(|b| {
+                    if big {
+                        <$t>::from_be_bytes(b)
+                    } else {
+                        <$t>::from_le_bytes(b)
+                    }
+                })
+            };
+        }
+        let v = match ty {
+            Scalar::I8 => rd!(i8, 1).map(|x| Val::Int(x.into())),
+            Scalar::U8 => rd!(u8, 1).map(|x| Val::Int(x.into())),
+            Scalar::I16 => rd!(i16, 2).map(|x| Val::Int(x.into())),
+            Scalar::U16 => rd!(u16, 2).map(|x| Val::Int(x.into())),
+            Scalar::I32 => rd!(i32, 4).map(|x| Val::Int(x.into())),
+            Scalar::U32 => rd!(u32, 4).map(|x| Val::Int(x.into())),
+            Scalar::F32 => rd!(f32, 4).map(|x| Val::Float(x.into())),
+            Scalar::F64 => rd!(f64, 8).map(Val::Float),
+        };
+        v.ok_or_else(|| {
+            berr(
+                self.path,
+                self.pos,
+                format!("unexpected end of file: expected {}", what()),
+            )
+        })
+    }
+    fn end(&mut self, _what: &dyn Fn() -> String) -> Result<()> {
+        Ok(())
+    }
+    fn room(&self, n: u64, ty: Scalar, what: &dyn Fn() -> String) -> Result<()> {
+        let left = self.bytes.len().saturating_sub(self.pos) as u128;
+        let need = u128::from(n) * ty.size() as u128;
+        if need > left {
+            return Err(berr(
+                self.path,
+                self.pos,
+                format!(
+                    "{} says {n} items ({need} bytes) but only {left} bytes are left",
+                    what()
+                ),
+            ));
+        }
+        Ok(())
+    }
+    fn err(&self, msg: String) -> Error {
+        berr(self.path, self.pos, msg)
+    }
+    fn line(&self) -> u32 {
+        0
+    }
+}
+
+/// Parses PLY bytes; `path` is for messages and `Mesh::source`.
+pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    parse_ply_with_uv(bytes, path).map(|d| d.mesh)
+}
+
+/// Parses PLY bytes, keeping per-vertex UVs when the file has them.
+pub fn parse_ply_with_uv(bytes: &[u8], path: &Path) -> Result<PlyData> {
+    let h = parse_header(bytes, path)?;
+    let ascii = h.encoding == Encoding::Ascii;
+    let body_len = bytes.len().saturating_sub(h.body) as u128;
+    // Fail fast on counts the file cannot hold, before anything is allocated.
+    let mut used = 0u128;
+    for e in &h.elements {
+        let min = e.min_size(ascii);
+        let need = u128::from(e.count) * min;
+        if used + need > body_len {
+            let room = body_len.saturating_sub(used) / min.max(1);
+            return Err(perr(
+                path,
+                e.line,
+                format!(
+                    "header claims {} `{}` elements but the file ({} data bytes) has room for at most {room}",
+                    e.count, e.name, body_len
+                ),
+            ));
+        }
+        used += need;
+    }
+    let vertex = h.elements.iter().find(|e| e.name == "vertex");
+    let nv = vertex.map_or(0, |e| e.count);
+    if nv > u64::from(u32::MAX) {
+        return Err(perr(
+            path,
+            vertex.map_or(0, |e| e.line),
+            "more than 2^32 - 1 vertices",
+        ));
+    }
+    let body = bytes.get(h.body..).unwrap_or_default();
+    match h.encoding {
+        Encoding::Ascii => read_body(
+            &h,
+            Ascii {
+                rest: body,
+                line: h.lines,
+                tokens: Vec::new().into_iter(),
+                path,
+            },
+            path,
+        ),
+        enc => read_body(
+            &h,
+            Binary {
+                bytes,
+                pos: h.body,
+                big: enc == Encoding::Big,
+                path,
+            },
+            path,
+        ),
+    }
+}
+
+fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
+    let vertex = h.elements.iter().find(|e| e.name == "vertex");
+    let nv = vertex.map_or(0, |e| e.count) as usize;
+    let mut positions: Vec<[f64; 3]> = Vec::new();
+    let mut vertex_line: Vec<u32> = Vec::new();
+    let mut uv: Option<Vec<[f64; 2]>> = None;
+    let mut offsets: Vec<u32> = vec![0];
+    let mut corners: Vec<u32> = Vec::new();
+    let mut face_line: Vec<u32> = Vec::new();
+    for e in &h.elements {
+        if e.props.is_empty() {
+            continue; // no data at all
+        }
+        let count = e.count as usize; // bounded by the file size above
+        let is_vertex = e.name == "vertex";
+        let is_face = e.is_face();
+        let (ix, iy, iz) = (e.scalar("x"), e.scalar("y"), e.scalar("z"));
+        let (iu, iv) = [("s", "t"), ("u", "v"), ("texture_u", "texture_v")]
+            .iter()
+            .find_map(|(a, b)| Some((e.scalar(a)?, e.scalar(b)?)))
+            .map_or((None, None), |(a, b)| (Some(a), Some(b)));
+        let ilist = if is_face { e.face_list() } else { None };
+        if is_vertex {
+            if ix.is_none() || iy.is_none() || iz.is_none() {
+                return Err(perr(
+                    path,
+                    e.line,
+                    "the `vertex` element needs scalar properties x, y and z",
+                ));
+            }
+            positions.reserve_exact(count);
+            vertex_line.reserve_exact(count);
+            if iu.is_some() {
+                uv = Some(Vec::with_capacity(count));
+            }
+        }
+        if is_face {
+            match (ilist, ilist.and_then(|i| e.props.get(i))) {
+                (Some(_), Some((_, Property::List { item, .. }))) if item.is_int() => {}
+                (Some(_), _) => {
+                    return Err(perr(
+                        path,
+                        e.line,
+                        "the face vertex index list must have an integer item type",
+                    ));
+                }
+                (None, _) => {
+                    return Err(perr(
+                        path,
+                        e.line,
+                        "the `face` element needs a list property `vertex_indices` (or `vertex_index`)",
+                    ));
+                }
+            }
+            offsets.reserve_exact(count);
+            face_line.reserve_exact(count);
+        }
+        for i in 0..count {
+            let what_el = || format!("`{}` element {i}", e.name);
+            src.begin(&what_el)?;
+            let line = src.line();
+            let mut p = [0.0f64; 3];
+            let mut t = [0.0f64; 2];
+            let mut face_err: Option<MeshError> = None;
+            for (k, (name, prop)) in e.props.iter().enumerate() {
+                let what = || format!("property `{name}` of `{}` element {i}", e.name);
+                match prop {
+                    Property::Scalar(ty) => {
+                        let v = src.value(*ty, &what)?.as_f64();
+                        for (slot, dst) in [(ix, 0), (iy, 1), (iz, 2)] {
+                            if slot == Some(k) {
+                                p[dst] = v;
+                            }
+                        }
+                        for (slot, dst) in [(iu, 0), (iv, 1)] {
+                            if slot == Some(k) {
+                                t[dst] = v;
+                            }
+                        }
+                    }
+                    Property::List { count: cty, item } => {
+                        let n = match src.value(*cty, &what)? {
+                            Val::Int(n) if n >= 0 => n as u64,
+                            v => {
+                                return Err(src.err(format!(
+                                    "negative list count {} for {}",
+                                    v.as_f64(),
+                                    what()
+                                )));
+                            }
+                        };
+                        src.room(n, *item, &what)?;
+                        let corners_here = ilist == Some(k);
+                        if corners_here && n < 3 && face_err.is_none() {
+                            face_err = Some(
+                                MeshError::new(MeshErrorKind::TooFewCorners {
+                                    corners: n as usize,
+                                })
+                                .face(face_line.len()),
+                            );
+                        }
+                        for _ in 0..n {
+                            let v = src.value(*item, &what)?;
+                            if !corners_here {
+                                continue;
+                            }
+                            let idx = match v {
+                                Val::Int(x) => x,
+                                Val::Float(x) => x as i64,
+                            };
+                            match usize::try_from(idx) {
+                                Ok(x) if x < nv => corners.push(x as u32),
+                                _ => {
+                                    if face_err.is_none() {
+                                        face_err = Some(
+                                            MeshError::new(MeshErrorKind::IndexOutOfRange {
+                                                index: idx,
+                                                count: nv,
+                                            })
+                                            .face(face_line.len()),
+                                        );
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            src.end(&what_el)?;
+            if is_vertex {
+                positions.push(p);
+                vertex_line.push(line);
+                if let Some(uv) = &mut uv {
+                    uv.push(t);
+                }
+            }
+            if is_face {
+                if let Some(mut err) = face_err {
+                    // A face error is reported at once, with where it is.
+                    if line > 0 {
+                        err.line = Some(line as usize);
+                    }
+                    err.path = Some(path.to_path_buf());
+                    return Err(err.into());
+                }
+                let len = u32::try_from(corners.len())
+                    .map_err(|_| src.err("more than 2^32 - 1 face corners".into()))?;
+                offsets.push(len);
+                face_line.push(line);
+            }
+        }
+    }
+    let nfaces = face_line.len();
+    let mut mesh = Mesh {
+        positions,
+        triangles: Vec::with_capacity(nfaces),
+        tri_face: Vec::with_capacity(nfaces),
+        face_offsets: Vec::with_capacity(nfaces + 1),
+        face_vertices: Vec::with_capacity(corners.len()),
+        face_line: Vec::with_capacity(nfaces),
+        vertex_line,
+        source: Some(path.to_path_buf()),
+        format: Format::Ply,
+    };
+    mesh.face_offsets.push(0);
+    for (f, w) in offsets.windows(2).enumerate() {
+        let poly = corners
+            .get(w[0] as usize..w[1] as usize)
+            .unwrap_or_default();
+        let line = face_line.get(f).copied().unwrap_or(0);
+        mesh.push_face(f, poly).map_err(|e| match e {
+            Error::Mesh(mut m) => {
+                if line > 0 {
+                    m.line = Some(line as usize);
+                }
+                m.path = Some(path.to_path_buf());
+                Error::Mesh(m)
+            }
+            other => other,
+        })?;
+        mesh.face_line.push(line);
+    }
+    Ok(PlyData { mesh, uv })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+// ---------------------------------------------------------------------------------------------
+
+/// PLY data encoding for the writer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlyEncoding {
+    /// `binary_little_endian 1.0` (the default).
+    #[default]
+    BinaryLittleEndian,
+    /// `ascii 1.0`, numbers in Rust's shortest round-trip form.
+    Ascii,
+}
+
+/// Output vertices of a mesh with per-corner UVs: input vertices first, then one extra vertex
+/// per further (vertex, UV index) pair, in order of first use.
+struct Split {
+    /// Input vertex of each output vertex.
+    xref: Vec<u32>,
+    /// UV index of each output vertex (`u32::MAX`: none, written as (0, 0)).
+    uv_of: Vec<u32>,
+    /// Output vertex of every polygon corner.
+    corner: Vec<u32>,
+}
+
+fn split_seams(mesh: &Mesh, corner: &[u32]) -> Split {
+    let n = mesh.num_vertices();
+    let mut xref: Vec<u32> = (0..n as u32).collect();
+    let mut uv_of = vec![u32::MAX; n];
+    let mut extra: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut extra_uv: Vec<u32> = Vec::new();
+    let mut out = Vec::with_capacity(corner.len());
+    for (&v, &t) in mesh.face_vertices.iter().zip(corner) {
+        let o = match uv_of.get_mut(v as usize) {
+            Some(c) if *c == u32::MAX || *c == t => {
+                *c = t;
+                v
+            }
+            _ => {
+                let next = u32::try_from(xref.len()).unwrap_or(u32::MAX);
+                *extra.entry((v, t)).or_insert_with(|| {
+                    xref.push(v);
+                    extra_uv.push(t);
+                    next
+                })
+            }
+        };
+        out.push(o);
+    }
+    uv_of.extend(extra_uv);
+    Split {
+        xref,
+        uv_of,
+        corner: out,
+    }
+}
+
+/// Writes `mesh` as PLY with UVs, binary little endian (see [`write_ply`]).
+pub fn write_ply_with_uv_corners(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+) -> Result<()> {
+    write_ply(mesh, uv, corner, out, PlyEncoding::default())
+}
+
+/// Writes `mesh` as PLY with vertex properties `double x y z s t` and faces as
+/// `list uchar int vertex_indices` (polygons and face order kept; `uint` indices if a face has
+/// more than 255 corners is not supported: such a face is an error).
+///
+/// Same contract as [`super::io::write_obj_with_uv_corners`]: without `corner`, `uv[i]` is the UV
+/// of vertex `i`; with it, `corner[j]` indexes `uv` for polygon corner `j`. PLY has one UV per
+/// vertex, so a seam splits vertices: output vertex `i < n` is input vertex `i` (UV of its first
+/// corner in face order, (0, 0) if no face uses it), and each further (vertex, UV index) pair is
+/// appended as a new vertex, in order of first use. The output is written atomically and may
+/// not be the mesh's source. Other properties of a PLY input are not carried over.
+pub fn write_ply(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+    encoding: PlyEncoding,
+) -> Result<()> {
+    super::io::check_uv_args(mesh, uv, corner, out)?;
+    let n = mesh.num_vertices();
+    let split = match corner {
+        Some(c) => split_seams(mesh, c),
+        None => Split {
+            xref: (0..n as u32).collect(),
+            uv_of: (0..n as u32).collect(),
+            corner: mesh.face_vertices.clone(),
+        },
+    };
+    if i32::try_from(split.xref.len()).is_err() {
+        return Err(Error::Invalid(format!(
+            "{}: {} vertices do not fit PLY `int` indices",
+            out.display(),
+            split.xref.len()
+        )));
+    }
+    let nf = mesh.num_faces();
+    for f in 0..nf {
+        let k = super::io::face_corners(mesh, f)?.len();
+        if k > 255 {
+            return Err(Error::Invalid(format!(
+                "face {f} has {k} corners: more than a PLY `uchar` count holds"
+            )));
+        }
+    }
+    super::io::atomic_write(out, |w| {
+        let io = |e| Error::io(out, e);
+        let enc = match encoding {
+            PlyEncoding::BinaryLittleEndian => "binary_little_endian",
+            PlyEncoding::Ascii => "ascii",
+        };
+        write!(
+            w,
+            "ply\nformat {enc} 1.0\ncomment written by unfold\nelement vertex {}\n\
+property double x\nproperty double y\nproperty double z\nproperty double s\nproperty double t\n\
+element face {nf}\nproperty list uchar int vertex_indices\nend_header\n",
+            split.xref.len()
+        )
+        .map_err(io)?;
+        for (o, &v) in split.xref.iter().enumerate() {
+            let p = mesh.positions.get(v as usize).copied().unwrap_or([0.0; 3]);
+            let t = split
+                .uv_of
+                .get(o)
+                .and_then(|&i| uv.get(i as usize))
+                .copied()
+                .unwrap_or([0.0; 2]);
+            let vals = [p[0], p[1], p[2], t[0], t[1]];
+            match encoding {
+                PlyEncoding::BinaryLittleEndian => {
+                    for x in vals {
+                        w.write_all(&x.to_le_bytes()).map_err(io)?;
+                    }
+                }
+                PlyEncoding::Ascii => {
+                    writeln!(
+                        w,
+                        "{} {} {} {} {}",
+                        vals[0], vals[1], vals[2], vals[3], vals[4]
+                    )
+                    .map_err(io)?;
+                }
+            }
+        }
+        for f in 0..nf {
+            let (a, b) = (
+                mesh.face_offsets.get(f).copied().unwrap_or(0) as usize,
+                mesh.face_offsets.get(f + 1).copied().unwrap_or(0) as usize,
+            );
+            let c = split.corner.get(a..b).unwrap_or_default();
+            match encoding {
+                PlyEncoding::BinaryLittleEndian => {
+                    w.write_all(&[c.len() as u8]).map_err(io)?;
+                    for &v in c {
+                        w.write_all(&(v as i32).to_le_bytes()).map_err(io)?;
+                    }
+                }
+                PlyEncoding::Ascii => {
+                    write!(w, "{}", c.len()).map_err(io)?;
+                    for &v in c {
+                        write!(w, " {v}").map_err(io)?;
+                    }
+                    w.write_all(b"\n").map_err(io)?;
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::io;
+    use std::path::PathBuf;
+
+    const ASCII: &str = "ply\r\nformat ascii 1.0\ncomment a quad and a triangle\nobj_info made by hand\n\
+element vertex 5\nproperty float x\nproperty float y\nproperty double z\nproperty uchar red\n\
+property float s\nproperty float t\n\
+element face 2\nproperty list uchar float texcoord\nproperty list uchar int vertex_indices\nproperty uchar flags\n\
+element edge 1\nproperty list ushort uint junk\nproperty int v1\n\
+end_header\n\
+0 0 0 255 0 0\n1 0 0 0 1 0\n\n1 1 0 7 1 1\n0 1 0 0 0 1\n2 0.5 -1e-3 1 0.25 0.75\n\
+2 0.5 0.5 4 0 1 2 3 9\n0 3 1 4 2 0\n2 10 11 -4\n";
+
+    fn p() -> PathBuf {
+        PathBuf::from("t.ply")
+    }
+
+    fn faces(m: &Mesh) -> Vec<Vec<u32>> {
+        (0..m.num_faces()).map(|f| m.face(f).to_vec()).collect()
+    }
+
+    fn expect_positions() -> Vec<[f64; 3]> {
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [2.0, 0.5, -1e-3],
+        ]
+    }
+
+    #[test]
+    fn ascii_reads_positions_faces_lines_and_uvs() {
+        let d = parse_ply_with_uv(ASCII.as_bytes(), &p()).unwrap();
+        let m = &d.mesh;
+        assert_eq!(m.positions, expect_positions());
+        assert_eq!(faces(m), vec![vec![0, 1, 2, 3], vec![1, 4, 2]]);
+        assert_eq!(m.num_triangles(), 3);
+        // 19 header lines; a blank line between vertices 1 and 2.
+        assert_eq!(m.vertex_line, vec![20, 21, 23, 24, 25]);
+        assert_eq!(m.face_line, vec![26, 27]);
+        assert_eq!(m.format, Format::Ply);
+        assert_eq!(
+            d.uv.unwrap(),
+            vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.25, 0.75]]
+        );
+    }
+
+    /// An independent binary encoder of the same mesh as `ASCII` (without UVs and extras).
+    fn binary(big: bool, faces: &[&[i32]], nv_claim: u64, nf_claim: u64) -> Vec<u8> {
+        let enc = if big { "big" } else { "little" };
+        let mut b = format!(
+            "ply\nformat binary_{enc}_endian 1.0\nelement vertex {nv_claim}\nproperty double x\n\
+property float y\nproperty short z\nproperty char pad\nelement face {nf_claim}\n\
+property uchar flags\nproperty list uchar int vertex_indices\nend_header\n"
+        )
+        .into_bytes();
+        for q in expect_positions() {
+            let y = q[1] as f32;
+            let z = q[2] as i16;
+            if big {
+                b.extend(q[0].to_be_bytes());
+                b.extend(y.to_be_bytes());
+                b.extend(z.to_be_bytes());
+            } else {
+                b.extend(q[0].to_le_bytes());
+                b.extend(y.to_le_bytes());
+                b.extend(z.to_le_bytes());
+            }
+            b.push(0x80);
+        }
+        for f in faces {
+            b.push(3);
+            b.push(f.len() as u8);
+            for &i in *f {
+                b.extend(if big {
+                    i.to_be_bytes()
+                } else {
+                    i.to_le_bytes()
+                });
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn binary_both_endians() {
+        for big in [false, true] {
+            let b = binary(big, &[&[0, 1, 2, 3], &[1, 4, 2]], 5, 2);
+            let m = parse_ply(&b, &p()).unwrap();
+            let mut want = expect_positions();
+            want[4][2] = 0.0; // short z
+            assert_eq!(m.positions, want);
+            assert_eq!(faces(&m), vec![vec![0, 1, 2, 3], vec![1, 4, 2]]);
+            assert_eq!(m.face_line, vec![0, 0]);
+            assert_eq!(m.vertex_line, vec![0; 5]);
+        }
+    }
+
+    fn parse_msg(r: Result<Mesh>) -> (usize, String) {
+        match r {
+            Err(Error::Parse { line, msg, .. }) => (line, msg),
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    fn mesh_err(r: Result<Mesh>) -> MeshError {
+        match r {
+            Err(Error::Mesh(m)) => m,
+            other => panic!("expected a mesh error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn binary_errors_have_offsets() {
+        let full = binary(false, &[&[0, 1, 2, 3], &[1, 4, 2]], 5, 2);
+        let header = full.len() - 5 * 15 - (2 + 16) - (2 + 12);
+        // Cut inside face 1: before its corner count, then inside its indices.
+        let n = full.len();
+        let (line, msg) = parse_msg(parse_ply(&full[..n - 13], &p()));
+        assert_eq!(line, 0);
+        assert!(
+            msg.starts_with(&format!("byte offset {}:", n - 13)),
+            "{msg}"
+        );
+        assert!(msg.contains("end of file"), "{msg}");
+        let (_, msg) = parse_msg(parse_ply(&full[..n - 8], &p()));
+        assert!(
+            msg.starts_with(&format!("byte offset {}:", n - 12)),
+            "{msg}"
+        );
+        assert!(msg.contains("says 3 items"), "{msg}");
+        // Truncation inside the vertices is caught by the size check of the header.
+        let (line, msg) = parse_msg(parse_ply(&full[..header + 20], &p()));
+        assert_eq!(line, 3);
+        assert!(msg.contains("room for at most 1"), "{msg}");
+        // Out of range, negative, too few corners: typed, with the face.
+        let e = mesh_err(parse_ply(&binary(false, &[&[0, 1, 5]], 5, 1), &p()));
+        assert_eq!(
+            (e.kind, e.face, e.line),
+            (
+                MeshErrorKind::IndexOutOfRange { index: 5, count: 5 },
+                Some(0),
+                None
+            )
+        );
+        let e = mesh_err(parse_ply(
+            &binary(true, &[&[0, 1, 2], &[0, -1, 2]], 5, 2),
+            &p(),
+        ));
+        assert_eq!(
+            (e.kind, e.face),
+            (
+                MeshErrorKind::IndexOutOfRange {
+                    index: -1,
+                    count: 5
+                },
+                Some(1)
+            )
+        );
+        let e = mesh_err(parse_ply(&binary(false, &[&[0, 1]], 5, 1), &p()));
+        assert_eq!(e.kind, MeshErrorKind::TooFewCorners { corners: 2 });
+    }
+
+    #[test]
+    fn absurd_counts_fail_before_allocating() {
+        let b = binary(false, &[&[0, 1, 2]], 1 << 40, 1);
+        let (line, msg) = parse_msg(parse_ply(&b, &p()));
+        assert_eq!(line, 3);
+        assert!(
+            msg.contains("claims 1099511627776 `vertex` elements")
+                && msg.contains("room for at most"),
+            "{msg}"
+        );
+        let b = binary(false, &[&[0, 1, 2]], 5, 1 << 40);
+        let (line, msg) = parse_msg(parse_ply(&b, &p()));
+        assert_eq!(line, 8);
+        // 5 vertices of 15 bytes, then 14 bytes: one face of at least 2 bytes fits 7 times.
+        assert!(msg.contains("room for at most 7"), "{msg}");
+        let a = ASCII.replace("element face 2", "element face 18446744073709551615");
+        let (line, _) = parse_msg(parse_ply(a.as_bytes(), &p()));
+        assert_eq!(line, 12);
+        // A huge list count in one face: checked against the bytes left.
+        let mut b = binary(false, &[], 5, 1);
+        b.extend([0, 255, 1, 2]);
+        let (_, msg) = parse_msg(parse_ply(&b, &p()));
+        assert!(msg.contains("says 255 items"), "{msg}");
+    }
+
+    #[test]
+    fn ascii_errors_have_lines() {
+        let bad = |from: &str, to: &str| parse_ply(ASCII.replacen(from, to, 1).as_bytes(), &p());
+        let e = mesh_err(bad("0 3 1 4 2 0", "0 3 1 -4 2 0"));
+        assert_eq!(
+            (e.kind.clone(), e.face, e.line),
+            (
+                MeshErrorKind::IndexOutOfRange {
+                    index: -4,
+                    count: 5
+                },
+                Some(1),
+                Some(27)
+            )
+        );
+        assert!(e.to_string().starts_with("t.ply:27: "), "{e}");
+        let e = mesh_err(bad("0 3 1 4 2 0", "0 2 1 4 0"));
+        assert_eq!(e.kind, MeshErrorKind::TooFewCorners { corners: 2 });
+        assert_eq!(parse_msg(bad("1 1 0 7 1 1", "1 1 0 300 1 1")).0, 23);
+        assert_eq!(parse_msg(bad("1 1 0 7 1 1", "1 1 0 7 1 1 9")).0, 23);
+        assert_eq!(parse_msg(bad("1 1 0 7 1 1", "1 1 0 7 1")).0, 23);
+        assert_eq!(parse_msg(bad("1 1 0 7 1 1", "1 x 0 7 1 1")).0, 23);
+        assert_eq!(parse_msg(bad("2 0.5 0.5 4", "2 0.5 0.5 9")).0, 26);
+        assert_eq!(parse_msg(bad("2 10 11 -4\n", "")).0, 27);
+        assert_eq!(parse_msg(bad("ply\r\n", "plyx\n")).0, 1);
+        assert_eq!(parse_msg(bad("format ascii 1.0", "format ascii 2.0")).0, 2);
+        assert_eq!(parse_msg(bad("format ascii 1.0", "comment")).0, 19);
+        assert_eq!(parse_msg(bad("property double z", "property real z")).0, 8);
+        assert_eq!(parse_msg(bad("property float y", "property float x")).0, 7);
+        assert_eq!(parse_msg(bad("end_header", "end_head")).0, 19);
+        assert_eq!(
+            parse_msg(bad("property double z", "property list uchar int z")).0,
+            5
+        );
+        assert_eq!(parse_msg(parse_ply(b"", &p())).0, 1);
+        assert_eq!(parse_msg(parse_ply(b"ply\nformat ascii 1.0\n", &p())).0, 2);
+        // NaN and infinities load; validation names them.
+        let m = bad("1 1 0 7 1 1", "nan inf -inf 7 1 1").unwrap();
+        assert!(m.positions[2][0].is_nan() && m.positions[2][2] == f64::NEG_INFINITY);
+        let e = crate::mesh::validate::validate(&m, &crate::Topology::new(&m)).unwrap_err();
+        assert!(
+            matches!(&e, Error::Mesh(m) if m.kind == MeshErrorKind::NonFiniteCoordinate && m.line == Some(23)),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn point_cloud_loads_without_faces() {
+        let m = parse_ply(
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n",
+            &p(),
+        )
+        .unwrap();
+        assert_eq!((m.num_vertices(), m.num_faces()), (1, 0));
+        let e = crate::mesh::validate::validate(&m, &crate::Topology::new(&m)).unwrap_err();
+        assert!(matches!(e, Error::Mesh(m) if m.kind == MeshErrorKind::NoFaces));
+    }
+
+    #[test]
+    fn writer_splits_seams_and_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let src = dir.path().join("in.ply");
+        std::fs::write(&src, ASCII).unwrap();
+        let m = io::load(&src).unwrap();
+        assert_eq!(m.source.as_deref(), Some(src.as_path()));
+        // Corners: face 0 = (0 1 2 3), face 1 = (1 4 2). Vertex 1 gets UV 5 in face 1: a seam.
+        let uv: Vec<[f64; 2]> = (0..7)
+            .map(|i| [i as f64 * 0.1, 1.0 / (i as f64 + 3.0)])
+            .collect();
+        let corner = [0u32, 1, 2, 3, 5, 4, 2];
+        for enc in [PlyEncoding::BinaryLittleEndian, PlyEncoding::Ascii] {
+            let out = dir.path().join(format!("out-{enc:?}.ply"));
+            write_ply(&m, &uv, Some(&corner), &out, enc).unwrap();
+            let back = parse_ply_with_uv(&std::fs::read(&out).unwrap(), &out).unwrap();
+            let bm = &back.mesh;
+            let mut pos = expect_positions();
+            pos.push(pos[1]);
+            assert_eq!(bm.positions, pos);
+            assert_eq!(faces(bm), vec![vec![0, 1, 2, 3], vec![5, 4, 2]]);
+            assert_eq!(
+                back.uv.unwrap(),
+                vec![uv[0], uv[1], uv[2], uv[3], uv[4], uv[5]]
+            );
+        }
+        // Without corners: one UV per vertex, no split, through the extension dispatch.
+        let out = dir.path().join("plain.PLY");
+        let uv5 = &uv[..5];
+        io::write_with_uv_corners(&m, uv5, None, &out).unwrap();
+        let bytes = std::fs::read(&out).unwrap();
+        assert!(bytes.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+        let back = parse_ply_with_uv(&bytes, &out).unwrap();
+        assert_eq!(back.mesh.positions, expect_positions());
+        assert_eq!(back.uv.unwrap(), uv5);
+        // A vertex no face uses gets (0, 0) with corners.
+        let mut m2 = m.clone();
+        m2.positions.push([9.0, 9.0, 9.0]);
+        write_ply(&m2, &uv, Some(&corner), &out, PlyEncoding::Ascii).unwrap();
+        let back = parse_ply_with_uv(&std::fs::read(&out).unwrap(), &out).unwrap();
+        assert_eq!(back.uv.unwrap()[5], [0.0, 0.0]);
+        assert_eq!(back.mesh.positions[6], expect_positions()[1]);
+        // Refuses the input, bad counts, unknown extension; nothing is written.
+        let e = write_ply_with_uv_corners(&m, uv5, None, &src).unwrap_err();
+        assert!(e.to_string().contains("refusing to overwrite"), "{e}");
+        assert_eq!(std::fs::read_to_string(&src).unwrap(), ASCII);
+        assert!(write_ply_with_uv_corners(&m, &uv[..4], None, &out).is_err());
+        assert!(write_ply_with_uv_corners(&m, &uv[..4], Some(&corner), &out).is_err());
+        let e = io::write_with_uv_corners(&m, uv5, None, &dir.path().join("x.stl")).unwrap_err();
+        assert!(e.to_string().contains(".obj, .ply"), "{e}");
+        assert!(!dir.path().join("x.stl").exists());
+    }
+}
