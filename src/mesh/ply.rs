@@ -550,7 +550,12 @@ pub fn parse_ply_with_uv(bytes: &[u8], path: &Path) -> Result<PlyData> {
 
 fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
     let vertex = h.elements.iter().find(|e| e.name == "vertex");
-    let nv = vertex.map_or(0, |e| e.count) as usize;
+    // Both counts were checked against the file size by `parse_ply_with_uv`.
+    let too_many = |e: &Element| perr(path, e.line, format!("too many `{}` elements", e.name));
+    let nv = match vertex {
+        Some(e) => usize::try_from(e.count).map_err(|_| too_many(e))?,
+        None => 0,
+    };
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut vertex_line: Vec<u32> = Vec::new();
     let mut uv: Option<Vec<[f64; 2]>> = None;
@@ -561,7 +566,7 @@ fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
         if e.props.is_empty() {
             continue; // no data at all
         }
-        let count = e.count as usize; // bounded by the file size above
+        let count = usize::try_from(e.count).map_err(|_| too_many(e))?;
         let is_vertex = e.name == "vertex";
         let is_face = e.is_face();
         let (ix, iy, iz) = (e.scalar("x"), e.scalar("y"), e.scalar("z"));
@@ -800,9 +805,9 @@ pub fn write_ply_with_uv_corners(
     write_ply(mesh, uv, corner, out, PlyEncoding::default())
 }
 
-/// Writes `mesh` as PLY with vertex properties `double x y z s t` and faces as
-/// `list uchar int vertex_indices` (polygons and face order kept; `uint` indices if a face has
-/// more than 255 corners is not supported: such a face is an error).
+/// Writes `mesh` as PLY with vertex properties `double x y z s t` (exact round trip) and faces
+/// as `list uchar int vertex_indices`, polygons and face order kept (a face of more than 255
+/// corners, or more than 2^31 − 1 output vertices, is an `Error::Invalid`).
 ///
 /// Same contract as [`super::io::write_obj_with_uv_corners`]: without `corner`, `uv[i]` is the UV
 /// of vertex `i`; with it, `corner[j]` indexes `uv` for polygon corner `j`. PLY has one UV per
