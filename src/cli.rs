@@ -472,7 +472,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let frames = Frames::new(uv_mesh);
     let m = distortion::metrics(uv_mesh, &topo, &frames, &res.uv);
     let t_write = Instant::now();
-    io::write_obj_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
+    io::write_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         let opts = crate::render::RenderOptions {
@@ -834,7 +834,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let at = crate::atlas::atlas(&mesh, &opts)?;
     let corner = at.corner_uv(&mesh);
     let t_write = Instant::now();
-    io::write_obj_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
+    io::write_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         // The atlas's own triangles over its UV vertices, at their input vertices' positions.
