@@ -538,9 +538,14 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
     let topo = Topology::new(&mesh);
     let verdict = validate(&mesh, &topo);
     let loops: Vec<usize> = topo.boundary_loops.iter().map(|l| l.len()).collect();
+    let gltf = match mesh.format {
+        crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe(path)?),
+        _ => None,
+    };
     let v = json!({
         "file": path,
         "format": mesh.format,
+        "gltf": gltf,
         "vertices": mesh.num_vertices(),
         "faces": mesh.num_faces(),
         "triangles": mesh.num_triangles(),
@@ -562,6 +567,20 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         return Ok(());
     }
     println!("{}", path.display());
+    if let Some(d) = &gltf {
+        println!(
+            "  glTF ({}): meshes {}  primitives {} ({} triangles, {} skipped)  nodes {}  materials {}  morph targets {}  attributes {}",
+            d.container,
+            d.meshes,
+            d.primitives,
+            d.triangle_primitives,
+            d.skipped_primitives,
+            d.nodes,
+            d.materials,
+            d.morph_targets,
+            d.attributes.join(" ")
+        );
+    }
     println!(
         "  vertices {}  faces {}  triangles {} ({} polygons triangulated)",
         mesh.num_vertices(),

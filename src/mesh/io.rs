@@ -16,7 +16,7 @@ use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Loads a mesh; the format follows the extension (`.obj` or `.off`, any case).
+/// Loads a mesh; the format follows the extension (`.obj`, `.off`, `.gltf` or `.glb`, any case).
 ///
 /// The mesh gets `source`, `format`, `face_line` and `vertex_line` (1-based lines).
 pub fn load(path: &Path) -> Result<Mesh> {
@@ -27,9 +27,10 @@ pub fn load(path: &Path) -> Result<Mesh> {
     let format = match ext.as_deref() {
         Some("obj") => Format::Obj,
         Some("off") => Format::Off,
+        Some("gltf" | "glb") => return super::gltf::load(path),
         _ => {
             return Err(Error::Invalid(format!(
-                "{}: unsupported mesh file extension (supported: .obj, .off)",
+                "{}: unsupported mesh file extension (supported: .obj, .off, .gltf, .glb)",
                 path.display()
             )));
         }
@@ -1161,6 +1162,25 @@ pub fn write_obj_with_uv_corners(
             atomic_write(out, |w| stream_obj(mesh, uv, corner, src, reader, w, out))
         }
         _ => atomic_write(out, |w| write_fresh_obj(mesh, uv, corner, w, out)),
+    }
+}
+
+/// Writes `mesh` with UVs in the format of `out`'s extension: `.gltf`/`.glb` through
+/// [`super::gltf::write_gltf_with_uv_corners`], anything else as OBJ
+/// ([`write_obj_with_uv_corners`]); same contract.
+pub fn write_with_uv_corners(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+) -> Result<()> {
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("gltf" | "glb") => super::gltf::write_gltf_with_uv_corners(mesh, uv, corner, out),
+        _ => write_obj_with_uv_corners(mesh, uv, corner, out),
     }
 }
 

@@ -1,6 +1,7 @@
 //! Mesh types, file I/O, topology and validation.
 
 pub mod cut;
+pub mod gltf;
 pub mod io;
 pub mod topology;
 pub mod types;

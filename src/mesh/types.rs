@@ -9,6 +9,8 @@ use std::path::PathBuf;
 pub enum Format {
     Obj,
     Off,
+    /// glTF 2.0, `.gltf` or `.glb`.
+    Gltf,
     /// Built in memory.
     Memory,
 }
