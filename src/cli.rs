@@ -569,7 +569,7 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
     println!("{}", path.display());
     if let Some(d) = &gltf {
         println!(
-            "  glTF ({}): meshes {}  primitives {} ({} triangles, {} skipped)  nodes {}  materials {}  morph targets {}  attributes {}",
+            "  glTF ({}): meshes {}  primitives {} ({} with triangles, {} skipped)  nodes {}  materials {}  morph targets {}  attributes {}",
             d.container,
             d.meshes,
             d.primitives,
