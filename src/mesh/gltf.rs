@@ -14,7 +14,8 @@
 //! attribute and morph-target attribute duplicated), a new `TEXCOORD_<uv_set>` and new indices.
 //! Old accessors and buffer views keep their indices (and bytes), so whatever else refers to
 //! them still works. All buffers become one: the GLB BIN chunk, or for `.gltf` an embedded
-//! `data:` URI (one file, written atomically). External images are embedded as buffer views.
+//! `data:` URI (one file, written atomically). External images (PNG, JPEG, WebP, KTX2) are
+//! embedded as buffer views; others keep their URI, relative to the output.
 //! UVs are written as glTF wants them: `(u, 1 - v)`, origin at the top left.
 
 use crate::error::{Error, Result};
