@@ -17,7 +17,8 @@ use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Loads a mesh; the format follows the extension (`.obj`, `.off` or `.ply`, any case).
+/// Loads a mesh; the format follows the extension (`.obj`, `.off`, `.ply`, `.gltf` or `.glb`,
+/// any case).
 ///
 /// The mesh gets `source`, `format`, `face_line` and `vertex_line` (1-based lines; 0 for binary
 /// PLY).
@@ -30,9 +31,10 @@ pub fn load(path: &Path) -> Result<Mesh> {
         Some("obj") => Format::Obj,
         Some("off") => Format::Off,
         Some("ply") => Format::Ply,
+        Some("gltf" | "glb") => Format::Gltf,
         _ => {
             return Err(Error::Invalid(format!(
-                "{}: unsupported mesh file extension (supported: .obj, .off, .ply)",
+                "{}: unsupported mesh file extension (supported: .obj, .off, .ply, .gltf, .glb)",
                 path.display()
             )));
         }
@@ -48,6 +50,7 @@ pub fn parse_bytes(bytes: &[u8], format: Format, path: &Path) -> Result<Mesh> {
         Format::Obj => parse_obj(bytes, path)?,
         Format::Off => parse_off(bytes, path)?,
         Format::Ply => super::ply::parse_ply(bytes, path)?,
+        Format::Gltf => super::gltf::parse(bytes, path)?,
         Format::Memory => {
             return Err(Error::Invalid(format!(
                 "{}: no file format given",
@@ -1167,8 +1170,9 @@ pub fn write_with_uv_corners(
     match ext.as_deref() {
         Some("obj") => write_obj_with_uv_corners(mesh, uv, corner, out),
         Some("ply") => super::ply::write_ply_with_uv_corners(mesh, uv, corner, out),
+        Some("gltf" | "glb") => super::gltf::write_gltf_with_uv_corners(mesh, uv, corner, out),
         _ => Err(Error::Invalid(format!(
-            "{}: unsupported output file extension (supported: .obj, .ply)",
+            "{}: unsupported output file extension (supported: .obj, .ply, .gltf, .glb)",
             out.display()
         ))),
     }

@@ -10,6 +10,8 @@ pub enum Format {
     Obj,
     Off,
     Ply,
+    /// glTF 2.0, `.gltf` or `.glb`.
+    Gltf,
     /// Built in memory.
     Memory,
 }
