@@ -850,7 +850,12 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let t_load = Instant::now();
     let mesh = io::load(&a.input)?;
     let load = t_load.elapsed().as_secs_f64();
-    let at = crate::atlas::atlas(&mesh, &opts)?;
+    // Errors that carry no place of their own (a page too small for the charts) name the file.
+    let at = crate::atlas::atlas(&mesh, &opts).map_err(|e| match e {
+        Error::Invalid(m) => Error::Invalid(format!("{}: {m}", a.input.display())),
+        Error::Solver(m) => Error::Solver(format!("{}: {m}", a.input.display())),
+        e => e,
+    })?;
     let corner = at.corner_uv(&mesh);
     let t_write = Instant::now();
     io::write_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;

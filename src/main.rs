@@ -1,4 +1,11 @@
 fn main() {
+    // Output piped into `head` and the like: end quietly when the reader goes away, as Unix
+    // tools do, instead of panicking in `println!` on EPIPE.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Mesa's Vulkan loader prints "XDG_RUNTIME_DIR is invalid or not set" on headless machines
     // when the GPU is probed; give it a private directory when the environment has none.
     // Done first, while the process is still single-threaded.

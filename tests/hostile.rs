@@ -460,20 +460,7 @@ fn empty_files_and_meshes_without_faces() {
 
 /// Known defects outside the readers (see ROBUSTNESS.md), reported rather than fixed here:
 /// they are tolerated, every other problem fails the test.
-const KNOWN: &[&str] = &[
-    // `atlas::build` does not validate coordinates: NaN reaches the packer, whose
-    // `Error::Invalid("chart 0: UV 1 is not finite")` names no file.
-    "atlas nan.off: error does not name the file",
-    // `atlas::build` (src/atlas/build.rs:217): `Error::Invalid("the mesh has no faces")`, no file.
-    "atlas garbage.obj: error does not name the file",
-    // The packer's "N charts do not fit a 256×256 page" names no file.
-    "atlas bff_inverted_triangles.obj: error does not name the file",
-    // Triangles of zero 3D area get zero UV area, which `atlas::quality` counts as flipped
-    // (`orient <= 0`): the MANIFEST's zero-area faces, 1, 1 and 7.
-    "atlas xatlas_zero_area_face.obj: 1 flipped",
-    "atlas xatlas_zero_length_edge.obj: 1 flipped",
-    "atlas cgal_fused_vertices.obj: 7 flipped",
-];
+const KNOWN: &[&str] = &[];
 
 /// Fails on any problem not in `KNOWN`; notes known ones that did not occur (fixed?).
 fn judge(problems: Vec<String>) {

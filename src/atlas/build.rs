@@ -29,7 +29,7 @@ use super::pack::{ChartUv, PackOptions, pack};
 use crate::distortion::{
     boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
 };
-use crate::error::{Error, Result};
+use crate::error::{Error, MeshErrorKind, Result};
 use crate::mesh::cut::CutMethod;
 use crate::mesh::topology::NONE;
 use crate::mesh::{Mesh, Topology};
@@ -220,7 +220,18 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     }
     let nt = mesh.num_triangles();
     if nt == 0 {
-        return Err(Error::Invalid("the mesh has no faces".into()));
+        let mut e = crate::error::MeshError::new(MeshErrorKind::NoFaces);
+        e.path = mesh.source.clone();
+        return Err(e.into());
+    }
+    // A NaN or infinite coordinate would reach the maps and the packer as garbage.
+    let used = mesh.referenced();
+    if let Some(v) = (0..mesh.num_vertices())
+        .find(|&v| used[v] && mesh.positions[v].iter().any(|x| !x.is_finite()))
+    {
+        return Err(mesh
+            .error_at_vertex(MeshErrorKind::NonFiniteCoordinate, v)
+            .into());
     }
     let seg = segment(mesh, &topo, &opts.charts);
     // Whole polygons: each face goes to the chart of its first triangle.

@@ -21,8 +21,12 @@ pub struct Quality {
     /// Triangles without three finite UVs (a tool that dropped faces).
     pub missing: usize,
     pub charts: usize,
-    /// Triangles with non-positive signed UV area (exact), among those present.
+    /// Triangles with non-positive signed UV area (exact) among those present, except the
+    /// degenerate ones below.
     pub flipped: usize,
+    /// Triangles of zero 3D area (to rounding) with zero UV area (degenerate input, not a
+    /// flip).
+    pub degenerate: usize,
     /// Charts whose summed signed UV area is negative (mirrored as a whole, as xatlas does
     /// without `fix_winding`); the energies below read them un-mirrored.
     pub mirrored_charts: usize,
@@ -60,9 +64,32 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
         .map(|&c| c as usize + 1)
         .max()
         .unwrap_or(0);
-    let flipped = (0..nt)
-        .filter(|&t| present[t] && orient(uv[t][0], uv[t][1], uv[t][2]) <= 0.0)
-        .count();
+    // Degenerate: a triangle whose 3D area is zero to rounding (under 1e-12 of the square of
+    // its longest edge) with UV area zero to rounding (likewise): an input defect that no map
+    // can make positive, not a flip.
+    let thin = |p: [glam::DVec3; 3], twice_area: f64| {
+        let e = (p[1] - p[0])
+            .length_squared()
+            .max((p[2] - p[1]).length_squared())
+            .max((p[0] - p[2]).length_squared());
+        twice_area <= 1e-12 * e
+    };
+    let degenerate_pair = |t: usize| {
+        let [a, b, c] =
+            mesh.triangles[t].map(|v| glam::DVec3::from_array(mesh.positions[v as usize]));
+        let [p, q, r] = uv[t].map(|x| glam::DVec3::new(x[0], x[1], 0.0));
+        thin([a, b, c], (b - a).cross(c - a).length())
+            && thin([p, q, r], (q - p).cross(r - p).length())
+    };
+    let (mut flipped, mut degenerate) = (0, 0);
+    for t in (0..nt).filter(|&t| present[t]) {
+        let o = orient(uv[t][0], uv[t][1], uv[t][2]);
+        if !(o > 0.0) && degenerate_pair(t) {
+            degenerate += 1;
+        } else if !(o > 0.0) {
+            flipped += 1;
+        }
+    }
     let (overlaps, close, min_dist) = pairs(mesh, uv, &present, &chart, min_distance);
 
     // Efficiency.
@@ -158,6 +185,7 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
         missing: present.iter().filter(|&&p| !p).count(),
         charts: ncharts,
         flipped,
+        degenerate,
         mirrored_charts: chart_area.iter().filter(|&&a| a < 0.0).count(),
         overlaps,
         close_charts: close,
@@ -417,6 +445,35 @@ mod tests {
         // Orientation does not matter.
         let er = [e[0], e[2], e[1]];
         assert!((triangle_distance(a, er) - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_zero_area_triangle_is_degenerate_and_a_collapsed_one_is_flipped() {
+        // Triangle 0 has three collinear corners in 3D; triangle 1 is a proper triangle.
+        let m = Mesh::from_triangles(
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [2.0, 0.0, 0.0],
+                [5.0, 0.0, 0.0],
+                [6.0, 0.0, 0.0],
+                [5.0, 1.0, 0.0],
+            ],
+            vec![[0, 1, 2], [3, 4, 5]],
+        )
+        .unwrap();
+        let line = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
+        let good = [[3.0, 0.0], [4.0, 0.0], [3.0, 1.0]];
+        let q = evaluate(&m, &[line, good], 0.0);
+        assert_eq!((q.flipped, q.degenerate), (0, 1));
+        // The proper triangle collapsed to a segment in UV is a failure of the map.
+        let collapsed = [[3.0, 0.0], [4.0, 0.0], [5.0, 0.0]];
+        let q = evaluate(&m, &[line, collapsed], 0.0);
+        assert_eq!((q.flipped, q.degenerate), (1, 1));
+        // The degenerate one mapped to a proper (mirrored) triangle is a flip.
+        let mirrored = [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]];
+        let q = evaluate(&m, &[mirrored, good], 0.0);
+        assert_eq!((q.flipped, q.degenerate), (1, 0));
     }
 
     #[test]

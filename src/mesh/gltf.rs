@@ -175,10 +175,33 @@ fn uri_bytes(uri: &str, path: &Path, what: &str) -> Result<Vec<u8>> {
     }
     let rel = percent_decode(uri)
         .ok_or_else(|| err(path, format!("{what}: bad percent-encoding in URI {uri:?}")))?;
+    // Relative to the asset only, and a regular file: an absolute path or a device such as
+    // /dev/zero in a hostile file must not be read (it could hang or exhaust memory).
+    if Path::new(&rel).has_root() || rel.starts_with('/') || rel.starts_with('\\') {
+        return Err(err(
+            path,
+            format!("{what}: URI {uri:?} is an absolute path (only relative files and data: URIs)"),
+        ));
+    }
     let file = match path.parent() {
-        Some(p) => p.join(rel),
-        None => PathBuf::from(rel),
+        Some(p) => p.join(&rel),
+        None => PathBuf::from(&rel),
     };
+    match std::fs::metadata(&file) {
+        Ok(m) if m.is_file() => {}
+        Ok(_) => {
+            return Err(err(
+                path,
+                format!("{what}: {} is not a regular file", file.display()),
+            ));
+        }
+        Err(e) => {
+            return Err(err(
+                path,
+                format!("{what}: cannot read {}: {e}", file.display()),
+            ));
+        }
+    }
     std::fs::read(&file)
         .map_err(|e| err(path, format!("{what}: cannot read {}: {e}", file.display())))
 }
