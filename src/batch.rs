@@ -131,7 +131,8 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
             || o.starts_with("--report=")
         {
             return Err(Error::Invalid(format!(
-                "batch options cannot include {o}: the batch names each output and report"
+                "batch options cannot include {o}: the batch names each output and report \
+                 (and never overwrites its inputs)"
             )));
         }
     }
@@ -222,6 +223,7 @@ fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
     // A stale report from an earlier run must not be read as this run's.
     let _ = std::fs::remove_file(&report);
     let t0 = Instant::now();
+    let quiet = opts.options.iter().any(|o| o == "-q" || o == "--quiet");
     let child = Command::new(&opts.exe)
         .arg(opts.mode.name())
         .arg(file)
@@ -229,7 +231,7 @@ fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
         .arg(&output)
         .arg("--report")
         .arg(&report)
-        .arg("-q")
+        .args((!quiet).then_some("-q"))
         .args(&opts.options)
         .stdin(Stdio::null())
         .stdout(Stdio::null())

@@ -166,11 +166,15 @@ pub enum ChartMethodArg {
 
 #[derive(clap::Args, Debug)]
 pub struct AtlasArgs {
-    /// Input mesh (.obj or .off); any manifold-edged mesh: closed, any genus, many components.
+    /// Input mesh (.obj, .off, .ply, .gltf or .glb); any manifold-edged mesh: closed, any
+    /// genus, many components.
     pub input: PathBuf,
-    /// Output OBJ (the input's lines with `vt` added and `f` rewritten).
+    /// Output mesh, format by extension (.obj, .ply, .gltf, .glb), per-corner UVs.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Allow the output to be the input file (replaced atomically once the result is written).
+    #[arg(long)]
+    pub in_place: bool,
     /// How each chart is flattened (ARAP starts from LSCM).
     #[arg(long, value_enum, default_value_t = ChartMethodArg::Arap)]
     pub method: ChartMethodArg,
@@ -266,11 +270,15 @@ pub enum BoundaryArg {
 
 #[derive(clap::Args, Debug)]
 pub struct ParamArgs {
-    /// Input mesh (.obj or .off).
+    /// Input mesh (.obj, .off, .ply, .gltf or .glb).
     pub input: PathBuf,
-    /// Output OBJ (the input's lines with `vt` added and `f` rewritten).
+    /// Output mesh, format by extension (.obj: the input's lines with `vt` added and `f`
+    /// rewritten; .ply; .gltf/.glb: the input's glTF with a UV set added).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Allow the output to be the input file (replaced atomically once the result is written).
+    #[arg(long)]
+    pub in_place: bool,
     #[arg(long, value_enum, default_value_t = MethodArg::Arap)]
     pub method: MethodArg,
     /// Boundary curve of Tutte maps.
@@ -472,7 +480,13 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     let frames = Frames::new(uv_mesh);
     let m = distortion::metrics(uv_mesh, &topo, &frames, &res.uv);
     let t_write = Instant::now();
-    io::write_with_uv_corners(&mesh, &res.uv, res.corner_uv.as_deref(), &a.output)?;
+    write_output(
+        &mesh,
+        &res.uv,
+        res.corner_uv.as_deref(),
+        &a.output,
+        a.in_place,
+    )?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         let opts = crate::render::RenderOptions {
@@ -601,6 +615,7 @@ fn demo() -> Result<()> {
         pins: None,
         report: None,
         preview: None,
+        in_place: false,
         quiet: true,
         backend: BackendArg::Auto,
         cut: CutArg::None,
@@ -858,7 +873,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     })?;
     let corner = at.corner_uv(&mesh);
     let t_write = Instant::now();
-    io::write_with_uv_corners(&mesh, &at.uv, Some(&corner), &a.output)?;
+    write_output(&mesh, &at.uv, Some(&corner), &a.output, a.in_place)?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         // The atlas's own triangles over its UV vertices, at their input vertices' positions.
@@ -992,6 +1007,40 @@ fn batch_cmd(a: &BatchArgs) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// Writes the result; with `in_place` the output may be the input: the result goes to a
+/// hidden sibling first (itself written atomically), which then replaces the input in one
+/// rename, so a failure leaves the input as it was.
+fn write_output(
+    mesh: &Mesh,
+    uv: &[[f64; 2]],
+    corner: Option<&[u32]>,
+    out: &Path,
+    in_place: bool,
+) -> Result<()> {
+    let same = mesh
+        .source
+        .as_deref()
+        .is_some_and(|src| io::same_file(src, out));
+    if !(same && in_place) {
+        return io::write_with_uv_corners(mesh, uv, corner, out);
+    }
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| e.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = out.with_file_name(format!(".{name}.unfold-in-place.{ext}"));
+    let r = io::write_with_uv_corners(mesh, uv, corner, &tmp)
+        .and_then(|()| std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e)));
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
 }
 
 /// `unfold render`.

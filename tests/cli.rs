@@ -203,6 +203,67 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
         outs[0] == outs[1] && outs[1] == outs[2],
         "outputs differ between thread counts"
     );
+    // The atlas too: parallel segmentation results, split halves, speculative unwraps,
+    // absorption and the packer's parallel turns (c3d_spot has splits and absorbed charts).
+    let mesh = dir.join("c3d_spot.obj");
+    let mut outs = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let out = d.path().join(format!("a{threads}.obj"));
+        unfold()
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("atlas")
+            .arg(&mesh)
+            .arg("-o")
+            .arg(&out)
+            .arg("-q")
+            .assert()
+            .success();
+        outs.push(std::fs::read(&out).unwrap());
+    }
+    assert!(
+        outs[0] == outs[1] && outs[1] == outs[2],
+        "atlas outputs differ between thread counts"
+    );
+}
+
+#[test]
+fn the_input_is_replaced_only_with_in_place() {
+    let d = tempfile::tempdir().unwrap();
+    let input = write(d.path(), "sq.obj", SQUARE);
+    let a = unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&input)
+        .args(["--method", "lscm", "-q"])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(
+        err.contains("refusing to overwrite") && err.contains("--in-place"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), SQUARE);
+    unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&input)
+        .args(["--method", "lscm", "-q", "--in-place"])
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&input).unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with("vt ")).count(), 6);
+    assert!(
+        text.contains("usemtl red") && text.contains("f 2/2/1 5/5/1 6/6/1 3/3/1"),
+        "{text}"
+    );
+    // No temporary file is left beside it.
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
 }
 
 #[test]

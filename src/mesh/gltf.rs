@@ -866,7 +866,7 @@ pub fn write_gltf_with_uv_corners_opts(
         && a == b
     {
         return Err(Error::Invalid(format!(
-            "refusing to overwrite the input mesh {} with the output",
+            "refusing to overwrite the input mesh {} with the output (--in-place allows it)",
             src.display()
         )));
     }

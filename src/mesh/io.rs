@@ -1088,7 +1088,7 @@ pub fn atomic_write(path: &Path, f: impl FnOnce(&mut BufWriter<File>) -> Result<
 }
 
 /// Whether `a` and `b` name the same file (canonical paths, or the same inode on Unix).
-fn same_file(a: &Path, b: &Path) -> bool {
+pub fn same_file(a: &Path, b: &Path) -> bool {
     let Ok(ca) = std::fs::canonicalize(a) else {
         return false;
     };
@@ -1209,7 +1209,7 @@ pub(crate) fn check_uv_args(
         && same_file(src, out)
     {
         return Err(Error::Invalid(format!(
-            "refusing to overwrite the input mesh {} with the output",
+            "refusing to overwrite the input mesh {} with the output (--in-place allows it)",
             src.display()
         )));
     }
