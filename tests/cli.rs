@@ -608,3 +608,37 @@ fn slim_abf_linear_abf_and_scp_run_from_the_command_line() {
     assert!(err.contains("SLIM runs on the CPU only"), "{err}");
     assert!(!d.path().join("g.obj").exists());
 }
+
+#[test]
+fn an_atlas_written_as_ply_reads_back_with_the_same_quality() {
+    let d = tempfile::tempdir().unwrap();
+    let input = write(d.path(), "sq.obj", SQUARE);
+    let (ply, obj) = (d.path().join("a.ply"), d.path().join("a.obj"));
+    for out in [&ply, &obj] {
+        unfold()
+            .arg("atlas")
+            .arg(&input)
+            .arg("-o")
+            .arg(out)
+            .args(["-q", "--resolution", "64"])
+            .assert()
+            .success();
+    }
+    let quality = |p: &Path| -> serde_json::Value {
+        let o = unfold()
+            .args(["metrics", "--atlas", "--json"])
+            .arg(p)
+            .assert()
+            .success();
+        serde_json::from_slice(&o.get_output().stdout).unwrap()
+    };
+    let (a, b) = (quality(&ply), quality(&obj));
+    assert_eq!(a["charts"], b["charts"]);
+    assert_eq!(a["flipped"], 0);
+    let (ea, eb) = (
+        a["efficiency"].as_f64().unwrap(),
+        b["efficiency"].as_f64().unwrap(),
+    );
+    // OBJ prints the shortest round-trip decimal, PLY stores doubles: the same UVs.
+    assert!((ea - eb).abs() < 1e-12 && ea > 0.3, "{ea} {eb}");
+}

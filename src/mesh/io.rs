@@ -871,6 +871,32 @@ fn parse_off(bytes: &[u8], path: &Path) -> Result<Mesh> {
 // Reading UVs back
 // ---------------------------------------------------------------------------------------------
 
+/// The UVs of a PLY file (per-vertex `s t`, `u v` or `texture_u texture_v`, as the PLY writer
+/// stores them, seam vertices already split): `mesh` with them, every vertex its own.
+fn load_ply_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
+    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
+    let d = super::ply::parse_ply_with_uv(&bytes, src)?;
+    let Some(uv) = d.uv else {
+        return Err(Error::Invalid(format!(
+            "{}: the PLY file has no per-vertex UVs (s t, u v or texture_u texture_v)",
+            src.display()
+        )));
+    };
+    if uv.len() != mesh.num_vertices() || d.mesh.face_vertices != mesh.face_vertices {
+        return Err(Error::Invalid(format!(
+            "{}: the file no longer matches the loaded mesh; it changed on disk since it was loaded",
+            src.display()
+        )));
+    }
+    let mut m = mesh.clone();
+    m.format = Format::Memory;
+    Ok(UvMesh {
+        mesh: m,
+        xref: (0..uv.len() as u32).collect(),
+        uv,
+    })
+}
+
 /// A mesh with one UV per vertex, read from the `vt` references of an OBJ file.
 #[derive(Debug, Clone)]
 pub struct UvMesh {
@@ -890,9 +916,10 @@ pub struct UvMesh {
 pub fn load_uv_mesh(mesh: &Mesh) -> Result<UvMesh> {
     let src = match (&mesh.source, mesh.format) {
         (Some(s), Format::Obj) => s,
+        (Some(s), Format::Ply) => return load_ply_uv_mesh(mesh, s),
         _ => {
             return Err(Error::Invalid(
-                "reading UVs needs a mesh loaded from an OBJ file".into(),
+                "reading UVs needs a mesh loaded from an OBJ or PLY file".into(),
             ));
         }
     };
