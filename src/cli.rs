@@ -175,6 +175,10 @@ pub struct AtlasArgs {
     /// Allow the output to be the input file (replaced atomically once the result is written).
     #[arg(long)]
     pub in_place: bool,
+    /// glTF output: write the UVs as TEXCOORD_<N> (replaced if the input has it); other
+    /// formats hold one UV set (N = 0).
+    #[arg(long, default_value_t = 0)]
+    pub uv_set: u32,
     /// How each chart is flattened (ARAP starts from LSCM).
     #[arg(long, value_enum, default_value_t = ChartMethodArg::Arap)]
     pub method: ChartMethodArg,
@@ -279,6 +283,10 @@ pub struct ParamArgs {
     /// Allow the output to be the input file (replaced atomically once the result is written).
     #[arg(long)]
     pub in_place: bool,
+    /// glTF output: write the UVs as TEXCOORD_<N> (replaced if the input has it); other
+    /// formats hold one UV set (N = 0).
+    #[arg(long, default_value_t = 0)]
+    pub uv_set: u32,
     #[arg(long, value_enum, default_value_t = MethodArg::Arap)]
     pub method: MethodArg,
     /// Boundary curve of Tutte maps.
@@ -486,6 +494,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         res.corner_uv.as_deref(),
         &a.output,
         a.in_place,
+        a.uv_set,
     )?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
@@ -616,6 +625,7 @@ fn demo() -> Result<()> {
         report: None,
         preview: None,
         in_place: false,
+        uv_set: 0,
         quiet: true,
         backend: BackendArg::Auto,
         cut: CutArg::None,
@@ -677,6 +687,11 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         return Ok(());
     }
     println!("{}", path.display());
+    let format = serde_json::to_value(mesh.format)
+        .ok()
+        .and_then(|f| f.as_str().map(str::to_string))
+        .unwrap_or_default();
+    println!("  format {format}");
     if let Some(d) = &gltf {
         println!(
             "  glTF ({}): meshes {}  primitives {} ({} with triangles, {} skipped)  nodes {}  materials {}  morph targets {}  attributes {}",
@@ -873,7 +888,14 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     })?;
     let corner = at.corner_uv(&mesh);
     let t_write = Instant::now();
-    write_output(&mesh, &at.uv, Some(&corner), &a.output, a.in_place)?;
+    write_output(
+        &mesh,
+        &at.uv,
+        Some(&corner),
+        &a.output,
+        a.in_place,
+        a.uv_set,
+    )?;
     let write = t_write.elapsed().as_secs_f64();
     if let Some(p) = &a.preview {
         // The atlas's own triangles over its UV vertices, at their input vertices' positions.
@@ -1018,25 +1040,40 @@ fn write_output(
     corner: Option<&[u32]>,
     out: &Path,
     in_place: bool,
+    uv_set: u32,
 ) -> Result<()> {
+    let ext = out
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let gltf = ext == "gltf" || ext == "glb";
+    if uv_set != 0 && !gltf {
+        return Err(Error::Invalid(format!(
+            "--uv-set {uv_set}: {} is not glTF, whose format holds one UV set",
+            out.display()
+        )));
+    }
+    let write = |path: &Path| {
+        if gltf {
+            let opts = crate::mesh::gltf::WriteOptions { uv_set };
+            crate::mesh::gltf::write_gltf_with_uv_corners_opts(mesh, uv, corner, path, &opts)
+        } else {
+            io::write_with_uv_corners(mesh, uv, corner, path)
+        }
+    };
     let same = mesh
         .source
         .as_deref()
         .is_some_and(|src| io::same_file(src, out));
     if !(same && in_place) {
-        return io::write_with_uv_corners(mesh, uv, corner, out);
+        return write(out);
     }
     let name = out
         .file_name()
         .map(|n| n.to_string_lossy())
         .unwrap_or_default();
-    let ext = out
-        .extension()
-        .map(|e| e.to_string_lossy())
-        .unwrap_or_default();
     let tmp = out.with_file_name(format!(".{name}.unfold-in-place.{ext}"));
-    let r = io::write_with_uv_corners(mesh, uv, corner, &tmp)
-        .and_then(|()| std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e)));
+    let r = write(&tmp).and_then(|()| std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e)));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
