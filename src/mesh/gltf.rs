@@ -841,35 +841,7 @@ pub fn write_gltf_with_uv_corners_opts(
     out: &Path,
     opts: &WriteOptions,
 ) -> Result<()> {
-    match corner {
-        None if uv.len() != mesh.num_vertices() => {
-            return Err(Error::Invalid(format!(
-                "{} UVs given for a mesh with {} vertices",
-                uv.len(),
-                mesh.num_vertices()
-            )));
-        }
-        Some(c)
-            if c.len() != mesh.face_vertices.len() || c.iter().any(|&i| i as usize >= uv.len()) =>
-        {
-            return Err(Error::Invalid(format!(
-                "{} corner UV indices for {} corners and {} UVs",
-                c.len(),
-                mesh.face_vertices.len(),
-                uv.len()
-            )));
-        }
-        _ => {}
-    }
-    if let Some(src) = &mesh.source
-        && let (Ok(a), Ok(b)) = (std::fs::canonicalize(src), std::fs::canonicalize(out))
-        && a == b
-    {
-        return Err(Error::Invalid(format!(
-            "refusing to overwrite the input mesh {} with the output (--in-place allows it)",
-            src.display()
-        )));
-    }
+    super::io::check_uv_args(mesh, uv, corner, out)?;
     let glb = out
         .extension()
         .and_then(|e| e.to_str())
