@@ -803,3 +803,85 @@ fn garbage_and_broken_references_are_typed_errors() {
     g[8..12].copy_from_slice(&(total as u32).to_le_bytes());
     expect_parse_err(&g, "nobin.glb", &["buffers[0]", "missing buffer"]);
 }
+
+/// `unfold metrics --atlas --json` of `p`.
+fn atlas_quality(p: &Path) -> Value {
+    let o = assert_cmd::Command::cargo_bin("unfold")
+        .unwrap()
+        .args(["metrics", "--atlas", "--json"])
+        .arg(p)
+        .assert()
+        .success();
+    serde_json::from_slice(&o.get_output().stdout).unwrap()
+}
+
+#[test]
+fn an_atlas_written_as_gltf_reads_back_with_the_objs_uvs_and_quality() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bff_spothead.obj");
+    let mesh = io::load(&src).unwrap();
+    let at = atlas(&mesh, &AtlasOptions::default()).unwrap();
+    let corner = at.corner_uv(&mesh);
+    let outs = ["a.obj", "a.glb", "a.gltf"].map(|n| dir.path().join(n));
+    for out in &outs {
+        io::write_with_uv_corners(&mesh, &at.uv, Some(&corner), out).unwrap();
+    }
+    let q = outs.each_ref().map(|p| atlas_quality(p));
+    assert!(q[0]["charts"].as_u64().unwrap() > 1, "{}", q[0]);
+    for g in &q[1..] {
+        assert_eq!(g["charts"], q[0]["charts"]);
+        assert_eq!(g["flipped"], 0);
+        let (eg, eo) = (
+            g["efficiency"].as_f64().unwrap(),
+            q[0]["efficiency"].as_f64().unwrap(),
+        );
+        // glTF stores the UVs as f32 (the OBJ as shortest round-trip f64 decimals).
+        assert!((eg - eo).abs() < 1e-6 && eo > 0.3, "{eg} {eo}");
+    }
+    // Per corner, the UV read back is the atlas's, to f32 precision (a triangle-only OBJ
+    // is written as one primitive with its faces in order).
+    let distinct: BTreeSet<u32> = corner.iter().copied().collect();
+    for out in &outs[1..] {
+        let back = io::load(out).unwrap();
+        let uvm = io::load_uv_mesh(&back).unwrap();
+        assert_eq!(uvm.mesh.format, Format::Memory);
+        assert_eq!(uvm.mesh.source.as_deref(), Some(out.as_path()));
+        assert_eq!(uvm.mesh.num_faces(), mesh.num_faces());
+        assert_eq!(uvm.mesh.num_vertices(), distinct.len());
+        assert_eq!(uvm.xref.len(), uvm.mesh.num_vertices());
+        for (v, &o) in uvm.xref.iter().enumerate() {
+            assert!(v >= back.num_vertices() || o as usize == v);
+            assert_eq!(uvm.mesh.positions[v], back.positions[o as usize]);
+        }
+        for (j, &c) in corner.iter().enumerate() {
+            let (v, w) = (uvm.mesh.face_vertices[j], mesh.face_vertices[j]);
+            assert_eq!(uvm.xref[v as usize], back.face_vertices[j]);
+            let (p, q) = (uvm.mesh.positions[v as usize], mesh.positions[w as usize]);
+            assert_eq!(p, q.map(|x| x as f32 as f64), "corner {j}");
+            let (a, b) = (uvm.uv[v as usize], at.uv[c as usize]);
+            assert!(
+                (a[0] - b[0]).abs() <= 1e-7 && (a[1] - b[1]).abs() <= 1e-7,
+                "corner {j}: {a:?} read, {b:?} written"
+            );
+        }
+    }
+}
+
+#[test]
+fn reading_uvs_of_a_gltf_without_texcoord_0_names_the_primitive() {
+    let dir = tempfile::tempdir().unwrap();
+    // The fixture's primitives carry TEXCOORD_1 only.
+    let (g, b) = write_fixtures(dir.path());
+    for p in [g, b] {
+        let mesh = io::load(&p).unwrap();
+        match io::load_uv_mesh(&mesh) {
+            Err(e @ Error::Parse { .. }) => {
+                let s = e.to_string();
+                assert!(s.contains(&*p.to_string_lossy()), "{s}");
+                assert!(s.contains("meshes[0].primitives[0]"), "{s}");
+                assert!(s.contains("TEXCOORD_0"), "{s}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -19,7 +19,7 @@
 //! UVs are written as glTF wants them: `(u, 1 - v)`, origin at the top left.
 
 use crate::error::{Error, Result};
-use crate::mesh::io::atomic_write;
+use crate::mesh::io::{UvMesh, atomic_write};
 use crate::mesh::{Format, Mesh};
 use ::gltf::json;
 use base64::Engine as _;
@@ -748,6 +748,118 @@ pub fn load(path: &Path) -> Result<Mesh> {
 /// URIs are resolved (beside it). The mesh's `source` is `path`, its format [`Format::Gltf`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
     Ok(weld(&read_asset(bytes, path)?)?.mesh)
+}
+
+/// The UVs of `mesh`, loaded from the glTF file `src`: each face corner takes `TEXCOORD_0` of
+/// its original (unwelded) vertex, read as `(u, 1 - v)` to undo the writer's flip. Welded
+/// vertices are split where their corners' UVs differ, as `io::load_uv_mesh` does for OBJ
+/// (extra vertices appended in order of first use). Every triangle primitive needs a VEC2
+/// `TEXCOORD_0` with one finite element per vertex; the file must still give `mesh`.
+pub fn load_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
+    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
+    let asset = read_asset(&bytes, src)?;
+    let w = weld(&asset)?;
+    if w.mesh.positions != mesh.positions || w.mesh.face_vertices != mesh.face_vertices {
+        return Err(Error::Invalid(format!(
+            "{}: the file no longer gives this mesh (changed since it was loaded?)",
+            src.display()
+        )));
+    }
+    let n = mesh.num_vertices();
+    let too_many = || err(src, "too many vertices once split at UV seams");
+    let mut xref: Vec<u32> = (0..u32::try_from(n).map_err(|_| too_many())?).collect();
+    let mut uv: Vec<[f64; 2]> = vec![[0.0; 2]; n];
+    // UV (as bits) each welded vertex carries, once a corner has claimed it.
+    let mut claimed: Vec<Option<[u64; 2]>> = vec![None; n];
+    let mut extra: HashMap<(u32, [u64; 2]), u32> = HashMap::new();
+    let mut corners: Vec<u32> = Vec::with_capacity(mesh.face_vertices.len());
+    for p in &w.prims {
+        let here = format!("meshes[{}].primitives[{}]", p.mesh, p.prim);
+        let ta = asset
+            .root
+            .meshes
+            .get(p.mesh)
+            .and_then(|m| m.primitives.get(p.prim))
+            .and_then(|q| q.attributes.get(&Checked::Valid(Semantic::TexCoords(0))))
+            .ok_or_else(|| err(src, format!("{here}: no TEXCOORD_0 attribute, so no UVs")))?;
+        let what = format!("{here}.attributes.TEXCOORD_0 (accessors[{}])", ta.value());
+        let d = asset.accessor(ta.value(), &what)?;
+        if d.comps != 2 || d.count != p.vertices {
+            return Err(err(
+                src,
+                format!(
+                    "{what}: {} elements of {} components, expected {} VEC2",
+                    d.count, d.comps, p.vertices
+                ),
+            ));
+        }
+        for j in 3 * p.faces.start..3 * p.faces.end {
+            let (Some(&o), Some(&v)) = (w.orig.get(j), w.mesh.face_vertices.get(j)) else {
+                return Err(err(src, format!("{here}: corner {j} missing")));
+            };
+            let t = match (d.value(o as usize, 0), d.value(o as usize, 1)) {
+                (Some(a), Some(b)) if a.is_finite() && b.is_finite() => [a, 1.0 - b],
+                _ => {
+                    return Err(err(
+                        src,
+                        format!("{what} element {o}: UV is missing, NaN or infinite"),
+                    ));
+                }
+            };
+            // `+ 0.0` makes -0 equal to +0.
+            let key = t.map(|x| (x + 0.0).to_bits());
+            let id = match claimed.get_mut(v as usize) {
+                Some(c @ None) => {
+                    *c = Some(key);
+                    if let Some(slot) = uv.get_mut(v as usize) {
+                        *slot = t;
+                    }
+                    v
+                }
+                Some(Some(k)) if *k == key => v,
+                _ => match extra.get(&(v, key)) {
+                    Some(&id) => id,
+                    None => {
+                        let id = u32::try_from(xref.len()).map_err(|_| too_many())?;
+                        xref.push(v);
+                        uv.push(t);
+                        extra.insert((v, key), id);
+                        id
+                    }
+                },
+            };
+            corners.push(id);
+        }
+    }
+    if corners.len() != mesh.face_vertices.len() {
+        return Err(err(src, "the primitives do not give every face its UVs"));
+    }
+    let at = |o: u32| mesh.positions.get(o as usize).copied();
+    let mut out = Mesh {
+        positions: xref
+            .iter()
+            .map(|&o| at(o).unwrap_or([f64::NAN; 3]))
+            .collect(),
+        triangles: Vec::with_capacity(mesh.triangles.len()),
+        tri_face: Vec::with_capacity(mesh.triangles.len()),
+        face_offsets: Vec::with_capacity(mesh.num_faces() + 1),
+        face_vertices: Vec::with_capacity(corners.len()),
+        face_line: mesh.face_line.clone(),
+        vertex_line: (xref.iter())
+            .map(|&o| mesh.vertex_line.get(o as usize).copied().unwrap_or(0))
+            .collect(),
+        source: mesh.source.clone(),
+        format: Format::Memory,
+    };
+    out.face_offsets.push(0);
+    for (f, c) in corners.chunks_exact(3).enumerate() {
+        out.push_face(f, c)?;
+    }
+    Ok(UvMesh {
+        mesh: out,
+        uv,
+        xref,
+    })
 }
 
 /// What a glTF file holds, for `unfold info`.

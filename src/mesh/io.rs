@@ -897,7 +897,7 @@ fn load_ply_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
     })
 }
 
-/// A mesh with one UV per vertex, read from the `vt` references of an OBJ file.
+/// A mesh with one UV per vertex, read back from an OBJ (`vt`), PLY or glTF file.
 #[derive(Debug, Clone)]
 pub struct UvMesh {
     /// The input mesh with a vertex split wherever its corners use different UVs (seams).
@@ -910,16 +910,18 @@ pub struct UvMesh {
     pub xref: Vec<u32>,
 }
 
-/// Reads the UVs of `mesh` (loaded from an OBJ file) from the `vt` indices of its faces' corners.
+/// Reads the UVs of `mesh` (loaded from an OBJ file) from the `vt` indices of its faces' corners;
+/// PLY and glTF meshes go to their readers (`gltf::load_uv_mesh`).
 ///
 /// Every corner must have a `vt` index; the file must still have the faces of `mesh`.
 pub fn load_uv_mesh(mesh: &Mesh) -> Result<UvMesh> {
     let src = match (&mesh.source, mesh.format) {
         (Some(s), Format::Obj) => s,
         (Some(s), Format::Ply) => return load_ply_uv_mesh(mesh, s),
+        (Some(s), Format::Gltf) => return super::gltf::load_uv_mesh(mesh, s),
         _ => {
             return Err(Error::Invalid(
-                "reading UVs needs a mesh loaded from an OBJ or PLY file".into(),
+                "reading UVs needs a mesh loaded from an OBJ, PLY or glTF file".into(),
             ));
         }
     };
