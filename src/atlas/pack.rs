@@ -11,6 +11,8 @@
 //! longer side; the most efficient packing is kept. The turns run two at a time, with no
 //! hashing and fixed tie-breaks: the same input gives the same bytes whatever the threads.
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 
 /// One chart: UVs at any scale and triangles over them.
@@ -120,30 +122,38 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
             orders.push(o);
         }
     }
-    let mut best: Option<Packing> = None;
-    for order in orders {
-        let mut job = Job {
-            charts,
-            angles: angles.clone(),
-            order,
-            width,
-            height,
-            padding: opts.padding,
-            method,
-            rank: Rank::Rows,
-        };
-        let mut p = search(&job, total, opts, None)?
-            .ok_or_else(|| Error::Invalid("internal: the density search found nothing".into()))?;
-        // Ranking by scanline position alone sometimes packs denser: searched from just
-        // above the density reached, so it costs one pass where it does not.
-        if method == PackMethod::Raster {
-            job.rank = Rank::Scanline;
-            if let Some(q) = search(&job, total, opts, Some(p.density * 1.0025))?
-                && q.efficiency > p.efficiency
-            {
-                p = q;
+    // The orders are packed side by side; the first most efficient is kept, as in sequence.
+    let packed: Vec<Packing> = orders
+        .into_par_iter()
+        .map(|order| -> Result<Packing> {
+            let mut job = Job {
+                charts,
+                angles: angles.clone(),
+                order,
+                width,
+                height,
+                padding: opts.padding,
+                method,
+                rank: Rank::Rows,
+            };
+            let mut p = search(&job, total, opts, None)?.ok_or_else(|| {
+                Error::Invalid("internal: the density search found nothing".into())
+            })?;
+            // Ranking by scanline position alone sometimes packs denser: searched from just
+            // above the density reached, so it costs one pass where it does not.
+            if method == PackMethod::Raster {
+                job.rank = Rank::Scanline;
+                if let Some(q) = search(&job, total, opts, Some(p.density * 1.0025))?
+                    && q.efficiency > p.efficiency
+                {
+                    p = q;
+                }
             }
-        }
+            Ok(p)
+        })
+        .collect::<Result<_>>()?;
+    let mut best: Option<Packing> = None;
+    for p in packed {
         if best.as_ref().is_none_or(|b| p.efficiency > b.efficiency) {
             best = Some(p);
         }
@@ -215,10 +225,14 @@ fn search(
             let mut bad = if d == 0.75 * hi { hi * 1.0001 } else { d * 2.0 };
             // The charts' area grows as d², so a packing that uses a share `f` of the page
             // rows suggests the densest fit near d / √f: tried just below that (and 2% below
-            // it if that fails), it narrows the bracket in a few steps instead of bisecting
-            // from a factor of 2.
+            // it if that fails) while `f` is under 0.9, it narrows the bracket in a few steps
+            // instead of bisecting from a factor of 2.
             for _ in 0..4 {
                 let f = job.rows_used(d, &p) as f64 / height as f64;
+                // Near a full page the guess gains little over bisection, and can cost steps.
+                if f >= 0.9 {
+                    break;
+                }
                 let guess = (d / f.sqrt() * 0.995).min(bad / 1.0001);
                 if guess <= d * 1.002 {
                     break;
