@@ -97,7 +97,7 @@ pub fn mesh_files(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Output of `input` in `out_dir`: the same file name (OFF, which has no UVs, gets `.obj`
-/// appended), so no two inputs share an output.
+/// appended; [`run`] refuses two inputs that would share one).
 pub fn output_for(input: &Path, out_dir: &Path) -> PathBuf {
     let name = input
         .file_name()
@@ -126,9 +126,12 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
         return Err(Error::Invalid("--timeout must be positive".into()));
     }
     for o in &opts.options {
-        if matches!(o.as_str(), "-o" | "--output" | "--report" | "--in-place")
-            || o.starts_with("--output=")
+        if matches!(
+            o.as_str(),
+            "-o" | "--output" | "--report" | "--in-place" | "--preview"
+        ) || o.starts_with("--output=")
             || o.starts_with("--report=")
+            || o.starts_with("--preview=")
         {
             return Err(Error::Invalid(format!(
                 "batch options cannot include {o}: the batch names each output and report \
@@ -137,6 +140,18 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
         }
     }
     let files = mesh_files(&opts.input_dir)?;
+    // Two inputs with one output (`a.off` and `a.off.obj`) would overwrite each other.
+    let mut seen = std::collections::HashMap::new();
+    for f in &files {
+        if let Some(other) = seen.insert(output_for(f, &opts.output_dir), f) {
+            return Err(Error::Invalid(format!(
+                "{} and {} would both be written to {}",
+                other.display(),
+                f.display(),
+                output_for(f, &opts.output_dir).display()
+            )));
+        }
+    }
     std::fs::create_dir_all(&opts.output_dir).map_err(|e| Error::io(&opts.output_dir, e))?;
     let same = match (
         opts.input_dir.canonicalize(),
@@ -247,9 +262,9 @@ fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
     // Stderr is drained on its own thread so a chatty child cannot fill the pipe and stall.
     let stderr = child.stderr.take().map(|mut s| {
         std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = s.read_to_string(&mut text);
-            text
+            let mut bytes = Vec::new();
+            let _ = s.read_to_end(&mut bytes);
+            String::from_utf8_lossy(&bytes).into_owned()
         })
     });
     let status = loop {
@@ -261,6 +276,8 @@ fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
                 {
                     let _ = child.kill();
                     let _ = child.wait();
+                    remove_temporaries(&output, child.id());
+                    remove_temporaries(&report, child.id());
                     break None;
                 }
                 std::thread::sleep(Duration::from_millis(10));
@@ -302,6 +319,25 @@ fn run_one(opts: &BatchOptions, file: &Path) -> FileResult {
         }
     }
     res
+}
+
+/// Removes the temporary files a killed child `pid` left beside `path`
+/// ([`io::atomic_write`] names them `.NAME.PID.N.tmp`).
+fn remove_temporaries(path: &Path, pid: u32) {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
+        return;
+    };
+    let stem: String = name.to_string_lossy().chars().take(64).collect();
+    let prefix = format!(".{stem}.{pid}.");
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        if n.starts_with(&prefix) && n.ends_with(".tmp") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Faces, energy and flips from a child's JSON report.

@@ -993,7 +993,9 @@ fn batch_cmd(a: &BatchArgs) -> Result<()> {
                 "--timeout must be a positive number of seconds, got {t}"
             )));
         }
-        Some(t) => Some(std::time::Duration::from_secs_f64(t)),
+        Some(t) => Some(std::time::Duration::try_from_secs_f64(t).map_err(|_| {
+            Error::Invalid(format!("--timeout {t}: too large a number of seconds"))
+        })?),
         None => None,
     };
     let exe = std::env::current_exe().map_err(|e| Error::io("unfold executable", e))?;
@@ -1072,8 +1074,17 @@ fn write_output(
         .file_name()
         .map(|n| n.to_string_lossy())
         .unwrap_or_default();
-    let tmp = out.with_file_name(format!(".{name}.unfold-in-place.{ext}"));
-    let r = write(&tmp).and_then(|()| std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e)));
+    // Unique per process; the input's permissions are carried over before the rename.
+    let tmp = out.with_file_name(format!(
+        ".{name}.unfold-in-place.{}.{ext}",
+        std::process::id()
+    ));
+    let r = write(&tmp).and_then(|()| {
+        if let Ok(meta) = std::fs::metadata(out) {
+            let _ = std::fs::set_permissions(&tmp, meta.permissions());
+        }
+        std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))
+    });
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }

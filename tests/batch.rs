@@ -165,6 +165,7 @@ fn bad_batch_options_fail_before_any_file_runs() {
         &["--no-such-option"][..],
         &["--report", "x.json"],
         &["-o", "x.obj"],
+        &["--preview", "x.png"],
     ] {
         let a = unfold()
             .args(["batch"])
@@ -186,4 +187,28 @@ fn bad_batch_options_fail_before_any_file_runs() {
         .failure();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("never overwrites"), "{err}");
+}
+
+#[test]
+fn two_inputs_with_one_output_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let (inp, out) = (d.path().join("in"), d.path().join("out"));
+    std::fs::create_dir(&inp).unwrap();
+    let off = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    std::fs::write(inp.join("a.off"), off).unwrap();
+    std::fs::write(
+        inp.join("a.off.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let a = unfold()
+        .args(["batch"])
+        .arg(&inp)
+        .arg(&out)
+        .arg("-q")
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("would both be written"), "{err}");
+    assert!(!out.join("summary.csv").exists());
 }

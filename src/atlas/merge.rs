@@ -33,6 +33,9 @@ const ATLAS_SLACK: f64 = 1e-5;
 /// How much of the small chart's own rectangle the union's rectangle may grow by.
 const RECT_SLACK: f64 = 4.0;
 
+/// Largest neighbour (triangles) a small chart is tried against.
+const MAX_NEIGHBOUR: usize = 100_000;
+
 /// Neighbours tried per small chart, most shared edges first.
 const NEIGHBOURS_TRIED: usize = 2;
 
@@ -94,6 +97,10 @@ pub(super) fn absorb_small(
         shared.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         for &(_, n) in shared.iter().take(NEIGHBOURS_TRIED) {
             let n = n as usize;
+            // Each try checks the whole union: neighbours past this size are not tried.
+            if out[n].tris.len() > MAX_NEIGHBOUR {
+                continue;
+            }
             let Some(m) = merged(
                 &out[n], &out[s], n as u32, mesh, topo, &owner, &slot, opts, total,
             ) else {

@@ -1116,7 +1116,8 @@ fn shifted(bits: &[u64], s: u32, w: usize) -> u64 {
 /// candidates `x` after another: a run of set bits `[a, b]` of mask row `r` fits at `x` when
 /// the page row `y + r` has a clear window of `b − a + 1` texels at `x + a`, so a word's
 /// candidates are the AND over all runs, and its test stops at the first run that empties
-/// it. Runs are tried longest first, starting, for each word, from the one that emptied it on the row before.
+/// it. Runs are tried longest first, starting, for each word, from the one that emptied it
+/// on the row before.
 fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
     let (pw, ph) = (page.bits.width, page.bits.rows);
     if m.width > pw || m.rows > ph {
@@ -1127,7 +1128,8 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
         .iter()
         .map(|r| r.iter().map(|&(a, b)| b - a + 1).max().unwrap_or(0))
         .collect();
-    // Every run as a probe: (mask row, first texel, start of its second window, level).
+    // Every run as a probe: (mask row, first texel, start of its second window, level,
+    // length).
     let mut probes: Vec<(u32, u32, u32, usize, u32)> = runs
         .iter()
         .enumerate()

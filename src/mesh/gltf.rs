@@ -155,7 +155,11 @@ fn percent_decode(uri: &str) -> Option<String> {
 }
 
 /// The bytes a URI names: a base64 `data:` URI, or a file relative to the asset's directory.
-fn uri_bytes(uri: &str, path: &Path, what: &str) -> Result<Vec<u8>> {
+/// External images larger than this are left as URIs, not embedded.
+const MAX_IMAGE: u64 = 1 << 30;
+
+/// At most `max` bytes are read from a file (a buffer's `byteLength`).
+fn uri_bytes(uri: &str, path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (head, payload) = rest
             .split_once(',')
@@ -187,23 +191,20 @@ fn uri_bytes(uri: &str, path: &Path, what: &str) -> Result<Vec<u8>> {
         Some(p) => p.join(&rel),
         None => PathBuf::from(&rel),
     };
-    match std::fs::metadata(&file) {
-        Ok(m) if m.is_file() => {}
-        Ok(_) => {
-            return Err(err(
-                path,
-                format!("{what}: {} is not a regular file", file.display()),
-            ));
-        }
-        Err(e) => {
-            return Err(err(
-                path,
-                format!("{what}: cannot read {}: {e}", file.display()),
-            ));
-        }
+    let cannot =
+        |e: std::io::Error| err(path, format!("{what}: cannot read {}: {e}", file.display()));
+    // The handle that is checked is the one read, and no more than `max` bytes of it.
+    let f = std::fs::File::open(&file).map_err(cannot)?;
+    let meta = f.metadata().map_err(cannot)?;
+    if !meta.is_file() {
+        return Err(err(
+            path,
+            format!("{what}: {} is not a regular file", file.display()),
+        ));
     }
-    std::fs::read(&file)
-        .map_err(|e| err(path, format!("{what}: cannot read {}: {e}", file.display())))
+    let mut out = Vec::with_capacity(meta.len().min(max).min(1 << 30) as usize);
+    std::io::Read::read_to_end(&mut std::io::Read::take(f, max), &mut out).map_err(cannot)?;
+    Ok(out)
 }
 
 /// Refuses compressed primitives (Draco, meshopt) naming the extension and primitive, and
@@ -327,7 +328,7 @@ fn read_asset(bytes: &[u8], path: &Path) -> Result<Asset> {
         let what = format!("buffers[{i}]");
         let len = to_usize(b.byte_length.0, path, &what)?;
         let mut data = match (&b.uri, bin) {
-            (Some(u), _) => uri_bytes(u, path, &what)?,
+            (Some(u), _) => uri_bytes(u, path, &what, len as u64)?,
             (None, Some(bin)) if i == 0 => bin.to_vec(),
             (None, _) => {
                 return Err(err(
@@ -1179,7 +1180,10 @@ fn edit(
         if uri.starts_with("data:") {
             continue;
         }
-        let bytes = uri_bytes(uri, path, &format!("images[{i}]"))?;
+        // An image that cannot be read (remote, missing, too large) keeps its URI.
+        let Ok(bytes) = uri_bytes(uri, path, &format!("images[{i}]"), MAX_IMAGE) else {
+            continue;
+        };
         let mime = if bytes.starts_with(b"\x89PNG") {
             "image/png"
         } else if bytes.starts_with(b"\xff\xd8\xff") {
