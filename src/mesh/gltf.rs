@@ -835,32 +835,7 @@ pub fn load_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
     if corners.len() != mesh.face_vertices.len() {
         return Err(err(src, "the primitives do not give every face its UVs"));
     }
-    let at = |o: u32| mesh.positions.get(o as usize).copied();
-    let mut out = Mesh {
-        positions: xref
-            .iter()
-            .map(|&o| at(o).unwrap_or([f64::NAN; 3]))
-            .collect(),
-        triangles: Vec::with_capacity(mesh.triangles.len()),
-        tri_face: Vec::with_capacity(mesh.triangles.len()),
-        face_offsets: Vec::with_capacity(mesh.num_faces() + 1),
-        face_vertices: Vec::with_capacity(corners.len()),
-        face_line: mesh.face_line.clone(),
-        vertex_line: (xref.iter())
-            .map(|&o| mesh.vertex_line.get(o as usize).copied().unwrap_or(0))
-            .collect(),
-        source: mesh.source.clone(),
-        format: Format::Memory,
-    };
-    out.face_offsets.push(0);
-    for (f, c) in corners.chunks_exact(3).enumerate() {
-        out.push_face(f, c)?;
-    }
-    Ok(UvMesh {
-        mesh: out,
-        uv,
-        xref,
-    })
+    UvMesh::split(mesh, xref, uv, &corners)
 }
 
 /// What a glTF file holds, for `unfold info`.
@@ -1229,18 +1204,11 @@ fn edit(
             .cloned()
             .ok_or_else(|| err(path, format!("{here}: missing")))?;
         let mut new_prim = prim.clone();
-        let attrs = prim
-            .get("attributes")
-            .and_then(Value::as_object)
-            .cloned()
-            .unwrap_or_default();
-        for (name, a) in &attrs {
-            if *name == texcoord {
-                continue;
-            }
+        // An attribute or morph-target accessor `a`, one element per original vertex, gathered
+        // for the output's vertices: the new accessor's index.
+        let carry = |out: &mut Out, a: &Value, what: &str| {
             let ai = a.as_u64().unwrap_or(u64::MAX) as usize;
-            let what = format!("{here}.attributes.{name}");
-            let d = asset.accessor(ai, &what)?;
+            let d = asset.accessor(ai, what)?;
             if d.count != p.vertices {
                 return Err(err(
                     path,
@@ -1250,8 +1218,19 @@ fn edit(
                     ),
                 ));
             }
-            let na = gathered(&mut out, &d, &asset.value["accessors"][ai], &pick, &what)?;
-            new_prim["attributes"][name] = na.into();
+            gathered(out, &d, &asset.value["accessors"][ai], &pick, what)
+        };
+        let attrs = prim
+            .get("attributes")
+            .and_then(Value::as_object)
+            .cloned()
+            .unwrap_or_default();
+        for (name, a) in &attrs {
+            if *name == texcoord {
+                continue;
+            }
+            let what = format!("{here}.attributes.{name}");
+            new_prim["attributes"][name] = carry(&mut out, a, &what)?.into();
         }
         let ta = uv_accessor(&mut out, uv, &tpick)?;
         new_prim["attributes"][&texcoord] = ta.into();
@@ -1261,20 +1240,8 @@ fn edit(
                     continue;
                 };
                 for (name, a) in tm {
-                    let ai = a.as_u64().unwrap_or(u64::MAX) as usize;
                     let what = format!("{here}.targets[{k}].{name}");
-                    let d = asset.accessor(ai, &what)?;
-                    if d.count != p.vertices {
-                        return Err(err(
-                            path,
-                            format!(
-                                "{what} (accessors[{ai}]): {} elements, POSITION has {}",
-                                d.count, p.vertices
-                            ),
-                        ));
-                    }
-                    let na = gathered(&mut out, &d, &asset.value["accessors"][ai], &pick, &what)?;
-                    new_prim["targets"][k][name] = na.into();
+                    new_prim["targets"][k][name] = carry(&mut out, a, &what)?.into();
                 }
             }
         }

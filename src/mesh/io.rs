@@ -942,8 +942,6 @@ pub fn load_uv_mesh(mesh: &Mesh) -> Result<UvMesh> {
     let mut extra: HashMap<(u32, u32), u32> = HashMap::new();
     let mut xref: Vec<u32> = (0..n as u32).collect();
     let mut extra_vt: Vec<u32> = Vec::new();
-    let mut offsets: Vec<usize> = Vec::with_capacity(nfaces + 1);
-    offsets.push(0);
     let mut corners: Vec<u32> = Vec::with_capacity(mesh.face_vertices.len());
     let (mut nv, mut fi, mut last) = (0usize, 0usize, 0usize);
     for (ln, line) in obj_lines(text) {
@@ -1011,7 +1009,6 @@ pub fn load_uv_mesh(mesh: &Mesh) -> Result<UvMesh> {
                         format!("face {fi} has {k} corners, {} loaded", face.len()),
                     ));
                 }
-                offsets.push(corners.len());
                 fi += 1;
             }
             _ => {}
@@ -1025,35 +1022,51 @@ pub fn load_uv_mesh(mesh: &Mesh) -> Result<UvMesh> {
     }
     let pick = |i: u32| vts.get(i as usize).copied().unwrap_or([0.0, 0.0]);
     let uv: Vec<[f64; 2]> = claimed.iter().chain(&extra_vt).map(|&t| pick(t)).collect();
-    let at = |o: u32| {
-        mesh.positions
-            .get(o as usize)
-            .copied()
-            .unwrap_or([f64::NAN; 3])
-    };
-    let mut out = Mesh {
-        positions: xref.iter().map(|&o| at(o)).collect(),
-        triangles: Vec::with_capacity(mesh.triangles.len()),
-        tri_face: Vec::with_capacity(mesh.triangles.len()),
-        face_offsets: Vec::with_capacity(nfaces + 1),
-        face_vertices: Vec::with_capacity(corners.len()),
-        face_line: mesh.face_line.clone(),
-        vertex_line: (xref.iter())
-            .map(|&o| mesh.vertex_line.get(o as usize).copied().unwrap_or(0))
-            .collect(),
-        source: mesh.source.clone(),
-        format: Format::Memory,
-    };
-    out.face_offsets.push(0);
-    for (f, w) in offsets.windows(2).enumerate() {
-        let poly = corners.get(w[0]..w[1]).unwrap_or_default();
-        out.push_face(f, poly)?;
+    UvMesh::split(mesh, xref, uv, &corners)
+}
+
+impl UvMesh {
+    /// `mesh` with its vertices split at seams: vertex `i` of the result sits on input vertex
+    /// `xref[i]` with UV `uv[i]`, and `corners` (in `face_vertices` order) names the new vertex
+    /// of every polygon corner; faces, face order and lines are the input's.
+    pub(crate) fn split(
+        mesh: &Mesh,
+        xref: Vec<u32>,
+        uv: Vec<[f64; 2]>,
+        corners: &[u32],
+    ) -> Result<UvMesh> {
+        let at = |o: u32| {
+            mesh.positions
+                .get(o as usize)
+                .copied()
+                .unwrap_or([f64::NAN; 3])
+        };
+        let mut out = Mesh {
+            positions: xref.iter().map(|&o| at(o)).collect(),
+            triangles: Vec::with_capacity(mesh.triangles.len()),
+            tri_face: Vec::with_capacity(mesh.triangles.len()),
+            face_offsets: Vec::with_capacity(mesh.num_faces() + 1),
+            face_vertices: Vec::with_capacity(corners.len()),
+            face_line: mesh.face_line.clone(),
+            vertex_line: (xref.iter())
+                .map(|&o| mesh.vertex_line.get(o as usize).copied().unwrap_or(0))
+                .collect(),
+            source: mesh.source.clone(),
+            format: Format::Memory,
+        };
+        out.face_offsets.push(0);
+        for (f, w) in mesh.face_offsets.windows(2).enumerate() {
+            let poly = corners
+                .get(w[0] as usize..w[1] as usize)
+                .unwrap_or_default();
+            out.push_face(f, poly)?;
+        }
+        Ok(UvMesh {
+            mesh: out,
+            uv,
+            xref,
+        })
     }
-    Ok(UvMesh {
-        mesh: out,
-        uv,
-        xref,
-    })
 }
 
 // ---------------------------------------------------------------------------------------------
