@@ -558,6 +558,12 @@ fn unwrap_region(
         // One region per connected component.
         return each(parts_of(&topo.tri_component, topo.components.len()), 0);
     }
+    // A region with a handle, cut to a disk, has not once mapped validly on the A–D corpus
+    // (18 such regions, on os_boot and vkp_heptoroid, up to 0.2 s each before the split):
+    // it is split across its middle without a try.
+    if topo.components[0].genus > 0.0 && region.len() > 1 {
+        return each(parts_of(&bisect(&sub, &topo, None), 2), 1);
+    }
     let mut compact_area = 0.0;
     let outcome = flatten(&sub, &topo, opts, faces.area, compact)?;
     let flat = match outcome {

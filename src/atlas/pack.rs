@@ -166,7 +166,10 @@ const FEW_CHARTS: usize = 16;
 
 /// The density search of [`pack`] for one order of the charts and one ranking: from 3/4 of
 /// the full-page density down until a packing fits (an error if none does), or from `above`
-/// (`None` if that does not fit), then binary search.
+/// (`None` if that does not fit), then a search of the bracket. Densities are packed two at a
+/// time, side by side (each packing runs on one thread and is the same whatever runs beside
+/// it): the bracket shrinks threefold a round, and the result does not depend on the number
+/// of threads.
 fn search(
     job: &Job<'_>,
     total: f64,
@@ -180,38 +183,65 @@ fn search(
     } else {
         1.0
     };
+    let two = |a: f64, b: f64| rayon::join(|| job.place(a), || job.place(b));
     let (mut d_ok, mut placed, mut d_bad) = match above {
         Some(d) => {
-            let Some(mut p) = job.place(d) else {
-                return Ok(None);
-            };
-            // Up in steps of 2% (the other ranking is rarely far off) to a bracket.
+            // `d` and 2% above it, then up in steps of 2% (the other ranking is rarely far
+            // off), two steps a round, to a bracket.
             let (mut ok, mut bad) = (d, (hi * 1.0001).max(d * 1.0001));
+            let mut p = None;
+            let mut next = (d, d * 1.02);
             for _ in 0..opts.search_steps {
-                let up = ok * 1.02;
-                if up >= bad {
+                let (a, b) = next;
+                if a >= bad {
                     break;
                 }
-                match job.place(up) {
-                    Some(q) => (ok, p) = (up, q),
-                    None => {
-                        bad = up;
+                let (pa, pb) = if b < bad {
+                    two(a, b)
+                } else {
+                    (job.place(a), None)
+                };
+                match (pa, pb) {
+                    (Some(_), Some(q)) => {
+                        (ok, p) = (b, Some(q));
+                        next = (b * 1.02, b * 1.02 * 1.02);
+                    }
+                    (Some(q), None) => {
+                        (ok, p) = (a, Some(q));
+                        bad = bad.min(b);
+                        break;
+                    }
+                    _ => {
+                        bad = a;
                         break;
                     }
                 }
             }
+            let Some(p) = p else {
+                return Ok(None);
+            };
             (ok, p, bad)
         }
         None => {
-            // Find a density that fits, from 3/4 of `hi` (a page 56% full), halving.
+            // Find a density that fits, from 3/4 of `hi` (a page 56% full), halving, two
+            // densities a round.
             let mut lo = 0.75 * hi;
+            let mut bad = hi * 1.0001;
             let mut best = None;
-            for _ in 0..40 {
-                if let Some(p) = job.place(lo) {
-                    best = Some((lo, p));
-                    break;
+            for _ in 0..20 {
+                match two(lo, 0.5 * lo) {
+                    (Some(p), _) => best = Some((lo, p)),
+                    (None, Some(p)) => {
+                        bad = lo;
+                        best = Some((0.5 * lo, p));
+                    }
+                    (None, None) => {
+                        lo *= 0.25;
+                        bad = 2.0 * lo;
+                        continue;
+                    }
                 }
-                lo *= 0.5;
+                break;
             }
             let Some((d, p)) = best else {
                 return Err(Error::Invalid(format!(
@@ -222,14 +252,13 @@ fn search(
             };
             // Between the density that fits and the smallest known not to.
             let (mut d, mut p) = (d, p);
-            let mut bad = if d == 0.75 * hi { hi * 1.0001 } else { d * 2.0 };
             // The charts' area grows as d², so a packing that uses a share `f` of the page
-            // rows suggests the densest fit near d / √f: tried just below that (and 2% below
-            // it if that fails) while `f` is under 0.9, it narrows the bracket in a few steps
-            // instead of bisecting from a factor of 2.
+            // rows suggests the densest fit near d / √f: tried just below that, and 2% below
+            // it beside, while `f` is under 0.9, it narrows the bracket in a few rounds
+            // instead of searching from a factor of 2.
             for _ in 0..4 {
                 let f = job.rows_used(d, &p) as f64 / height as f64;
-                // Near a full page the guess gains little over bisection, and can cost steps.
+                // Near a full page the guess gains little over the search, and can cost steps.
                 if f >= 0.9 {
                     break;
                 }
@@ -237,16 +266,20 @@ fn search(
                 if guess <= d * 1.002 {
                     break;
                 }
-                match job.place(guess) {
-                    Some(q) => (d, p) = (guess, q),
-                    None => {
-                        bad = guess;
-                        let lower = guess * 0.98;
-                        if lower > d * 1.002
-                            && let Some(q) = job.place(lower)
-                        {
-                            (d, p) = (lower, q);
-                        }
+                let lower = guess * 0.98;
+                let (pg, pl) = if lower > d * 1.002 {
+                    two(guess, lower)
+                } else {
+                    (job.place(guess), None)
+                };
+                match (pg, pl) {
+                    (Some(q), _) => (d, p) = (guess, q),
+                    (None, Some(q)) => {
+                        (d, p, bad) = (lower, q, guess);
+                        break;
+                    }
+                    (None, None) => {
+                        bad = if lower > d * 1.002 { lower } else { guess };
                         break;
                     }
                 }
@@ -255,17 +288,16 @@ fn search(
         }
     };
     for _ in 0..opts.search_steps {
-        // Bisect to 0.2% of the density (0.4% of the efficiency).
-        if d_bad <= d_ok * 1.002 {
+        // Down to 0.5% of the density (1% of the efficiency), in thirds.
+        if d_bad <= d_ok * 1.005 {
             break;
         }
-        let mid = 0.5 * (d_ok + d_bad);
-        match job.place(mid) {
-            Some(p) => {
-                d_ok = mid;
-                placed = p;
-            }
-            None => d_bad = mid,
+        let a = d_ok + (d_bad - d_ok) / 3.0;
+        let b = d_ok + 2.0 * (d_bad - d_ok) / 3.0;
+        match two(a, b) {
+            (_, Some(q)) => (d_ok, placed) = (b, q),
+            (Some(q), None) => (d_ok, placed, d_bad) = (a, q, b),
+            (None, None) => d_bad = a,
         }
     }
     let side = width.max(height) as f64;
@@ -955,9 +987,9 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         // as each mask has a `padding` margin).
         // Of the four turns, each at its first fit, the one that grows the used rows least
         // wins, then the earliest position, then the lower turn (xatlas likewise weighs a
-        // placement by the atlas extent it leaves). They run two at a time (in parallel); the
-        // second pair stops its scans where no position can beat the first pair's best: the
-        // same result whatever the number of threads.
+        // placement by the atlas extent it leaves). They run in turn, each scan stopping where no
+        // position can beat the best so far (densities, not turns, run in parallel: a chart's
+        // scans are too short to share).
         // The chart is rasterised and dilated once; its turns are those masks turned.
         let t0 = Transform::new(&charts[c].uv, angles[c], d, padding);
         let fits = |t: &Transform| t.size[0] <= width && t.size[1] <= height;
@@ -999,11 +1031,11 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
                 (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
                 (a, b) => a.or(b),
             };
-        let (r0, r1) = rayon::join(|| attempt(0, None), || attempt(1, None));
-        let best = better(r0, r1);
-        let key = best.as_ref().map(|b| b.0);
-        let (r2, r3) = rayon::join(|| attempt(2, key), || attempt(3, key));
-        let best = better(better(best, r2), r3);
+        let mut best = attempt(0, None);
+        for k in 1..4 {
+            let r = attempt(k, best.as_ref().map(|b| b.0));
+            best = better(best, r);
+        }
         let (key, pos, m) = best?;
         let k = key.turn;
         top = key.rows;
@@ -1039,9 +1071,11 @@ struct Page {
     bits: Mask,
     free: Vec<u32>,
     levels: usize,
-    /// Level `j`, row `y`, word `w` at `(j · rows + y) · words + w`: a level's rows are
-    /// contiguous, as a scan reads them.
+    /// Level `j`, row `y`, word `w` at `(j · rows + y) · stride + w`, `stride = words + 1`:
+    /// a level's rows are contiguous, as a scan reads them, and each ends in a zero word, so a
+    /// shifted read of word `w + 1` needs no bounds test.
     windows: Vec<u64>,
+    stride: usize,
 }
 
 impl Page {
@@ -1051,9 +1085,11 @@ impl Page {
 
     fn from_mask(bits: Mask) -> Page {
         let levels = (32 - bits.width.leading_zeros()) as usize;
+        let stride = bits.words + 1;
         let mut p = Page {
             free: vec![0; bits.rows as usize],
-            windows: vec![0; bits.rows as usize * levels * bits.words],
+            windows: vec![0; bits.rows as usize * levels * stride],
+            stride,
             levels,
             bits,
         };
@@ -1068,7 +1104,7 @@ impl Page {
         let (words, levels) = (self.bits.words, self.levels);
         self.free[y as usize] = self.bits.free_run(y);
         let rows = self.bits.rows as usize;
-        let at = |j: usize| (j * rows + y as usize) * words;
+        let at = |j: usize| (j * rows + y as usize) * self.stride;
         let mut prev: Vec<u64> = self.bits.row(y).iter().map(|&b| !b).collect();
         if !self.bits.width.is_multiple_of(64) {
             prev[words - 1] &= (1u64 << (self.bits.width % 64)) - 1;
@@ -1084,10 +1120,10 @@ impl Page {
         }
     }
 
+    #[cfg(test)]
     fn window(&self, y: u32, j: usize) -> &[u64] {
-        let words = self.bits.words;
-        let at = (j * self.bits.rows as usize + y as usize) * words;
-        &self.windows[at..at + words]
+        let at = (j * self.bits.rows as usize + y as usize) * self.stride;
+        &self.windows[at..at + self.bits.words]
     }
 
     fn stamp(&mut self, m: &Mask, x: u32, y: u32) {
@@ -1143,12 +1179,26 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
         .collect();
     // Longest first (the most selective), ties in row order: a stable sort.
     probes.sort_by_key(|p| std::cmp::Reverse(p.4));
+    // Each probe's two windows as (word offset in `page.windows` at row 0 and word 0, bit
+    // shift): row `y`, word `w` adds `y · stride + w`. With `64 w + a < pw` (every candidate
+    // `x` and run start `a` keep the window inside the row) the word after it is at most the
+    // row's zero pad word.
+    let (rows, stride) = (ph as usize, page.stride);
+    let at =
+        |r: u32, j: usize, x: u32| ((j * rows + r as usize) * stride + x as usize / 64, x % 64);
+    let probes: Vec<[(usize, u32); 2]> = probes
+        .iter()
+        .map(|&(r, a, far, j, _)| [at(r, j, a), at(r, j, far)])
+        .collect();
     let n = probes.len();
+    let win = &page.windows[..];
+    // Bits `s..s + 64` of the words from `i` on (`s < 64`; `(hi << 1) << (63 − s)` is 0 at
+    // `s = 0`, where a shift by 64 would not be).
+    let read = |i: usize, s: u32| (win[i] >> s) | ((win[i + 1] << 1) << (63 - s));
     let mut hints = vec![0usize; page.bits.words];
-    // The row with the longest run rejects most `y` on its own.
-    let widest = (0..m.rows)
-        .max_by_key(|&r| longest[r as usize])
-        .unwrap_or(0);
+    // Rows that can reject a `y` by their longest run, longest first (the most selective).
+    let mut check: Vec<u32> = (0..m.rows).filter(|&r| longest[r as usize] > 0).collect();
+    check.sort_by_key(|&r| std::cmp::Reverse(longest[r as usize]));
     // Candidate positions `0..=pw − m.width`.
     let xmax = pw - m.width;
     let last = xmax as usize / 64;
@@ -1161,19 +1211,21 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
         if y as u64 * pw as u64 >= limit {
             return None;
         }
-        if longest[widest as usize] > page.free[(y + widest) as usize]
-            || (0..m.rows).any(|r| longest[r as usize] > page.free[(y + r) as usize])
+        if check
+            .iter()
+            .any(|&r| longest[r as usize] > page.free[(y + r) as usize])
         {
             continue;
         }
+        let row = y as usize * stride;
         for w in 0..=last {
             let hint = hints[w];
             let mut acc = if w == last { tail } else { !0 };
+            let o = row + w;
             for i in 0..n {
                 let k = if hint + i < n { hint + i } else { hint + i - n };
-                let (r, a, far, j, _) = probes[k];
-                let win = page.window(y + r, j);
-                acc &= shifted(win, a, w) & shifted(win, far, w);
+                let [(ia, sa), (ib, sb)] = probes[k];
+                acc &= read(ia + o, sa) & read(ib + o, sb);
                 if acc == 0 {
                     hints[w] = k;
                     break;
