@@ -85,14 +85,36 @@ impl Topology {
         let he_from = |h: usize| tris[h / 3][h % 3];
         let he_to = |h: usize| tris[h / 3][(h % 3 + 1) % 3];
 
-        // Group half-edges by undirected edge.
-        let mut order: Vec<u32> = (0..3 * nt as u32).collect();
+        // Group half-edges by undirected edge: ordered by (lower end, upper end, half-edge),
+        // a counting sort on the lower end (stable, so half-edges stay in order), then each
+        // vertex's few entries by the upper end.
         let key = |h: usize| {
             let (a, b) = (he_from(h), he_to(h));
             let (lo, hi) = if a < b { (a, b) } else { (b, a) };
             ((lo as u64) << 32) | hi as u64
         };
-        order.sort_unstable_by_key(|&h| (key(h as usize), h));
+        let ends: Vec<(u32, u32)> = (0..3 * nt)
+            .map(|h| {
+                let (a, b) = (he_from(h), he_to(h));
+                if a < b { (a, b) } else { (b, a) }
+            })
+            .collect();
+        let mut start = vec![0usize; nv + 1];
+        for &(lo, _) in &ends {
+            start[lo as usize + 1] += 1;
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut order = vec![0u32; 3 * nt];
+        let mut next = start.clone();
+        for (h, &(lo, _)) in ends.iter().enumerate() {
+            order[next[lo as usize]] = h as u32;
+            next[lo as usize] += 1;
+        }
+        for v in 0..nv {
+            order[start[v]..start[v + 1]].sort_by_key(|&h| ends[h as usize].1);
+        }
 
         // Runs of `order` that share one undirected edge.
         let mut groups: Vec<std::ops::Range<usize>> = Vec::new();
@@ -361,5 +383,57 @@ impl Topology {
     #[inline]
     pub fn to(&self, h: usize) -> u32 {
         self.triangles[h / 3][(h % 3 + 1) % 3]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Twins from a direct search over all half-edge pairs: `h` and `g` are twins when their
+    /// undirected edge has exactly these two half-edges and they run opposite ways.
+    fn brute_twins(tris: &[[u32; 3]]) -> Vec<u32> {
+        let he = |h: usize| (tris[h / 3][h % 3], tris[h / 3][(h % 3 + 1) % 3]);
+        let n = 3 * tris.len();
+        let same = |h: usize, g: usize| {
+            let ((a, b), (c, d)) = (he(h), he(g));
+            (a, b) == (c, d) || (a, b) == (d, c)
+        };
+        (0..n)
+            .map(|h| {
+                let others: Vec<usize> = (0..n).filter(|&g| g != h && same(h, g)).collect();
+                match others[..] {
+                    [g] if he(g) == (he(h).1, he(h).0) => g as u32,
+                    _ => NONE,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn twins_match_a_brute_force_pairing() {
+        // A 5×4 vertex grid (boundary edges), vertex ids scrambled so that the lower end of
+        // an edge is not the first corner, plus a third triangle on one interior edge
+        // (non-manifold) and one flipped triangle beside the grid.
+        let (w, h) = (5u32, 4u32);
+        let id = |x: u32, y: u32| (y * w + x) * 7 % (w * h);
+        let mut tris = Vec::new();
+        for y in 0..h - 1 {
+            for x in 0..w - 1 {
+                tris.push([id(x, y), id(x + 1, y), id(x + 1, y + 1)]);
+                tris.push([id(x, y), id(x + 1, y + 1), id(x, y + 1)]);
+            }
+        }
+        let extra = w * h;
+        tris.push([id(1, 1), id(2, 2), extra]);
+        tris.push([id(4, 3), extra + 1, id(4, 2)]);
+        tris.push([id(4, 2), extra + 1, id(4, 3)]);
+        let positions: Vec<[f64; 3]> = (0..extra + 2)
+            .map(|v| [v as f64, (v * v % 11) as f64, 0.0])
+            .collect();
+        let mesh = Mesh::from_triangles(positions, tris.clone()).unwrap();
+        let topo = Topology::new(&mesh);
+        assert_eq!(topo.twin, brute_twins(&tris));
+        assert!(topo.twin.iter().filter(|&&t| t != NONE).count() > 40);
     }
 }
