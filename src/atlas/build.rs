@@ -1,6 +1,7 @@
 //! The atlas pipeline, staged as in xatlas: segment into charts ([`super::charts`]), cut each
 //! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
-//! any chart that is not valid in two and start again on the halves, then pack
+//! any chart that is not valid in two and start again on the halves (a chart with a handle is
+//! split without a try), then pack
 //! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
 //! (smaller charts can be packed into them), and a large chart whose map fails on the

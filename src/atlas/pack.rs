@@ -998,9 +998,9 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
             let g = m.dilate(padding);
             (m, g)
         });
-        let attempt = |k: u32, best: Option<Key>| -> Option<(Key, [u32; 2], Mask)> {
+        let attempt = |k: u32, best: Option<Key>| -> Option<(Key, [u32; 2])> {
             let t = t0.turned(k);
-            let (m0, g0) = base.as_ref()?;
+            let (_, g0) = base.as_ref()?;
             if t.size[0] > width || t.size[1] > height {
                 return None;
             }
@@ -1012,7 +1012,6 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
                 let by_rows = (b.rows + 1).saturating_sub(rows) * width as u64;
                 by_rows.max(b.pos + 1)
             });
-            let m = m0.turned(k);
             let grown = g0.turned(k);
             first_fit(&page, &grown, limit).map(|(x, y)| {
                 let key = Key {
@@ -1023,21 +1022,22 @@ fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
                     pos: y as u64 * width as u64 + x as u64,
                     turn: k,
                 };
-                (key, [x, y], m)
+                (key, [x, y])
             })
         };
-        let better =
-            |a: Option<(Key, [u32; 2], Mask)>, b: Option<(Key, [u32; 2], Mask)>| match (a, b) {
-                (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
-                (a, b) => a.or(b),
-            };
+        let better = |a: Option<(Key, [u32; 2])>, b: Option<(Key, [u32; 2])>| match (a, b) {
+            (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
+            (a, b) => a.or(b),
+        };
         let mut best = attempt(0, None);
         for k in 1..4 {
             let r = attempt(k, best.as_ref().map(|b| b.0));
             best = better(best, r);
         }
-        let (key, pos, m) = best?;
+        let (key, pos) = best?;
         let k = key.turn;
+        // Only the winning turn's own texels are stamped.
+        let m = base.as_ref()?.0.turned(k);
         top = key.rows;
         page.stamp(&m, pos[0], pos[1]);
         out[c] = (k, pos);
