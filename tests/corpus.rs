@@ -234,10 +234,7 @@ fn category_e_gets_a_result_or_the_named_defect() {
     let Some(dir) = common::shared_meshes() else {
         return;
     };
-    let rows: Vec<_> = common::manifest(&dir)
-        .into_iter()
-        .filter(|r| r.category == 'E')
-        .collect();
+    let rows = common::category(&dir, 'E');
     assert!(rows.len() >= 20);
     for row in rows {
         let path = dir.join(&row.file);

@@ -566,10 +566,7 @@ fn category_e_meshes_give_errors_or_results() {
     let Some(dir) = common::shared_meshes() else {
         return;
     };
-    let rows: Vec<_> = common::manifest(&dir)
-        .into_iter()
-        .filter(|r| r.category == 'E')
-        .collect();
+    let rows = common::category(&dir, 'E');
     assert!(rows.len() >= 10, "{} category E rows", rows.len());
     let d = tempfile::tempdir().unwrap();
     let mut problems = Vec::new();

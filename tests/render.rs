@@ -418,27 +418,31 @@ fn cli_render_rejects_bad_input() {
 #[test]
 fn cli_param_and_atlas_previews() {
     let d = tempfile::tempdir().unwrap();
-    let (obj, png) = (d.path().join("p.obj"), d.path().join("p.png"));
-    unfold()
-        .args([
-            "param",
-            DEMO,
-            "--method",
-            "lscm",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "-o",
-        ])
-        .arg(&obj)
-        .arg("--preview")
-        .arg(&png)
-        .assert()
-        .success();
-    assert!(obj.is_file());
-    let (w, h, _) = decode(&png);
-    assert_eq!((w, h), (1024, 1024));
-    assert!(non_white(&png) > 100_000);
+    // Runs `unfold ARGS DEMO ... -o NAME.obj --preview NAME.png`; the mesh is written and the
+    // preview is a full-size, mostly drawn PNG, returned as (OBJ path, RGBA).
+    let run = |args: &[&str], name: &str| {
+        let (obj, png) = (
+            d.path().join(format!("{name}.obj")),
+            d.path().join(format!("{name}.png")),
+        );
+        unfold()
+            .args(args)
+            .args(["--quiet", "-o"])
+            .arg(&obj)
+            .arg("--preview")
+            .arg(&png)
+            .assert()
+            .success();
+        assert!(obj.is_file());
+        let (w, h, rgba) = decode(&png);
+        assert_eq!((w, h), (1024, 1024));
+        assert!(non_white(&png) > 100_000);
+        (obj, rgba)
+    };
+    let (obj, _) = run(
+        &["param", DEMO, "--method", "lscm", "--backend", "cpu"],
+        "p",
+    );
     // The written mesh renders from the file too.
     let again = d.path().join("again.png");
     unfold()
@@ -451,18 +455,7 @@ fn cli_param_and_atlas_previews() {
         .success();
     assert_eq!(decode(&again).0, 128);
 
-    let (obj, png) = (d.path().join("a.obj"), d.path().join("a.png"));
-    unfold()
-        .args(["atlas", DEMO, "--method", "lscm", "--quiet", "-o"])
-        .arg(&obj)
-        .arg("--preview")
-        .arg(&png)
-        .assert()
-        .success();
-    assert!(obj.is_file());
-    let (w, h, rgba) = decode(&png);
-    assert_eq!((w, h), (1024, 1024));
-    assert!(non_white(&png) > 100_000);
+    let (_, rgba) = run(&["atlas", DEMO, "--method", "lscm"], "a");
     // No flips in the atlas, so no magenta.
     assert!(!rgba.chunks(4).any(|p| p[..3] == MAGENTA));
 }

@@ -267,7 +267,8 @@ fn search(
                     break;
                 }
                 let lower = guess * 0.98;
-                let (pg, pl) = if lower > d * 1.002 {
+                let paired = lower > d * 1.002;
+                let (pg, pl) = if paired {
                     two(guess, lower)
                 } else {
                     (job.place(guess), None)
@@ -279,7 +280,7 @@ fn search(
                         break;
                     }
                     (None, None) => {
-                        bad = if lower > d * 1.002 { lower } else { guess };
+                        bad = if paired { lower } else { guess };
                         break;
                     }
                 }

@@ -619,6 +619,21 @@ fn triangles(mode: Mode, idx: &[u32], here: &str, path: &Path) -> Result<Vec<[u3
     Ok(t)
 }
 
+/// Reads `src` again and welds it; an error unless it still gives `mesh` (the UV read-back
+/// and the writer both edit the file `mesh` was loaded from).
+fn reload(mesh: &Mesh, src: &Path) -> Result<(Asset, Welded)> {
+    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
+    let asset = read_asset(&bytes, src)?;
+    let w = weld(&asset)?;
+    if w.mesh.positions != mesh.positions || w.mesh.face_vertices != mesh.face_vertices {
+        return Err(Error::Invalid(format!(
+            "{}: the file no longer gives this mesh (changed since it was loaded?)",
+            src.display()
+        )));
+    }
+    Ok((asset, w))
+}
+
 fn weld(asset: &Asset) -> Result<Welded> {
     let path = &asset.path;
     let mut positions: Vec<[f64; 3]> = Vec::new();
@@ -757,15 +772,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
 /// (extra vertices appended in order of first use). Every triangle primitive needs a VEC2
 /// `TEXCOORD_0` with one finite element per vertex; the file must still give `mesh`.
 pub fn load_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
-    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
-    let asset = read_asset(&bytes, src)?;
-    let w = weld(&asset)?;
-    if w.mesh.positions != mesh.positions || w.mesh.face_vertices != mesh.face_vertices {
-        return Err(Error::Invalid(format!(
-            "{}: the file no longer gives this mesh (changed since it was loaded?)",
-            src.display()
-        )));
-    }
+    let (asset, w) = reload(mesh, src)?;
     let n = mesh.num_vertices();
     let too_many = || err(src, "too many vertices once split at UV seams");
     let mut xref: Vec<u32> = (0..u32::try_from(n).map_err(|_| too_many())?).collect();
@@ -936,15 +943,7 @@ pub fn write_gltf_with_uv_corners_opts(
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
     let (json, bin) = match (&mesh.source, mesh.format) {
         (Some(src), Format::Gltf) => {
-            let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
-            let asset = read_asset(&bytes, src)?;
-            let w = weld(&asset)?;
-            if w.mesh.positions != mesh.positions || w.mesh.face_vertices != mesh.face_vertices {
-                return Err(Error::Invalid(format!(
-                    "{}: the file no longer gives this mesh (changed since it was loaded?)",
-                    src.display()
-                )));
-            }
+            let (asset, w) = reload(mesh, src)?;
             edit(&asset, &w, uv, corner, opts)?
         }
         _ => fresh(mesh, uv, corner, opts)?,

@@ -88,11 +88,6 @@ impl Topology {
         // Group half-edges by undirected edge: ordered by (lower end, upper end, half-edge),
         // a counting sort on the lower end (stable, so half-edges stay in order), then each
         // vertex's few entries by the upper end.
-        let key = |h: usize| {
-            let (a, b) = (he_from(h), he_to(h));
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            ((lo as u64) << 32) | hi as u64
-        };
         let ends: Vec<(u32, u32)> = (0..3 * nt)
             .map(|h| {
                 let (a, b) = (he_from(h), he_to(h));
@@ -121,9 +116,9 @@ impl Topology {
         {
             let mut i = 0;
             while i < order.len() {
-                let k0 = key(order[i] as usize);
+                let k0 = ends[order[i] as usize];
                 let mut j = i + 1;
-                while j < order.len() && key(order[j] as usize) == k0 {
+                while j < order.len() && ends[order[j] as usize] == k0 {
                     j += 1;
                 }
                 groups.push(i..j);

@@ -33,6 +33,14 @@ pub struct Row {
     pub issues: String,
 }
 
+/// The manifest's rows of one category (`'A'`..`'E'`).
+pub fn category(dir: &std::path::Path, c: char) -> Vec<Row> {
+    manifest(dir)
+        .into_iter()
+        .filter(|r| r.category == c)
+        .collect()
+}
+
 pub fn manifest(dir: &std::path::Path) -> Vec<Row> {
     let text = std::fs::read_to_string(dir.join("MANIFEST.md")).expect("read MANIFEST.md");
     let mut rows = Vec::new();
