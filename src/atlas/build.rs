@@ -1,7 +1,8 @@
 //! The atlas pipeline, staged as in xatlas: segment into charts ([`super::charts`]), cut each
 //! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
 //! any chart that is not valid in two and start again on the halves (a chart with a handle is
-//! split without a try), then pack
+//! split without a try; one whose map is valid but too stretched is split where its normals
+//! part, [`bisect_normals`]), then pack
 //! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
 //! (smaller charts can be packed into them), and a large chart whose map fails on the
@@ -96,7 +97,7 @@ const FILL_SHARE: f64 = 0.05;
 pub const MIN_FILL: f64 = 0.3;
 
 /// Default of [`AtlasOptions::stretch_share`].
-pub const STRETCH_SHARE: f64 = 0.002;
+pub const STRETCH_SHARE: f64 = 0.001;
 
 /// One chart of the atlas.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -581,9 +582,12 @@ fn unwrap_region(
         Outcome::Invalid(hint) if region.len() > 1 => {
             return each(parts_of(&bisect(&sub, &topo, hint), 2), 1);
         }
+        Outcome::Stretched if region.len() > 1 => {
+            return each(parts_of(&bisect_normals(&sub, &topo), 2), 1);
+        }
         Outcome::Flat(f) => f,
         // A single face that no map makes valid (degenerate in 3D): kept as it is.
-        Outcome::Parts(..) | Outcome::Invalid(_) => single_face(&sub),
+        Outcome::Parts(..) | Outcome::Invalid(_) | Outcome::Stretched => single_face(&sub),
     };
     Ok(Unwrapped {
         splits: 0,
@@ -635,8 +639,8 @@ fn flatten(
         let frames = crate::geometry::Frames::new(sub);
         return Ok(
             match valid(sub, &f.triangles, &f.uv, &frames, None, opts, total) {
-                Some(_) => Outcome::Flat(f),
-                None => Outcome::Invalid(None),
+                Ok(_) => Outcome::Flat(f),
+                Err(_) => Outcome::Invalid(None),
             },
         );
     }
@@ -723,8 +727,9 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
     }
     candidates.push((l.uv, ChartMethod::Lscm));
     let mut fault = None;
+    let mut why = None;
     for (uv, method) in candidates {
-        let Some((uv, stretch)) = valid(
+        let (uv, stretch) = match valid(
             &p.mesh,
             &p.mesh.triangles,
             &uv,
@@ -732,12 +737,18 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
             Some(&p.topo),
             opts,
             total,
-        ) else {
-            // Located only where the map failed (the first failing map's fault).
-            if fault.is_none() {
-                fault = find_fault(p, &uv);
+        ) {
+            Ok(v) => v,
+            Err(w) => {
+                // Located only where the map failed (the first failing map's fault).
+                if why.is_none() {
+                    why = Some(w);
+                }
+                if fault.is_none() && w == Why::Map {
+                    fault = find_fault(p, &uv);
+                }
+                continue;
             }
-            continue;
         };
         // Where ARAP was asked for and failed, a stretched LSCM map is not kept: the two
         // halves will get ARAP maps instead.
@@ -755,6 +766,10 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
             method,
         });
     }
+    // A map that is valid but too stretched is split where its normals part.
+    if why == Some(Why::Stretch) && fault.is_none() {
+        return Outcome::Stretched;
+    }
     Outcome::Invalid(fault)
 }
 
@@ -766,6 +781,8 @@ enum Outcome {
     /// No valid map; where known, two cut vertices at the fault (a crossing's two edges, or
     /// a vertex whose ring winds twice, given twice) for the split to separate.
     Invalid(Option<[u32; 2]>),
+    /// A valid map over the stretch bounds: the chart is split by its normals.
+    Stretched,
     /// The cut has several pieces: the piece of each triangle, and their number.
     Parts(Vec<u32>, usize),
 }
@@ -829,16 +846,16 @@ pub(super) fn valid(
     topo: Option<&Topology>,
     opts: &AtlasOptions,
     total: f64,
-) -> Option<(Vec<[f64; 2]>, f64)> {
+) -> std::result::Result<(Vec<[f64; 2]>, f64), Why> {
     let area3: f64 = frames.area.iter().sum();
     let area_uv: f64 = tris.iter().map(|t| signed_area(uv, t)).sum();
     if !(area_uv > 0.0 && area3 > 0.0) {
-        return None;
+        return Err(Why::Map);
     }
     let s = (area3 / area_uv).sqrt();
     let uv: Vec<[f64; 2]> = uv.iter().map(|q| [q[0] * s, q[1] * s]).collect();
     if tris.iter().any(|t| !(orient(&uv, t) > 0.0)) {
-        return None;
+        return Err(Why::Map);
     }
     // One face cannot cross itself; a chart's boundary can, and a vertex's ring can wind
     // around it twice with every triangle positive. With neither, the disk is embedded.
@@ -847,20 +864,20 @@ pub(super) fn valid(
         if li.bad_interior + li.bad_boundary > 0
             || boundary_crossings(&boundary_edges(topo), &uv) > 0
         {
-            return None;
+            return Err(Why::Map);
         }
     }
     let st = stretch_l2(mesh, frames, &uv);
     if let Some(m) = opts.max_stretch
         && !(st <= m)
     {
-        return None;
+        return Err(Why::Stretch);
     }
     if let Some(share) = opts.stretch_share
         && tris.len() > 1
         && !(area3 / total * (st * st - 1.0) <= share)
     {
-        return None;
+        return Err(Why::Stretch);
     }
     // A large chart that fills little of its smallest bounding rectangle (a C, an L, a long
     // bent strip) packs badly: halves pack better.
@@ -869,9 +886,20 @@ pub(super) fn valid(
         && area3 / total > FILL_SHARE
         && rect_fill(&uv, area3) < fill
     {
-        return None;
+        return Err(Why::Fill);
     }
-    Some((uv, st))
+    Ok((uv, st))
+}
+
+/// Why [`valid`] refused a map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Why {
+    /// A flipped triangle, a ring winding twice or crossing boundary edges.
+    Map,
+    /// Over `max_stretch` or the stretch share.
+    Stretch,
+    /// A large chart filling too little of its rectangle.
+    Fill,
 }
 
 fn signed_area(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
@@ -959,6 +987,90 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
         }
     }
     label.iter().map(|&l| (l == 1) as u32).collect()
+}
+
+/// Two halves of a connected submesh by its normals, for a chart too stretched: seeds at the
+/// two most opposed normals (the one farthest from the mean normal, then the one farthest from
+/// it), both halves grown at once across edges, best-aligned face first (to its half's seed
+/// normal, then, for `LLOYD` rounds, to its half's mean normal from the seed nearest that
+/// mean), as in D-Charts' Lloyd iterations (Julius et al. 2005). Falls back to [`bisect`].
+fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
+    const LLOYD: usize = 2;
+    let nt = sub.num_triangles();
+    let an = super::charts::area_normals(sub);
+    let un: Vec<[f64; 3]> = an.iter().map(|&n| super::charts::unit(n)).collect();
+    let dot = super::charts::dot;
+    let sum = an
+        .iter()
+        .fold([0.0; 3], |s, n| [s[0] + n[0], s[1] + n[1], s[2] + n[2]]);
+    let mean = super::charts::unit(sum);
+    let argmin =
+        |f: &dyn Fn(usize) -> f64| (0..nt).min_by(|&x, &y| f(x).total_cmp(&f(y)).then(x.cmp(&y)));
+    let Some(a) = argmin(&|t| dot(un[t], mean)) else {
+        return bisect(sub, topo, None);
+    };
+    let Some(b) = argmin(&|t| dot(un[t], un[a])) else {
+        return bisect(sub, topo, None);
+    };
+    if a == b {
+        return bisect(sub, topo, None);
+    }
+    let grow = |seeds: [usize; 2], normals: [[f64; 3]; 2]| {
+        let mut label = vec![u32::MAX; nt];
+        let mut heap = std::collections::BinaryHeap::new();
+        for r in 0..2 {
+            heap.push(super::charts::Cand(
+                f64::INFINITY,
+                (2 * seeds[r] + r) as u32,
+            ));
+        }
+        while let Some(super::charts::Cand(_, key)) = heap.pop() {
+            let (t, r) = (key as usize / 2, key as usize % 2);
+            if label[t] != u32::MAX {
+                continue;
+            }
+            label[t] = r as u32;
+            for k in 0..3 {
+                let th = topo.twin[3 * t + k];
+                if th != NONE && label[th as usize / 3] == u32::MAX {
+                    let n = th as usize / 3;
+                    heap.push(super::charts::Cand(
+                        dot(un[n], normals[r]),
+                        (2 * n + r) as u32,
+                    ));
+                }
+            }
+        }
+        label
+    };
+    let mut label = grow([a, b], [un[a], un[b]]);
+    for _ in 0..LLOYD {
+        let mut sums = [[0.0; 3]; 2];
+        for t in 0..nt {
+            let r = label[t] as usize;
+            for i in 0..3 {
+                sums[r][i] += an[t][i];
+            }
+        }
+        let means = sums.map(super::charts::unit);
+        let mut seeds = [usize::MAX; 2];
+        for r in 0..2 {
+            let best = (0..nt).filter(|&t| label[t] == r as u32).min_by(|&x, &y| {
+                dot(un[y], means[r])
+                    .total_cmp(&dot(un[x], means[r]))
+                    .then(x.cmp(&y))
+            });
+            match best {
+                Some(s) => seeds[r] = s,
+                None => return bisect(sub, topo, None),
+            }
+        }
+        label = grow(seeds, means);
+    }
+    if label.iter().all(|&l| l == label[0]) {
+        return bisect(sub, topo, None);
+    }
+    label
 }
 
 /// Two seed triangles around a fault: for one vertex, the triangle of its fan farthest (3D
@@ -1064,6 +1176,50 @@ mod tests {
             }
         }
         Mesh::from_triangles(pos, tris).expect("annulus")
+    }
+
+    #[test]
+    fn a_stretched_chart_is_split_at_its_crease_not_across_its_middle() {
+        // A 16 × 4 grid of unit squares, flat for x ≤ 4 and rising at 45° beyond: the crease is
+        // at x = 4, a quarter of the way along, where a split by distance alone would not go.
+        let (w, h) = (16u32, 4u32);
+        let mut pos = Vec::new();
+        for j in 0..=h {
+            for i in 0..=w {
+                let x = i as f64;
+                pos.push([
+                    x.min(4.0) + (x - 4.0).max(0.0) / 2f64.sqrt(),
+                    j as f64,
+                    (x - 4.0).max(0.0) / 2f64.sqrt(),
+                ]);
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..h {
+            for i in 0..w {
+                let v = j * (w + 1) + i;
+                tris.push([v, v + 1, v + w + 2]);
+                tris.push([v, v + w + 2, v + w + 1]);
+            }
+        }
+        let mesh = Mesh::from_triangles(pos, tris.clone()).unwrap();
+        let topo = Topology::new(&mesh);
+        let label = bisect_normals(&mesh, &topo);
+        // Side of each triangle by its first vertex's column (triangles never straddle x = 4).
+        let side: Vec<u32> = tris
+            .iter()
+            .map(|t| ((t[0] % (w + 1)) >= 4) as u32)
+            .collect();
+        let same = label.iter().zip(&side).filter(|(a, b)| a == b).count();
+        assert!(
+            same == tris.len() || same == 0,
+            "{same} of {} on the crease's sides",
+            tris.len()
+        );
+        // The distance split does not find it.
+        let far = bisect(&mesh, &topo, None);
+        let same = far.iter().zip(&side).filter(|(a, b)| a == b).count();
+        assert!(same != tris.len() && same != 0);
     }
 
     #[test]

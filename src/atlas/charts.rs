@@ -29,7 +29,7 @@ impl Default for ChartOptions {
 }
 
 /// Area-weighted normal (twice the area times the unit normal) of each triangle.
-fn area_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
+pub(super) fn area_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
     mesh.triangles
         .iter()
         .map(|t| {
@@ -47,7 +47,7 @@ fn area_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
         .collect()
 }
 
-fn unit(n: [f64; 3]) -> [f64; 3] {
+pub(super) fn unit(n: [f64; 3]) -> [f64; 3] {
     let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
     if l > 0.0 {
         [n[0] / l, n[1] / l, n[2] / l]
@@ -56,13 +56,13 @@ fn unit(n: [f64; 3]) -> [f64; 3] {
     }
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// A candidate face: larger `cos` first, then the lower triangle index.
 #[derive(PartialEq)]
-struct Cand(f64, u32);
+pub(super) struct Cand(pub(super) f64, pub(super) u32);
 impl Eq for Cand {}
 impl PartialOrd for Cand {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {

@@ -236,7 +236,7 @@ fn merged(
         return None;
     }
     let frames = Frames::new(&um);
-    let (uv, stretch) = valid(&um, &local, &uv, &frames, Some(&ut), opts, total)?;
+    let (uv, stretch) = valid(&um, &local, &uv, &frames, Some(&ut), opts, total).ok()?;
     // The union may not stretch more than the two charts did apart (L2² − 1 by area), up to
     // STRETCH_SLACK: a chart split off for its distortion stays off.
     let (an, asm) = (&frames.area[..n.tris.len()], &frames.area[n.tris.len()..]);
