@@ -97,7 +97,7 @@ const FILL_SHARE: f64 = 0.05;
 pub const MIN_FILL: f64 = 0.3;
 
 /// Default of [`AtlasOptions::stretch_share`].
-pub const STRETCH_SHARE: f64 = 0.001;
+pub const STRETCH_SHARE: f64 = 0.0008;
 
 /// One chart of the atlas.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -937,8 +937,9 @@ const BALANCE_SHARE: f64 = 0.2;
 
 /// Two halves of a connected submesh: breadth-first from two triangles at once — on either
 /// side of the fault when one is known, else far apart (the farthest from triangle 0, then the
-/// farthest from that), or far apart when the fault's halves would be unbalanced (see the
-/// body); label 1 marks the second half.
+/// farthest from that); where the fault's halves of a large chart would be unbalanced, two
+/// equal halves grown in turn from seeds far apart (see the body); label 1 marks the second
+/// half.
 fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
     let nt = sub.num_triangles();
     let bfs = |seeds: &[usize]| {
@@ -961,6 +962,42 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
         }
         (label, last)
     };
+    // Both halves grown in turn, breadth-first, the smaller first: equal halves whatever the
+    // shape (the plain breadth-first split of a body with a long leg gives the leg's tip alone).
+    let even = |seeds: [usize; 2]| {
+        let mut label = vec![u32::MAX; nt];
+        let mut queues = [
+            std::collections::VecDeque::new(),
+            std::collections::VecDeque::new(),
+        ];
+        let mut count = [0usize; 2];
+        for (i, &s) in seeds.iter().enumerate() {
+            label[s] = i as u32;
+            queues[i].push_back(s);
+            count[i] += 1;
+        }
+        loop {
+            let r = if queues[0].is_empty() {
+                1
+            } else if queues[1].is_empty() || count[0] <= count[1] {
+                0
+            } else {
+                1
+            };
+            let Some(t) = queues[r].pop_front() else {
+                break;
+            };
+            for k in 0..3 {
+                let th = topo.twin[3 * t + k];
+                if th != NONE && label[th as usize / 3] == u32::MAX {
+                    label[th as usize / 3] = r as u32;
+                    count[r] += 1;
+                    queues[r].push_back(th as usize / 3);
+                }
+            }
+        }
+        label
+    };
     let (a, b) = match hint.and_then(|h| seeds(sub, h)) {
         Some(s) => s,
         None => {
@@ -974,15 +1011,15 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
     // A split at a local fault tends to peel a small piece off a large chart, leaving the rest
     // to be flattened, found invalid and split again, level after level (0.3 s a level at 20k
     // faces). Where the smaller part would hold under BALANCE_SHARE of a chart of at least
-    // BALANCE_MIN triangles, the chart is split across its middle instead (seeds far apart);
-    // a fault left in one half is met again there.
+    // BALANCE_MIN triangles, the chart is split into two equal halves instead (seeds far
+    // apart, grown in turn); a fault left in one half is met again there.
     let ones = label.iter().filter(|&&l| l == 1).count();
     let small = ones.min(nt - ones);
     if nt >= BALANCE_MIN && (small as f64) < BALANCE_SHARE * nt as f64 {
         let (_, a) = bfs(&[0]);
         let (_, b) = bfs(&[a]);
         if a != b {
-            let (label, _) = bfs(&[a, b]);
+            let label = even([a, b]);
             return label.iter().map(|&l| (l == 1) as u32).collect();
         }
     }
@@ -1220,6 +1257,91 @@ mod tests {
         let far = bisect(&mesh, &topo, None);
         let same = far.iter().zip(&side).filter(|(a, b)| a == b).count();
         assert!(same != tris.len() && same != 0);
+    }
+
+    #[test]
+    fn a_large_chart_with_a_long_leg_is_split_into_equal_connected_halves() {
+        // A 40 × 40 block of unit squares with a 2 × 300 strip off one side: 4400 triangles.
+        // Split at a fault at the strip's tip, breadth-first halves would peel the tip alone,
+        // and from far-apart seeds they would give the strip most of one half.
+        let mut pos = Vec::new();
+        let mut tris = Vec::new();
+        let mut quad = |p: [[f64; 3]; 4], pos: &mut Vec<[f64; 3]>| {
+            let v = pos.len() as u32;
+            pos.extend(p);
+            tris.push([v, v + 1, v + 2]);
+            tris.push([v, v + 2, v + 3]);
+        };
+        for j in 0..40 {
+            for i in 0..40 {
+                let (x, y) = (i as f64, j as f64);
+                quad(
+                    [
+                        [x, y, 0.0],
+                        [x + 1.0, y, 0.0],
+                        [x + 1.0, y + 1.0, 0.0],
+                        [x, y + 1.0, 0.0],
+                    ],
+                    &mut pos,
+                );
+            }
+        }
+        for j in 0..300 {
+            for i in 0..2 {
+                let (x, y) = (19.0 + i as f64, 40.0 + j as f64);
+                quad(
+                    [
+                        [x, y, 0.0],
+                        [x + 1.0, y, 0.0],
+                        [x + 1.0, y + 1.0, 0.0],
+                        [x, y + 1.0, 0.0],
+                    ],
+                    &mut pos,
+                );
+            }
+        }
+        // Weld the quads' corners.
+        let mut id = std::collections::HashMap::new();
+        let mut welded = Vec::new();
+        let remap: Vec<u32> = pos
+            .iter()
+            .map(|p| {
+                let key = (p[0] as i64, p[1] as i64);
+                *id.entry(key).or_insert_with(|| {
+                    welded.push(*p);
+                    welded.len() as u32 - 1
+                })
+            })
+            .collect();
+        let tris: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|v| remap[v as usize])).collect();
+        let tip = id[&(20, 339)];
+        let mesh = Mesh::from_triangles(welded, tris).unwrap();
+        let topo = Topology::new(&mesh);
+        assert_eq!(topo.components.len(), 1);
+        let label = bisect(&mesh, &topo, Some([tip, tip]));
+        let ones = label.iter().filter(|&&l| l == 1).count();
+        let nt = label.len();
+        assert_eq!(nt, 4400);
+        assert!(ones.abs_diff(nt - ones) <= 1, "{ones} of {nt}");
+        // Each half is connected across edges.
+        for side in 0..2 {
+            let start = (0..nt).find(|&t| label[t] == side).unwrap();
+            let mut seen = vec![false; nt];
+            let mut stack = vec![start];
+            seen[start] = true;
+            let mut n = 0;
+            while let Some(t) = stack.pop() {
+                n += 1;
+                for k in 0..3 {
+                    let th = topo.twin[3 * t + k];
+                    if th != NONE && label[th as usize / 3] == side && !seen[th as usize / 3] {
+                        seen[th as usize / 3] = true;
+                        stack.push(th as usize / 3);
+                    }
+                }
+            }
+            assert_eq!(n, label.iter().filter(|&&l| l == side).count());
+        }
     }
 
     #[test]
