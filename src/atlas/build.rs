@@ -1266,38 +1266,26 @@ mod tests {
         // and from far-apart seeds they would give the strip most of one half.
         let mut pos = Vec::new();
         let mut tris = Vec::new();
-        let mut quad = |p: [[f64; 3]; 4], pos: &mut Vec<[f64; 3]>| {
+        // A unit square at corner (x, y), two triangles.
+        let mut square = |x: f64, y: f64, pos: &mut Vec<[f64; 3]>| {
             let v = pos.len() as u32;
-            pos.extend(p);
+            pos.extend([
+                [x, y, 0.0],
+                [x + 1.0, y, 0.0],
+                [x + 1.0, y + 1.0, 0.0],
+                [x, y + 1.0, 0.0],
+            ]);
             tris.push([v, v + 1, v + 2]);
             tris.push([v, v + 2, v + 3]);
         };
         for j in 0..40 {
             for i in 0..40 {
-                let (x, y) = (i as f64, j as f64);
-                quad(
-                    [
-                        [x, y, 0.0],
-                        [x + 1.0, y, 0.0],
-                        [x + 1.0, y + 1.0, 0.0],
-                        [x, y + 1.0, 0.0],
-                    ],
-                    &mut pos,
-                );
+                square(i as f64, j as f64, &mut pos);
             }
         }
         for j in 0..300 {
             for i in 0..2 {
-                let (x, y) = (19.0 + i as f64, 40.0 + j as f64);
-                quad(
-                    [
-                        [x, y, 0.0],
-                        [x + 1.0, y, 0.0],
-                        [x + 1.0, y + 1.0, 0.0],
-                        [x, y + 1.0, 0.0],
-                    ],
-                    &mut pos,
-                );
+                square(19.0 + i as f64, 40.0 + j as f64, &mut pos);
             }
         }
         // Weld the quads' corners.
