@@ -259,47 +259,37 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         mesh,
         first: &face_first,
         area: tri_area.iter().sum(),
+        memo: Default::default(),
     };
     let run = |r: &Vec<u32>, compact: bool| unwrap_region(&faces, r.clone(), opts, compact);
-    // A region of at least COMPACT_SHARE of the area with holes will (almost always) be kept
-    // whole, so the plain atlas will be built: its plain unwrap runs beside the compact one.
-    // The results do not depend on this (each unwrap is deterministic), only the wall time; a
-    // speculative unwrap's error counts only where its result is used.
-    type Both = (Unwrapped, Option<Result<Unwrapped>>);
-    let both: Vec<Both> = regions
+    let first: Vec<Unwrapped> = regions
         .par_iter()
-        .map(|r| {
-            if likely_compact(&faces, r)? {
-                let (a, b) = rayon::join(|| run(r, true), || run(r, false));
-                Ok((a?, Some(b)))
-            } else {
-                Ok((run(r, true)?, None))
-            }
-        })
+        .map(|r| run(r, true))
         .collect::<Result<_>>()?;
-    let (first, early): (Vec<Unwrapped>, Vec<Option<Result<Unwrapped>>>) = both.into_iter().unzip();
     // Compact maps (holes kept, or short seams) give fewer charts, but pack badly when nothing
     // fills the holes or the shape is a long arc: the regions that have one are also unwrapped
     // plainly (spanning-tree cuts, splits), both atlases are packed, and the one with the
     // higher `efficiency − CHART_COST · ln(charts)` is kept (the first on a tie).
     // Small compact charts cannot change the packing much: only where they cover at least
-    // COMPACT_SHARE of the area.
+    // COMPACT_SHARE of the area. The plain unwrap takes every part that was not a compact map
+    // from the compact one's memo (`Faces::memo`): only the compact charts are flattened anew.
     let compact: f64 = first.iter().map(|u| u.compact_area).sum();
+    let rerun = compact >= COMPACT_SHARE * faces.area;
+    if !rerun {
+        faces.memo_clear();
+    }
     let plain: Vec<Option<Unwrapped>> = regions
         .par_iter()
         .zip(&first)
-        .zip(early)
-        .map(|((r, u), e)| {
-            if compact >= COMPACT_SHARE * faces.area && u.compact_area > 0.0 {
-                match e {
-                    Some(p) => p.map(Some),
-                    None => run(r, false).map(Some),
-                }
+        .map(|(r, u)| {
+            if rerun && u.compact_area > 0.0 {
+                run(r, false).map(Some)
             } else {
                 Ok(None)
             }
         })
         .collect::<Result<_>>()?;
+    faces.memo_clear();
     let t_param = t1.elapsed().as_secs_f64();
 
     let t2 = Instant::now();
@@ -415,35 +405,23 @@ struct Faces<'a> {
     first: &'a [u32],
     /// The mesh's 3D area.
     area: f64,
+    /// What [`flatten`] made of each region in compact mode, where it was not a compact map:
+    /// the plain unwrap would make the same of it, so it takes it from here.
+    memo: std::sync::Mutex<std::collections::HashMap<Vec<u32>, Outcome>>,
 }
 
 impl Faces<'_> {
     fn tris(&self, f: u32) -> std::ops::Range<u32> {
         self.first[f as usize]..self.first[f as usize + 1]
     }
-}
 
-/// Whether a region covers at least COMPACT_SHARE of the mesh's area and is one genus-0 piece
-/// with holes: its compact map keeps the holes, and then the plain atlas is built too.
-fn likely_compact(faces: &Faces, region: &[u32]) -> Result<bool> {
-    let mesh = faces.mesh;
-    let area: f64 = region
-        .iter()
-        .flat_map(|&f| faces.tris(f))
-        .map(|t| {
-            let [a, b, c] = mesh.triangles[t as usize]
-                .map(|v| glam::DVec3::from_array(mesh.positions[v as usize]));
-            0.5 * (b - a).cross(c - a).length()
-        })
-        .sum();
-    if area < COMPACT_SHARE * faces.area {
-        return Ok(false);
+    fn memo(&self) -> std::sync::MutexGuard<'_, std::collections::HashMap<Vec<u32>, Outcome>> {
+        self.memo.lock().unwrap_or_else(|e| e.into_inner())
     }
-    let sub = submesh(faces, region)?;
-    let topo = Topology::new(&sub.mesh);
-    Ok(topo.components.len() == 1
-        && topo.components[0].genus.abs() < 0.25
-        && topo.boundary_loops.len() >= 2)
+
+    fn memo_clear(&self) {
+        *self.memo() = Default::default();
+    }
 }
 
 /// A region of whole faces as a mesh of its own.
@@ -567,7 +545,20 @@ fn unwrap_region(
         return each(parts_of(&bisect(&sub, &topo, None), 2), 1);
     }
     let mut compact_area = 0.0;
-    let outcome = flatten(&sub, &topo, opts, faces.area, compact)?;
+    // A region's outcome in plain mode is its compact-mode outcome unless that was a compact
+    // map (flatten tries the compact maps first and falls back to the plain steps).
+    let memo = if compact {
+        None
+    } else {
+        faces.memo().remove(&region)
+    };
+    let outcome = match memo {
+        Some(o) => o,
+        None => flatten(&sub, &topo, opts, faces.area, compact)?,
+    };
+    if compact && !matches!(outcome, Outcome::Compact(_)) {
+        faces.memo().insert(region.clone(), outcome.clone());
+    }
     let flat = match outcome {
         Outcome::Compact(f) => {
             compact_area += f
@@ -613,6 +604,7 @@ struct Unwrapped {
 }
 
 /// A flattened chart over its cut vertices.
+#[derive(Clone)]
 struct Flat {
     triangles: Vec<[u32; 3]>,
     /// Submesh vertex of each UV vertex.
@@ -774,6 +766,7 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
 }
 
 /// What [`flatten`] made of a region.
+#[derive(Clone)]
 enum Outcome {
     Flat(Flat),
     /// A valid map that only `compact` mode makes: holes kept, or the short cut.
