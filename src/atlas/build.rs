@@ -945,11 +945,10 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
         let mut last = seeds[0];
         while let Some(t) = queue.pop_front() {
             last = t;
-            for k in 0..3 {
-                let th = topo.twin[3 * t + k];
-                if th != NONE && label[th as usize / 3] == u32::MAX {
-                    label[th as usize / 3] = label[t];
-                    queue.push_back(th as usize / 3);
+            for n in across(topo, t) {
+                if label[n] == u32::MAX {
+                    label[n] = label[t];
+                    queue.push_back(n);
                 }
             }
         }
@@ -980,12 +979,11 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
             let Some(t) = queues[r].pop_front() else {
                 break;
             };
-            for k in 0..3 {
-                let th = topo.twin[3 * t + k];
-                if th != NONE && label[th as usize / 3] == u32::MAX {
-                    label[th as usize / 3] = r as u32;
+            for n in across(topo, t) {
+                if label[n] == u32::MAX {
+                    label[n] = r as u32;
                     count[r] += 1;
-                    queues[r].push_back(th as usize / 3);
+                    queues[r].push_back(n);
                 }
             }
         }
@@ -1023,7 +1021,8 @@ fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
 /// two most opposed normals (the one farthest from the mean normal, then the one farthest from
 /// it), both halves grown at once across edges, best-aligned face first (to its half's seed
 /// normal, then, for `LLOYD` rounds, to its half's mean normal from the seed nearest that
-/// mean), as in D-Charts' Lloyd iterations (Julius et al. 2005). Falls back to [`bisect`].
+/// mean), as in D-Charts' Lloyd iterations (Julius et al. 2005). Falls back to [`bisect`]
+/// where all normals agree.
 fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
     const LLOYD: usize = 2;
     let nt = sub.num_triangles();
@@ -1060,10 +1059,8 @@ fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
                 continue;
             }
             label[t] = r as u32;
-            for k in 0..3 {
-                let th = topo.twin[3 * t + k];
-                if th != NONE && label[th as usize / 3] == u32::MAX {
-                    let n = th as usize / 3;
+            for n in across(topo, t) {
+                if label[n] == u32::MAX {
                     heap.push(super::charts::Cand(
                         dot(un[n], normals[r]),
                         (2 * n + r) as u32,
@@ -1073,7 +1070,8 @@ fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
         }
         label
     };
-    let mut label = grow([a, b], [un[a], un[b]]);
+    let mut seeds = [a, b];
+    let mut label = grow(seeds, [un[a], un[b]]);
     for _ in 0..LLOYD {
         let mut sums = [[0.0; 3]; 2];
         for t in 0..nt {
@@ -1083,24 +1081,28 @@ fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
             }
         }
         let means = sums.map(super::charts::unit);
-        let mut seeds = [usize::MAX; 2];
-        for r in 0..2 {
-            let best = (0..nt).filter(|&t| label[t] == r as u32).min_by(|&x, &y| {
-                dot(un[y], means[r])
-                    .total_cmp(&dot(un[x], means[r]))
-                    .then(x.cmp(&y))
-            });
-            match best {
-                Some(s) => seeds[r] = s,
-                None => return bisect(sub, topo, None),
-            }
-        }
+        // Each half holds at least its seed, so each gets a new one.
+        seeds = [0, 1].map(|r| {
+            (0..nt)
+                .filter(|&t| label[t] == r as u32)
+                .min_by(|&x, &y| {
+                    dot(un[y], means[r])
+                        .total_cmp(&dot(un[x], means[r]))
+                        .then(x.cmp(&y))
+                })
+                .unwrap_or(seeds[r])
+        });
         label = grow(seeds, means);
     }
-    if label.iter().all(|&l| l == label[0]) {
-        return bisect(sub, topo, None);
-    }
     label
+}
+
+/// The triangles across the edges of triangle `t`.
+fn across(topo: &Topology, t: usize) -> impl Iterator<Item = usize> + '_ {
+    (0..3).filter_map(move |k| {
+        let th = topo.twin[3 * t + k];
+        (th != NONE).then_some(th as usize / 3)
+    })
 }
 
 /// Two seed triangles around a fault: for one vertex, the triangle of its fan farthest (3D
@@ -1313,11 +1315,10 @@ mod tests {
             let mut n = 0;
             while let Some(t) = stack.pop() {
                 n += 1;
-                for k in 0..3 {
-                    let th = topo.twin[3 * t + k];
-                    if th != NONE && label[th as usize / 3] == side && !seen[th as usize / 3] {
-                        seen[th as usize / 3] = true;
-                        stack.push(th as usize / 3);
+                for u in across(&topo, t) {
+                    if label[u] == side && !seen[u] {
+                        seen[u] = true;
+                        stack.push(u);
                     }
                 }
             }
