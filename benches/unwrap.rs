@@ -10,6 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+use unfold::methods::Iterative;
 
 use unfold::align::{Fit, align, bbox_diagonal};
 use unfold::distortion::metrics;

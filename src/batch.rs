@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
 use crate::mesh::io;
+use crate::methods::spec::ReportedEnergy;
 
 /// Which command runs on each mesh.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -340,36 +341,31 @@ fn remove_temporaries(path: &Path, pid: u32) {
     }
 }
 
-/// Faces, energy and flips from a child's JSON report.
+/// Faces, energy and flips from a child's JSON report ([`crate::report::Summary`]).
 fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
     let Ok(text) = std::fs::read_to_string(path) else {
         return;
     };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+    let Ok(v) = serde_json::from_str::<crate::report::Summary>(&text) else {
         return;
     };
-    res.faces = v.pointer("/mesh/faces").and_then(|x| x.as_u64());
+    res.faces = v.mesh.map(|m| m.faces as u64);
     match mode {
         Mode::Param => {
-            // The iterative methods' own final energy; else the energy the method minimises
-            // (conformal for LSCM, SCP and ABF), or ARAP's for the Tutte maps.
-            let method = v.pointer("/method").and_then(|m| m.as_str()).unwrap_or("");
-            let fallback = if ["lscm", "asap", "scp", "abf", "linear-abf"].contains(&method) {
-                "/metrics/conformal"
-            } else {
-                "/metrics/arap"
+            // The method's own final energy; else the one the registry names for it.
+            let m = v.metrics.unwrap_or_default();
+            let spec = v.method.as_deref().and_then(crate::methods::registry::find);
+            let fallback = match spec.map(|s| s.reported_energy()) {
+                Some(ReportedEnergy::Conformal) => m.conformal,
+                _ => m.arap,
             };
-            res.energy = v
-                .pointer("/energies")
-                .and_then(|e| e.as_array())
-                .and_then(|e| e.last())
-                .and_then(|x| x.as_f64())
-                .or_else(|| v.pointer(fallback).and_then(|x| x.as_f64()));
-            res.flips = v.pointer("/metrics/flipped").and_then(|x| x.as_u64());
+            res.energy = v.energies.last().copied().or(fallback);
+            res.flips = m.flipped;
         }
         Mode::Atlas => {
-            res.energy = v.pointer("/quality/arap").and_then(|x| x.as_f64());
-            res.flips = v.pointer("/quality/flipped").and_then(|x| x.as_u64());
+            let q = v.quality.unwrap_or_default();
+            res.energy = q.arap;
+            res.flips = q.flipped;
         }
     }
 }

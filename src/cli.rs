@@ -11,9 +11,16 @@ use crate::distortion;
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
 use crate::mesh::{Mesh, Topology, io, validate::validate};
-use crate::methods::arap::{ArapOptions, DEFAULT_TOL};
-use crate::methods::tutte::{Boundary, TutteWeights};
-use crate::param::{Backend, Init, Method, ParamOptions, ParamResult, Progress, param};
+use crate::methods::DEFAULT_TOL;
+use crate::methods::registry;
+use crate::methods::tutte::TutteWeights;
+use crate::report::{
+    AtlasReport, AtlasReportTimings, MeshCounts, Page, ParamReport, ParamTimings, SCHEMA_VERSION,
+};
+use crate::unwrap::{
+    ArapOptions, Backend, Boundary, CutMode, Init, Method, Progress, UnwrapOptions, UnwrapResult,
+    unwrap,
+};
 
 /// The demo mesh: Spot's head, cut to a disk (Keenan Crane, public domain; via
 /// boundary-first-flattening, MIT). See assets/LICENSES.md.
@@ -57,7 +64,7 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         subdivide: u32,
         /// The GPU CG's relative residual target, ‖r‖ ≤ tol ‖b‖ (default 1e-6).
-        #[arg(long, default_value_t = crate::gpu::pcg::DEFAULT_TOL)]
+        #[arg(long, default_value_t = 1e-6)]
         cg_tol: f32,
         #[arg(long)]
         json: bool,
@@ -219,24 +226,17 @@ pub struct AtlasArgs {
     pub quiet: bool,
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    Arap,
-    /// ASAP is LSCM: the closest-similarity energy is the conformal energy.
-    Asap,
-    Lscm,
-    TutteUniform,
-    TutteCotan,
-    TutteMvc,
-    TutteFloater,
-    /// Flip-free symmetric Dirichlet (SLIM, Rabinovich et al. 2017) from a Tutte start; CPU.
-    Slim,
-    /// ABF++ (Sheffer et al. 2005), angles to UVs by angle-based LSCM.
-    Abf,
-    /// Linear ABF (Zayer, Lévy and Seidel 2007): one sparse solve for the angles.
-    LinearAbf,
-    /// Spectral conformal parameterization (Mullen et al. 2008).
-    Scp,
+/// `--method`'s values and their help, from the registry.
+fn method_values() -> clap::builder::PossibleValuesParser {
+    let mut values = Vec::new();
+    for m in registry::METHODS {
+        values.push(clap::builder::PossibleValue::new(m.name()).help(m.help()));
+        for &alias in m.aliases() {
+            let help = format!("the same as {}", m.name());
+            values.push(clap::builder::PossibleValue::new(alias).help(help));
+        }
+    }
+    clap::builder::PossibleValuesParser::new(values)
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -287,8 +287,9 @@ pub struct ParamArgs {
     /// formats hold one UV set (N = 0).
     #[arg(long, default_value_t = 0)]
     pub uv_set: u32,
-    #[arg(long, value_enum, default_value_t = MethodArg::Arap)]
-    pub method: MethodArg,
+    /// The method (`unfold::methods::registry`).
+    #[arg(long, default_value = "arap", value_parser = method_values())]
+    pub method: String,
     /// Boundary curve of Tutte maps.
     #[arg(long, value_enum, default_value_t = BoundaryArg::Circle)]
     pub boundary: BoundaryArg,
@@ -345,20 +346,11 @@ fn tutte_of(m: InitArg) -> Option<TutteWeights> {
 }
 
 impl ParamArgs {
-    pub fn options(&self) -> ParamOptions {
-        let method = match self.method {
-            MethodArg::Arap => Method::Arap,
-            MethodArg::Asap | MethodArg::Lscm => Method::Lscm,
-            MethodArg::TutteUniform => Method::Tutte(TutteWeights::Uniform),
-            MethodArg::TutteCotan => Method::Tutte(TutteWeights::Cotan),
-            MethodArg::TutteMvc => Method::Tutte(TutteWeights::MeanValue),
-            MethodArg::TutteFloater => Method::Tutte(TutteWeights::Floater),
-            MethodArg::Slim => Method::Slim,
-            MethodArg::Abf => Method::Abf,
-            MethodArg::LinearAbf => Method::LinearAbf,
-            MethodArg::Scp => Method::Scp,
-        };
-        ParamOptions {
+    /// The library's options; an unknown `method` is an error.
+    pub fn options(&self) -> Result<UnwrapOptions> {
+        let method = registry::method(&self.method)
+            .ok_or_else(|| Error::Invalid(format!("unknown method '{}'", self.method)))?;
+        Ok(UnwrapOptions {
             method,
             boundary: match self.boundary {
                 BoundaryArg::Circle => Boundary::Circle,
@@ -381,10 +373,10 @@ impl ParamArgs {
                 BackendArg::Auto => Backend::Auto,
             },
             cut: match self.cut {
-                CutArg::None => crate::param::CutMode::None,
-                CutArg::Auto => crate::param::CutMode::Auto,
+                CutArg::None => CutMode::None,
+                CutArg::Auto => CutMode::Auto,
             },
-        }
+        })
     }
 }
 
@@ -417,12 +409,21 @@ pub fn main() -> i32 {
             cg_tol,
             json,
             ..
-        }) => compare_cmd(
-            &mesh,
-            &crate::compare::CompareOptions { iterations, cg_tol },
-            subdivide,
-            json,
-        ),
+        }) => {
+            #[cfg(feature = "gpu")]
+            let r = compare_cmd(
+                &mesh,
+                &crate::compare::CompareOptions { iterations, cg_tol },
+                subdivide,
+                json,
+            );
+            #[cfg(not(feature = "gpu"))]
+            let r = {
+                let _ = (mesh, iterations, cg_tol, subdivide, json);
+                Err(crate::backend::select::no_gpu_feature())
+            };
+            r
+        }
     };
     match r {
         Ok(()) => 0,
@@ -433,31 +434,21 @@ pub fn main() -> i32 {
     }
 }
 
-fn method_name(a: &ParamArgs) -> String {
-    a.method
-        .to_possible_value()
-        .map(|v| v.get_name().to_string())
-        .unwrap_or_default()
-}
-
 /// `unfold param`: returns the result for callers (the demo prints a summary).
-pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metrics)> {
+pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metrics)> {
     if !(a.tol >= 0.0) {
         return Err(Error::Invalid(format!("--tol must be >= 0, got {}", a.tol)));
     }
     let t_load = Instant::now();
     let mesh = io::load(&a.input)?;
     let load = t_load.elapsed().as_secs_f64();
-    let opts = a.options();
-    let iterative = matches!(opts.method, Method::Arap | Method::Slim);
-    let show_bar = !a.quiet && std::io::stderr().is_terminal() && iterative;
+    let opts = a.options()?;
+    let spec = registry::spec(opts.method)?;
+    let max_iterations = spec.max_iterations(&opts);
+    let show_bar = !a.quiet && std::io::stderr().is_terminal() && max_iterations.is_some();
     let bar = show_bar.then(|| {
-        let b = indicatif::ProgressBar::new(opts.arap.iterations as u64);
-        let label = if opts.method == Method::Slim {
-            "SLIM"
-        } else {
-            "ARAP"
-        };
+        let b = indicatif::ProgressBar::new(max_iterations.unwrap_or(0) as u64);
+        let label = spec.label();
         b.set_style(
             indicatif::ProgressStyle::with_template(&format!(
                 "{{spinner}} {label} [{{bar:30}}] {{pos}}/{{len}} {{msg}}"
@@ -478,7 +469,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         }
         true
     };
-    let res = param(&mesh, &opts, &mut cb)?;
+    let res = unwrap(&mesh, &opts, &mut cb)?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -506,28 +497,34 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
     }
     if let Some(r) = &a.report {
         let areas = component_areas(uv_mesh, &topo, &frames);
-        let report = json!({
-            "input": a.input,
-            "output": a.output,
-            "method": method_name(a),
-            "options": opts,
-            "backend": res.backend,
-            "mesh": {
-                "vertices": mesh.num_vertices(),
-                "faces": mesh.num_faces(),
-                "triangles": mesh.num_triangles(),
-                "components": res.components.len(),
-                "uv_vertices": res.uv.len(),
+        let report = ParamReport {
+            schema_version: SCHEMA_VERSION,
+            input: a.input.clone(),
+            output: a.output.clone(),
+            method: a.method.clone(),
+            options: opts.clone(),
+            backend: res.backend.clone(),
+            mesh: MeshCounts {
+                vertices: mesh.num_vertices(),
+                faces: mesh.num_faces(),
+                triangles: mesh.num_triangles(),
+                components: Some(res.components.len()),
+                uv_vertices: res.uv.len(),
             },
-            // Input vertex of every UV vertex (`vt` line order): the identity without a cut.
-            "xref": res.xref,
-            "validation": res.validation,
-            "timings": { "load": load, "prepare": res.timings.prepare, "setup": res.timings.setup, "solve": res.timings.solve, "write": write },
-            "iterations": res.components.iter().map(|c| c.iterations).max().unwrap_or(0),
-            "energies": res.energies(&areas),
-            "components": res.components,
-            "metrics": m,
-        });
+            xref: res.xref.clone(),
+            validation: res.validation.clone(),
+            timings: ParamTimings {
+                load,
+                prepare: res.timings.prepare,
+                setup: res.timings.setup,
+                solve: res.timings.solve,
+                write,
+            },
+            iterations: res.iterations(),
+            energies: res.energies(&areas),
+            components: res.components.clone(),
+            metrics: m.clone(),
+        };
         write_json(r, &report)?;
     }
     if !a.quiet && opts.method == Method::Slim {
@@ -539,10 +536,15 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
             && res.fallback.is_none()
             && !res.backend.starts_with("gpu")
         {
-            let allow = std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1");
-            if let Err(e) = crate::gpu::GpuContext::shared(allow) {
-                eprintln!("unfold: note: auto chose the CPU: {e}");
+            #[cfg(feature = "gpu")]
+            {
+                let allow = std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1");
+                if let Err(e) = crate::gpu::GpuContext::shared(allow) {
+                    eprintln!("unfold: note: auto chose the CPU: {e}");
+                }
             }
+            #[cfg(not(feature = "gpu"))]
+            eprintln!("unfold: note: auto chose the CPU: built without the `gpu` feature");
         }
         if let Some(f) = &res.fallback {
             eprintln!("unfold: note: {f}");
@@ -552,7 +554,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
         let iters = res.iterations();
         eprintln!(
             "unfold: {} on {} ({} triangles, {} component{}), backend {}: {} iterations, ARAP energy {:.6}, conformal {:.3e}{}, {} flipped, {:.3} s -> {}",
-            method_name(a),
+            a.method,
             a.input.display(),
             mesh.num_triangles(),
             res.components.len(),
@@ -561,8 +563,8 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
             iters,
             m.arap,
             m.conformal,
-            match (opts.method, m.symmetric_dirichlet) {
-                (Method::Slim, Some(e)) => format!(", symmetric Dirichlet {e:.6}"),
+            match m.symmetric_dirichlet {
+                Some(e) if opts.method == Method::Slim => format!(", symmetric Dirichlet {e:.6}"),
                 _ => String::new(),
             },
             m.flipped,
@@ -600,7 +602,7 @@ fn component_areas(mesh: &Mesh, topo: &Topology, frames: &Frames) -> Vec<f64> {
 }
 
 /// Writes pretty JSON atomically.
-pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+pub fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<()> {
     io::atomic_write(path, |w| {
         serde_json::to_writer_pretty(&mut *w, v).map_err(|e| Error::io(path, e.into()))?;
         use std::io::Write;
@@ -616,7 +618,7 @@ fn demo() -> Result<()> {
     let args = ParamArgs {
         input: input.clone(),
         output: PathBuf::from("unfold-demo.obj"),
-        method: MethodArg::Arap,
+        method: "arap".into(),
         boundary: BoundaryArg::Circle,
         iterations: 100,
         tol: DEFAULT_TOL,
@@ -919,34 +921,44 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let side = at.width.max(at.height) as f64;
     let q = crate::atlas::quality::evaluate(&mesh, &tri_uv, opts.pack.padding as f64 / side);
     if let Some(r) = &a.report {
-        let report = json!({
-            "input": a.input,
-            "output": a.output,
-            "method": opts.method,
-            "resolution": opts.pack.resolution,
-            "padding": opts.pack.padding,
-            "max_stretch": opts.max_stretch,
-            "max_angle_degrees": a.max_angle,
-            "mesh": {
-                "vertices": mesh.num_vertices(),
-                "faces": mesh.num_faces(),
-                "triangles": mesh.num_triangles(),
-                "uv_vertices": at.uv.len(),
+        let report = AtlasReport {
+            schema_version: SCHEMA_VERSION,
+            input: a.input.clone(),
+            output: a.output.clone(),
+            method: opts.method,
+            resolution: opts.pack.resolution,
+            padding: opts.pack.padding,
+            max_stretch: opts.max_stretch,
+            max_angle_degrees: a.max_angle,
+            mesh: MeshCounts {
+                vertices: mesh.num_vertices(),
+                faces: mesh.num_faces(),
+                triangles: mesh.num_triangles(),
+                components: None,
+                uv_vertices: at.uv.len(),
             },
-            "page": { "width": at.width, "height": at.height },
-            "segmented_charts": at.segmented,
-            // "single", or both atlases built (compact and plain) and which was kept.
-            "variant": at.variant,
-            "splits": at.splits,
-            // Small charts joined to a neighbour after the splits.
-            "absorbed": at.absorbed,
-            "charts": at.charts,
-            // Input vertex of every UV vertex (`vt` line order).
-            "xref": at.xref,
-            "triangle_chart": at.triangle_chart,
-            "timings": { "load": load, "segment": at.timings.segment, "parameterize": at.timings.parameterize, "absorb": at.timings.absorb, "pack": at.timings.pack, "atlas": at.timings.total, "write": write },
-            "quality": q,
-        });
+            page: Page {
+                width: at.width,
+                height: at.height,
+            },
+            segmented_charts: at.segmented,
+            variant: at.variant,
+            splits: at.splits,
+            absorbed: at.absorbed,
+            charts: at.charts.clone(),
+            xref: at.xref.clone(),
+            triangle_chart: at.triangle_chart.clone(),
+            timings: AtlasReportTimings {
+                load,
+                segment: at.timings.segment,
+                parameterize: at.timings.parameterize,
+                absorb: at.timings.absorb,
+                pack: at.timings.pack,
+                atlas: at.timings.total,
+                write,
+            },
+            quality: q.clone(),
+        };
         write_json(r, &report)?;
     }
     if !a.quiet {
@@ -1102,6 +1114,7 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "gpu")]
 fn compare_cmd(
     path: &Path,
     opts: &crate::compare::CompareOptions,

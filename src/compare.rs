@@ -12,9 +12,9 @@ use crate::error::{Error, MeshErrorKind, Result};
 use crate::gpu::GpuContext;
 use crate::gpu::arap::GpuArap;
 use crate::gpu::distortion::{self as gd, DistortionInputs};
-use crate::methods::Prepared;
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
+use crate::methods::{Iterative, Prepared};
 use crate::solve::Cholesky;
 
 /// Largest absolute and relative difference of one stage.

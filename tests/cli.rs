@@ -310,6 +310,29 @@ fn demo_runs_without_arguments() {
     assert!(d.path().join("unfold-demo.obj").is_file());
 }
 
+#[cfg(not(feature = "gpu"))]
+#[test]
+fn without_the_gpu_feature_backend_gpu_is_a_clear_error() {
+    let d = tempfile::tempdir().unwrap();
+    let input = write(d.path(), "sq.obj", SQUARE);
+    let out = d.path().join("o.obj");
+    let a = unfold()
+        .arg("param")
+        .arg(&input)
+        .arg("-o")
+        .arg(&out)
+        .args(["--backend", "gpu"])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("without the `gpu` feature"), "{err}");
+    assert!(!out.exists());
+    let a = unfold().arg("compare").arg(&input).assert().failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(err.contains("without the `gpu` feature"), "{err}");
+}
+
+#[cfg(feature = "gpu")]
 #[test]
 fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     let Some(dir) = common::shared_meshes() else {

@@ -7,12 +7,13 @@ mod common;
 use unfold::distortion::metrics;
 use unfold::geometry::Frames;
 use unfold::mesh::{Topology, io};
+use unfold::methods::Iterative;
 use unfold::methods::Prepared;
 use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;
 use unfold::methods::slim::{Slim, SlimOptions, start_map};
 use unfold::methods::tutte::{Boundary, TutteWeights, square_dividing_edges, tutte};
-use unfold::param::{Init, Method, ParamOptions, param};
+use unfold::unwrap::{CutMode, Init, Method, UnwrapOptions, unwrap};
 use unfold::{Error, MeshErrorKind};
 
 #[test]
@@ -244,7 +245,7 @@ fn category_e_gets_a_result_or_the_named_defect() {
             Method::Arap,
             Method::Tutte(TutteWeights::MeanValue),
         ] {
-            let opts = ParamOptions {
+            let opts = UnwrapOptions {
                 method,
                 init: Init::Lscm,
                 arap: ArapOptions {
@@ -253,7 +254,7 @@ fn category_e_gets_a_result_or_the_named_defect() {
                 },
                 ..Default::default()
             };
-            let r = io::load(&path).and_then(|m| param(&m, &opts, &mut |_| true).map(|r| (m, r)));
+            let r = io::load(&path).and_then(|m| unwrap(&m, &opts, &mut |_| true).map(|r| (m, r)));
             match (&r, expect) {
                 (Ok((m, res)), None) => {
                     assert_eq!(res.uv.len(), m.num_vertices());
@@ -264,7 +265,7 @@ fn category_e_gets_a_result_or_the_named_defect() {
                     );
                 }
                 // Tutte needs one boundary loop per component: several loops are a typed error.
-                (Err(Error::Mesh(e)), None) if matches!(method, Method::Tutte(_)) => {
+                (Err(Error::Mesh(e)), None) if method.tutte_weights().is_some() => {
                     assert!(
                         matches!(e.kind, MeshErrorKind::SeveralBoundaryLoops { .. }),
                         "{}: {e}",
@@ -308,9 +309,9 @@ fn several_components_are_laid_out_apart() {
         return;
     };
     let m = io::load(&dir.join("xatlas_duplicate_edge.obj")).unwrap();
-    let r = param(
+    let r = unwrap(
         &m,
-        &ParamOptions {
+        &UnwrapOptions {
             method: Method::Lscm,
             ..Default::default()
         },
@@ -345,9 +346,9 @@ fn closed_and_higher_genus_meshes_say_a_cut_is_needed() {
     {
         let m = io::load(&dir.join(&row.file)).unwrap();
         let topo = Topology::new(&m);
-        let r = param(
+        let r = unwrap(
             &m,
-            &ParamOptions {
+            &UnwrapOptions {
                 method: Method::Lscm,
                 ..Default::default()
             },
@@ -395,11 +396,11 @@ fn abf_on_cut_meshes_converges_or_names_the_collapse() {
         .filter(|r| matches!(r.category, 'B' | 'C') && r.faces <= 30_000)
     {
         let m = io::load(&dir.join(&row.file)).unwrap();
-        let r = param(
+        let r = unwrap(
             &m,
-            &ParamOptions {
+            &UnwrapOptions {
                 method: Method::Abf,
-                cut: unfold::param::CutMode::Auto,
+                cut: CutMode::Auto,
                 ..Default::default()
             },
             &mut |_| true,
@@ -654,7 +655,7 @@ fn slim_matches_libigl_figures() {
             },
         )
         .unwrap();
-        slim.solve(50, |_| true).unwrap();
+        slim.solve(50, |_, _| true).unwrap();
         let frames = Frames::new(&p.mesh);
         let uv = scaled_to_3d_area(&p, slim.uv());
         let m = metrics(&p.mesh, &p.topo, &frames, &uv);

@@ -1,10 +1,12 @@
 //! GPU kernels against their CPU mirrors (same f32 inputs) and against the f64 reference, on
 //! random and real inputs. With `UNFOLD_REQUIRE_GPU=1` (CI) a missing adapter fails; otherwise
 //! the tests skip. Tests take a lock: one device, one test at a time.
+#![cfg(feature = "gpu")]
 
 mod common;
 
 use std::sync::Mutex;
+use unfold::methods::Iterative;
 
 use unfold::backend::CpuArap;
 use unfold::gpu::GpuContext;

@@ -3,6 +3,7 @@
 
 use unfold::Mesh;
 use unfold::align::{Fit, align};
+use unfold::methods::Iterative;
 use unfold::methods::Prepared;
 use unfold::methods::arap::{Arap, ArapOptions};
 use unfold::methods::lscm::lscm;

@@ -35,9 +35,9 @@ use crate::error::{Error, MeshErrorKind, Result};
 use crate::mesh::cut::CutMethod;
 use crate::mesh::topology::NONE;
 use crate::mesh::{Mesh, Topology};
-use crate::methods::Prepared;
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
+use crate::methods::{Iterative, Prepared};
 
 /// How each chart is flattened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

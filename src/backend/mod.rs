@@ -2,6 +2,7 @@
 //! the energy. The method (`methods::arap`) reads the same whatever backend runs it.
 
 pub mod cpu;
+pub mod select;
 
 pub use cpu::CpuArap;
 

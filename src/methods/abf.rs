@@ -66,6 +66,8 @@ use faer::sparse::SparseColMat;
 
 use super::Prepared;
 use super::lscm::TwoPins;
+use super::options::UnwrapOptions;
+use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Reassembler, Triplets};
 use std::f64::consts::PI;
@@ -714,6 +716,50 @@ pub fn angles_to_uv(
         ));
     }
     Ok(uv)
+}
+
+/// ABF++ (`linear: false`) or linear ABF as a method.
+pub struct AbfMethod {
+    pub linear: bool,
+}
+pub static ABF: AbfMethod = AbfMethod { linear: false };
+pub static LINEAR_ABF: AbfMethod = AbfMethod { linear: true };
+
+impl MethodSpec for AbfMethod {
+    fn name(&self) -> &'static str {
+        if self.linear { "linear-abf" } else { "abf" }
+    }
+    fn help(&self) -> &'static str {
+        if self.linear {
+            "Linear ABF (Zayer, Lévy and Seidel 2007): one sparse solve for the angles"
+        } else {
+            "ABF++ (Sheffer et al. 2005), angles to UVs by angle-based LSCM"
+        }
+    }
+    fn label(&self) -> &'static str {
+        if self.linear { "linear ABF" } else { "ABF++" }
+    }
+    fn needs(&self, _: &UnwrapOptions) -> Needs {
+        Needs::default()
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Conformal
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let a = if self.linear {
+            linear_abf(p)?
+        } else {
+            abf_plus_plus(p, &AbfOptions::default())?
+        };
+        ctx.solve_done();
+        Ok(MethodOutput {
+            uv: a.uv,
+            iterations: a.iterations,
+            energies: vec![a.energy],
+            detail: Detail::ConstraintResidual(a.constraint_residual),
+            ..Default::default()
+        })
+    }
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 //!
 //! The solver is precompute-then-solve (as libigl): build it once, then drive the iterations.
 //! ```no_run
-//! # use unfold::methods::{Prepared, arap::{Arap, ArapOptions}};
+//! # use unfold::methods::{Prepared, Iterative, arap::{Arap, ArapOptions}};
 //! # fn f(p: &Prepared, start: &[[f64; 2]]) -> unfold::Result<()> {
 //! let mut arap = Arap::new(p, start, ArapOptions::default())?;
 //! while let Some(step) = arap.step()? {
@@ -19,33 +19,16 @@
 //! ```
 
 use super::Prepared;
+use super::iterative::History;
+pub use super::iterative::{DEFAULT_TOL, Iterative, Stop};
+use super::lscm::lscm;
+pub use super::options::ArapOptions;
+use super::options::{Backend, Init, UnwrapOptions};
+use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
+use super::tutte::tutte;
 use crate::backend::{CpuArap, LocalGlobal, SolveInfo};
+use crate::error::Error;
 use crate::error::Result;
-
-/// Default stopping threshold on the relative energy decrease `(E_{k-1} − E_k) / E_{k-1}`.
-pub const DEFAULT_TOL: f64 = 1e-7;
-
-/// Options of the ARAP iteration.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct ArapOptions {
-    /// Maximum number of iterations (default 100).
-    pub iterations: usize,
-    /// Stop when the relative energy decrease falls below this (default [`DEFAULT_TOL`]);
-    /// 0 runs every iteration.
-    pub tol: f64,
-    /// The vertex kept at its start position; `None` picks the first boundary vertex (or 0).
-    pub fixed_vertex: Option<u32>,
-}
-
-impl Default for ArapOptions {
-    fn default() -> Self {
-        ArapOptions {
-            iterations: 100,
-            tol: DEFAULT_TOL,
-            fixed_vertex: None,
-        }
-    }
-}
 
 /// What one iteration did.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -57,24 +40,10 @@ pub struct Step {
     pub solve: SolveInfo,
 }
 
-/// Why the iteration ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Stop {
-    Running,
-    MaxIterations,
-    Converged,
-    Cancelled,
-}
-
 /// The ARAP solver object.
 pub struct Arap {
     backend: Box<dyn LocalGlobal + Send>,
-    opts: ArapOptions,
-    /// `energies[k]` is the energy after `k` iterations (`energies[0]` of the start map).
-    energies: Vec<f64>,
-    iteration: usize,
-    stop: Stop,
+    history: History,
     n: usize,
 }
 
@@ -93,6 +62,18 @@ impl Arap {
         Arap::with_backend(Box::new(backend), p.mesh.num_vertices(), opts)
     }
 
+    /// The solver on the backend `choice` picks ([`crate::backend::select`]).
+    pub fn on_backend(
+        p: &Prepared,
+        start: &[[f64; 2]],
+        opts: ArapOptions,
+        choice: Backend,
+    ) -> Result<Arap> {
+        let fixed = Self::fixed_vertex(p, &opts);
+        let backend = crate::backend::select::arap_backend(p, start, fixed, choice)?;
+        Arap::with_backend(backend, p.mesh.num_vertices(), opts)
+    }
+
     /// A solver on a given backend whose UVs already hold the start map.
     pub fn with_backend(
         mut backend: Box<dyn LocalGlobal + Send>,
@@ -102,87 +83,11 @@ impl Arap {
         let e0 = backend.local_step()?;
         Ok(Arap {
             backend,
-            opts,
-            energies: vec![e0],
-            iteration: 0,
-            stop: Stop::Running,
+            history: History::new(e0, opts.iterations, opts.tol),
             n,
         })
     }
 
-    /// Runs one local + global iteration; `None` once the iteration has stopped.
-    pub fn step(&mut self) -> Result<Option<Step>> {
-        if self.stop != Stop::Running {
-            return Ok(None);
-        }
-        if self.iteration >= self.opts.iterations {
-            self.stop = Stop::MaxIterations;
-            return Ok(None);
-        }
-        // Rotations for the current UVs were fitted by the previous local step.
-        let before = self.last_energy();
-        let solve = self.backend.global_step()?;
-        let e = self.backend.local_step()?;
-        self.iteration += 1;
-        self.energies.push(e);
-        if self.opts.tol > 0.0 && before > 0.0 && (before - e) / before < self.opts.tol {
-            self.stop = Stop::Converged;
-        } else if self.iteration >= self.opts.iterations {
-            self.stop = Stop::MaxIterations;
-        }
-        if e == 0.0 {
-            self.stop = Stop::Converged;
-        }
-        Ok(Some(Step {
-            iteration: self.iteration,
-            energy_before: before,
-            solve,
-        }))
-    }
-
-    /// Runs up to `n` more iterations; `progress` sees every step and may cancel by returning
-    /// `false`. Returns why the run stopped.
-    pub fn solve(
-        &mut self,
-        n: usize,
-        mut progress: impl FnMut(&Step, f64) -> bool,
-    ) -> Result<Stop> {
-        for _ in 0..n {
-            match self.step()? {
-                Some(s) => {
-                    if !progress(&s, self.last_energy()) {
-                        self.stop = Stop::Cancelled;
-                        return Ok(Stop::Cancelled);
-                    }
-                }
-                None => break,
-            }
-        }
-        Ok(if self.stop == Stop::Running {
-            Stop::MaxIterations
-        } else {
-            self.stop
-        })
-    }
-
-    /// The latest energy (`energies` always holds the start map's at least).
-    fn last_energy(&self) -> f64 {
-        self.energies.last().copied().unwrap_or(f64::NAN)
-    }
-
-    /// Energy after each iteration, starting with the start map's.
-    pub fn energies(&self) -> &[f64] {
-        &self.energies
-    }
-    pub fn energy(&self) -> f64 {
-        self.last_energy()
-    }
-    pub fn iterations(&self) -> usize {
-        self.iteration
-    }
-    pub fn stop_reason(&self) -> Stop {
-        self.stop
-    }
     pub fn backend_name(&self) -> String {
         self.backend.name()
     }
@@ -191,5 +96,108 @@ impl Arap {
         let mut out = vec![[0.0; 2]; self.n];
         self.backend.read_uv(&mut out)?;
         Ok(out)
+    }
+}
+
+impl Iterative for Arap {
+    type Step = Step;
+
+    /// One local + global iteration: the rotations fitted to the current UVs (by the previous
+    /// local step) give the global step's right-hand side, then the new UVs get their rotations.
+    fn step(&mut self) -> Result<Option<Step>> {
+        if !self.history.may_step() {
+            return Ok(None);
+        }
+        let before = self.history.energy();
+        let solve = self.backend.global_step()?;
+        let e = self.backend.local_step()?;
+        let converged = self.history.below_tol(before, e) || e == 0.0;
+        self.history.record(e, converged);
+        Ok(Some(Step {
+            iteration: self.history.iterations(),
+            energy_before: before,
+            solve,
+        }))
+    }
+    fn history(&self) -> &History {
+        &self.history
+    }
+    fn history_mut(&mut self) -> &mut History {
+        &mut self.history
+    }
+}
+/// ARAP from an LSCM or Tutte start, on the chosen backend, as a method.
+pub struct ArapMethod;
+pub static ARAP: ArapMethod = ArapMethod;
+
+impl MethodSpec for ArapMethod {
+    fn name(&self) -> &'static str {
+        "arap"
+    }
+    fn help(&self) -> &'static str {
+        "As-rigid-as-possible, local/global (Liu et al. 2008), from an LSCM or Tutte start"
+    }
+    fn label(&self) -> &'static str {
+        "ARAP"
+    }
+    fn needs(&self, opts: &UnwrapOptions) -> Needs {
+        Needs {
+            one_boundary_loop: matches!(opts.init, Init::Tutte(_)),
+            ..Needs::default()
+        }
+    }
+    fn max_iterations(&self, opts: &UnwrapOptions) -> Option<usize> {
+        Some(opts.arap.iterations)
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Own
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let opts = ctx.opts;
+        let mut detail = Detail::None;
+        let start = match opts.init {
+            Init::Lscm => {
+                let l = lscm(p, ctx.pins)?;
+                detail = Detail::Pins(l.pins);
+                l.uv
+            }
+            Init::Tutte(w) => tutte(p, w, opts.boundary)?,
+        };
+        let arap_opts = ArapOptions {
+            fixed_vertex: ctx.fixed_vertex,
+            ..opts.arap
+        };
+        ctx.setup_done();
+        let max = opts.arap.iterations;
+        let run = |choice: Backend, ctx: &mut Ctx| -> Result<(Arap, Stop, Vec<[f64; 2]>)> {
+            ctx.clock = std::time::Instant::now();
+            let mut arap = Arap::on_backend(p, &start, arap_opts, choice)?;
+            ctx.setup_done();
+            let stop = arap.solve(max, |s, e| ctx.report(s.iteration, max, e))?;
+            let uv = arap.uv()?;
+            ctx.solve_done();
+            Ok((arap, stop, uv))
+        };
+        let mut fallback = None;
+        let (arap, stop, uv) = match run(opts.backend, ctx) {
+            // Auto falls back to the CPU when the GPU fails (lost, out of memory, ...).
+            Err(Error::Gpu(e)) if opts.backend == Backend::Auto => {
+                fallback = Some(format!("the GPU failed ({e}); reran on the CPU"));
+                run(Backend::Cpu, ctx)?
+            }
+            other => other?,
+        };
+        if stop == Stop::Cancelled {
+            return Err(Error::Cancelled);
+        }
+        Ok(MethodOutput {
+            uv,
+            iterations: arap.iterations(),
+            energies: arap.energies().to_vec(),
+            stop: Some(arap.stop_reason()),
+            detail,
+            backend: Some(arap.backend_name()),
+            fallback,
+        })
     }
 }

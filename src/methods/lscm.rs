@@ -7,6 +7,8 @@
 
 use faer::Mat;
 
+use super::options::UnwrapOptions;
+use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use super::{Prepared, diameter_pair};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
@@ -175,4 +177,38 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
         pins: (pins.a, pins.b),
         pin_distance: pins.d,
     })
+}
+/// LSCM as a method.
+pub struct LscmMethod;
+pub static LSCM: LscmMethod = LscmMethod;
+
+impl MethodSpec for LscmMethod {
+    fn name(&self) -> &'static str {
+        "lscm"
+    }
+    /// ASAP is LSCM: the closest-similarity energy is the conformal energy.
+    fn aliases(&self) -> &'static [&'static str] {
+        &["asap"]
+    }
+    fn help(&self) -> &'static str {
+        "Least squares conformal maps (Lévy et al. 2002); asap is the same energy"
+    }
+    fn label(&self) -> &'static str {
+        "LSCM"
+    }
+    fn needs(&self, _: &UnwrapOptions) -> Needs {
+        Needs::default()
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Conformal
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let l = lscm(p, ctx.pins)?;
+        ctx.solve_done();
+        Ok(MethodOutput {
+            uv: l.uv,
+            detail: Detail::Pins(l.pins),
+            ..Default::default()
+        })
+    }
 }

@@ -63,6 +63,8 @@
 use faer::Mat;
 
 use super::Prepared;
+use super::options::UnwrapOptions;
+use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::cholesky::sym_lower_matvec_sub;
 use crate::solve::{Cholesky, Layout, Triplets};
@@ -635,6 +637,41 @@ fn normalise_placement(p: &Prepared, uv: &mut [[f64; 2]], used: &[bool]) -> Resu
         }
     }
     Ok(())
+}
+
+/// SCP as a method.
+pub struct ScpMethod;
+pub static SCP: ScpMethod = ScpMethod;
+
+impl MethodSpec for ScpMethod {
+    fn name(&self) -> &'static str {
+        "scp"
+    }
+    fn help(&self) -> &'static str {
+        "Spectral conformal parameterization (Mullen et al. 2008)"
+    }
+    fn label(&self) -> &'static str {
+        "SCP"
+    }
+    fn needs(&self, _: &UnwrapOptions) -> Needs {
+        Needs::default()
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Conformal
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let s = scp(p, &ScpOptions::default())?;
+        ctx.solve_done();
+        Ok(MethodOutput {
+            uv: s.uv,
+            iterations: s.iterations,
+            detail: Detail::Eigen {
+                value: s.eigenvalue,
+                residual: s.residual,
+            },
+            ..Default::default()
+        })
+    }
 }
 
 #[cfg(test)]

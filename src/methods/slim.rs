@@ -20,7 +20,7 @@
 //! uniform Tutte if that flips, as libigl's tutorial), no iterate ever flips a triangle.
 //!
 //! ```no_run
-//! # use unfold::methods::{Prepared, slim::{Slim, SlimOptions, start_map}};
+//! # use unfold::methods::{Prepared, Iterative, slim::{Slim, SlimOptions, start_map}};
 //! # fn f(p: &Prepared) -> unfold::Result<()> {
 //! let start = start_map(p)?;
 //! let mut slim = Slim::new(p, &start.uv, SlimOptions::default())?;
@@ -35,38 +35,20 @@ use faer::Mat;
 use faer::sparse::SparseColMat;
 
 use super::Prepared;
-use super::arap::Stop;
+use super::iterative::History;
+pub use super::iterative::{DEFAULT_TOL, Iterative, Stop};
+pub use super::options::SlimOptions;
+use super::options::UnwrapOptions;
+use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use super::tutte::{Boundary, TutteWeights, tutte};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
-
-/// Default stopping threshold on the relative energy decrease `(E_{k-1} − E_k) / E_{k-1}`.
-pub const DEFAULT_TOL: f64 = 1e-7;
 
 /// Largest fraction of the step to the first degenerate triangle that is tried (libigl's 0.8).
 pub const STEP_FRACTION: f64 = 0.8;
 
 /// Halvings of the step before an iteration gives up (libigl's 12).
 pub const MAX_HALVINGS: usize = 12;
-
-/// Options of the SLIM iteration.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct SlimOptions {
-    /// Maximum number of iterations (default 100, as ARAP's and the CLI's `--iterations`).
-    pub iterations: usize,
-    /// Stop when the relative energy decrease falls below this (default [`DEFAULT_TOL`]); 0 runs
-    /// every iteration.
-    pub tol: f64,
-}
-
-impl Default for SlimOptions {
-    fn default() -> Self {
-        SlimOptions {
-            iterations: 100,
-            tol: DEFAULT_TOL,
-        }
-    }
-}
 
 /// What one iteration did.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -250,10 +232,7 @@ pub struct Slim {
     rhs: Mat<f64>,
     dir: Vec<[f64; 2]>,
     trial: Vec<[f64; 2]>,
-    energies: Vec<f64>,
-    iteration: usize,
-    stop: Stop,
-    opts: SlimOptions,
+    history: History,
 }
 
 /// The 21 pairs `(p, q)`, `p <= q`, of a triangle's unknowns `2k + a`.
@@ -352,10 +331,7 @@ impl Slim {
             chol: None,
             dir: vec![[0.0; 2]; n],
             trial: vec![[0.0; 2]; n],
-            energies: Vec::new(),
-            iteration: 0,
-            stop: Stop::Running,
-            opts,
+            history: History::new(f64::NAN, opts.iterations, opts.tol),
             tris,
         };
         let e0 = slim.energy_of(&slim.uv);
@@ -364,7 +340,7 @@ impl Slim {
                 "SLIM start map has infinite symmetric Dirichlet energy".into(),
             ));
         }
-        slim.energies.push(e0);
+        slim.history = History::new(e0, opts.iterations, opts.tol);
         Ok(slim)
     }
 
@@ -427,16 +403,21 @@ impl Slim {
         }
     }
 
-    /// Runs one iteration; `None` once the iteration has stopped.
-    pub fn step(&mut self) -> Result<Option<SlimStep>> {
-        if self.stop != Stop::Running {
+    /// The current UVs.
+    pub fn uv(&self) -> &[[f64; 2]] {
+        &self.uv
+    }
+}
+
+impl Iterative for Slim {
+    type Step = SlimStep;
+
+    /// One proxy solve and line search.
+    fn step(&mut self) -> Result<Option<SlimStep>> {
+        if !self.history.may_step() {
             return Ok(None);
         }
-        if self.iteration >= self.opts.iterations {
-            self.stop = Stop::MaxIterations;
-            return Ok(None);
-        }
-        let before = self.energy();
+        let before = self.history.energy();
         self.assemble();
         match &mut self.chol {
             Some(c) => c.refactor(self.matrix.as_ref())?,
@@ -480,16 +461,11 @@ impl Slim {
             }
             alpha *= 0.5;
         }
-        self.iteration += 1;
-        self.energies.push(energy);
         // No tried step lowered the energy, or the decrease fell below the tolerance.
-        if taken == 0.0 || (self.opts.tol > 0.0 && (before - energy) / before < self.opts.tol) {
-            self.stop = Stop::Converged;
-        } else if self.iteration >= self.opts.iterations {
-            self.stop = Stop::MaxIterations;
-        }
+        let converged = taken == 0.0 || self.history.below_tol(before, energy);
+        self.history.record(energy, converged);
         Ok(Some(SlimStep {
-            iteration: self.iteration,
+            iteration: self.history.iterations(),
             energy_before: before,
             energy,
             max_step: amax,
@@ -497,44 +473,58 @@ impl Slim {
         }))
     }
 
-    /// Runs up to `n` more iterations; `progress` sees every step and may cancel by returning
-    /// `false`. Returns why the run stopped.
-    pub fn solve(&mut self, n: usize, mut progress: impl FnMut(&SlimStep) -> bool) -> Result<Stop> {
-        for _ in 0..n {
-            match self.step()? {
-                Some(s) => {
-                    if !progress(&s) {
-                        self.stop = Stop::Cancelled;
-                        return Ok(Stop::Cancelled);
-                    }
-                }
-                None => break,
-            }
-        }
-        Ok(if self.stop == Stop::Running {
-            Stop::MaxIterations
-        } else {
-            self.stop
-        })
+    fn history(&self) -> &History {
+        &self.history
     }
+    fn history_mut(&mut self) -> &mut History {
+        &mut self.history
+    }
+}
 
-    /// The current energy.
-    pub fn energy(&self) -> f64 {
-        self.energies.last().copied().unwrap_or(f64::NAN)
+/// SLIM from [`start_map`] as a method.
+pub struct SlimMethod;
+pub static SLIM: SlimMethod = SlimMethod;
+
+impl MethodSpec for SlimMethod {
+    fn name(&self) -> &'static str {
+        "slim"
     }
-    /// Energy after each iteration, starting with the start map's.
-    pub fn energies(&self) -> &[f64] {
-        &self.energies
+    fn help(&self) -> &'static str {
+        "Flip-free symmetric Dirichlet (SLIM, Rabinovich et al. 2017) from a Tutte start; CPU"
     }
-    pub fn iterations(&self) -> usize {
-        self.iteration
+    fn label(&self) -> &'static str {
+        "SLIM"
     }
-    pub fn stop_reason(&self) -> Stop {
-        self.stop
+    fn needs(&self, _: &UnwrapOptions) -> Needs {
+        Needs {
+            one_boundary_loop: true,
+            cpu_only: true,
+        }
     }
-    /// The current UVs.
-    pub fn uv(&self) -> &[[f64; 2]] {
-        &self.uv
+    fn max_iterations(&self, opts: &UnwrapOptions) -> Option<usize> {
+        Some(opts.slim.iterations)
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Own
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let start = start_map(p)?;
+        let mut slim = Slim::new(p, &start.uv, ctx.opts.slim)?;
+        ctx.setup_done();
+        let max = ctx.opts.slim.iterations;
+        let stop = slim.solve(max, |s, _| ctx.report(s.iteration, max, s.energy))?;
+        if stop == Stop::Cancelled {
+            return Err(Error::Cancelled);
+        }
+        ctx.solve_done();
+        Ok(MethodOutput {
+            iterations: slim.iterations(),
+            energies: slim.energies().to_vec(),
+            stop: Some(slim.stop_reason()),
+            detail: Detail::StartWeights(start.weights),
+            uv: slim.uv().to_vec(),
+            ..Default::default()
+        })
     }
 }
 

@@ -10,33 +10,12 @@
 use faer::Mat;
 
 use super::Prepared;
+pub use super::options::{Boundary, TutteWeights};
+use super::options::{Method, UnwrapOptions};
+use super::spec::{Ctx, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use crate::error::{MeshErrorKind, Result};
 use crate::geometry::{floater_weights, mean_value_weights};
 use crate::solve::{Cholesky, Layout, SparseLu, Triplets};
-
-/// Edge weights of the Tutte system.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TutteWeights {
-    Uniform,
-    /// Harmonic: `w_ij = (cot α_ij + cot β_ij) / 2` (Pinkall and Polthier 1993); may flip.
-    Cotan,
-    /// Mean value coordinates (Floater 2003).
-    MeanValue,
-    /// Shape-preserving (Floater 1997).
-    Floater,
-}
-
-/// The convex curve the boundary is fixed on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Boundary {
-    /// The unit circle, vertices spaced by arc length (as libigl's `map_vertices_to_circle`).
-    #[default]
-    Circle,
-    /// The unit square `[0,1]²`, corners at quarter arc lengths, vertices spaced by arc length.
-    Square,
-}
 
 /// Boundary positions for the loop `bl` spaced by arc length along the chosen curve,
 /// counter-clockwise, `bl[0]` at angle 0 (circle) or at the corner (0, 0) (square).
@@ -233,4 +212,45 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
         ));
     }
     Ok(uv)
+}
+/// A Tutte embedding as a method (one registry entry per weight).
+pub struct TutteMethod(pub TutteWeights);
+
+pub static TUTTE_UNIFORM: TutteMethod = TutteMethod(TutteWeights::Uniform);
+pub static TUTTE_COTAN: TutteMethod = TutteMethod(TutteWeights::Cotan);
+pub static TUTTE_MVC: TutteMethod = TutteMethod(TutteWeights::MeanValue);
+pub static TUTTE_FLOATER: TutteMethod = TutteMethod(TutteWeights::Floater);
+
+impl MethodSpec for TutteMethod {
+    fn name(&self) -> &'static str {
+        Method::Tutte(self.0).name()
+    }
+    fn help(&self) -> &'static str {
+        match self.0 {
+            TutteWeights::Uniform => "Tutte embedding, uniform weights (Tutte 1963)",
+            TutteWeights::Cotan => "Tutte embedding, cotangent weights (harmonic; may flip)",
+            TutteWeights::MeanValue => "Tutte embedding, mean value weights (Floater 2003)",
+            TutteWeights::Floater => "Tutte embedding, shape-preserving weights (Floater 1997)",
+        }
+    }
+    fn label(&self) -> &'static str {
+        "Tutte"
+    }
+    fn needs(&self, _: &UnwrapOptions) -> Needs {
+        Needs {
+            one_boundary_loop: true,
+            ..Needs::default()
+        }
+    }
+    fn reported_energy(&self) -> ReportedEnergy {
+        ReportedEnergy::Arap
+    }
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        let uv = tutte(p, self.0, ctx.opts.boundary)?;
+        ctx.setup_done();
+        Ok(MethodOutput {
+            uv,
+            ..Default::default()
+        })
+    }
 }

@@ -1,0 +1,233 @@
+//! The options of every method and of [`crate::unwrap()`], in one file below the method files so
+//! that each method reads them without a cycle: which method ([`Method`], a key into
+//! [`super::registry`]), its start map, boundary curve, iteration limits, backend and cutting.
+//!
+//! Imports only [`super::iterative`].
+
+use super::iterative::DEFAULT_TOL;
+
+/// A parameterization method: the key of a [`super::registry`] entry (its CLI name).
+///
+/// The built-in methods are constants of the same names as the variants of the former enum, so
+/// `Method::Arap` and `Method::Tutte(TutteWeights::Cotan)` read as before.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Method {
+    name: &'static str,
+}
+
+/// The Tutte methods' CLI names with their weights.
+const TUTTE: [(&str, TutteWeights); 4] = [
+    ("tutte-uniform", TutteWeights::Uniform),
+    ("tutte-cotan", TutteWeights::Cotan),
+    ("tutte-mvc", TutteWeights::MeanValue),
+    ("tutte-floater", TutteWeights::Floater),
+];
+
+#[allow(non_upper_case_globals, non_snake_case)]
+impl Method {
+    /// As-rigid-as-possible, local/global (Liu et al. 2008).
+    pub const Arap: Method = Method::from_name("arap");
+    /// Least squares conformal maps (Lévy et al. 2002); ASAP is the same energy.
+    pub const Lscm: Method = Method::from_name("lscm");
+    /// Flip-free symmetric Dirichlet by SLIM (Rabinovich et al. 2017) from a Tutte start; CPU only.
+    pub const Slim: Method = Method::from_name("slim");
+    /// ABF++ (Sheffer et al. 2005): angles by Lagrange–Newton, then angle-based LSCM.
+    pub const Abf: Method = Method::from_name("abf");
+    /// Linear ABF (Zayer, Lévy and Seidel 2007): one sparse solve, then angle-based LSCM.
+    pub const LinearAbf: Method = Method::from_name("linear-abf");
+    /// Spectral conformal parameterization (Mullen et al. 2008).
+    pub const Scp: Method = Method::from_name("scp");
+    /// A Tutte embedding with the given weights.
+    pub const fn Tutte(w: TutteWeights) -> Method {
+        let mut k = 0;
+        while k < TUTTE.len() {
+            if TUTTE[k].1 as u8 == w as u8 {
+                return Method::from_name(TUTTE[k].0);
+            }
+            k += 1;
+        }
+        Method::from_name("tutte-uniform")
+    }
+
+    /// The method of a registry name, unchecked: [`super::registry::find`] checks and resolves
+    /// aliases.
+    pub const fn from_name(name: &'static str) -> Method {
+        Method { name }
+    }
+    /// The registry name (the CLI's `--method` value).
+    pub fn name(self) -> &'static str {
+        self.name
+    }
+    /// The weights of a Tutte method.
+    pub fn tutte_weights(self) -> Option<TutteWeights> {
+        TUTTE.iter().find(|(n, _)| *n == self.name).map(|&(_, w)| w)
+    }
+}
+
+/// Reports write a method as its name, a Tutte method as `{"tutte": weights}`.
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.tutte_weights() {
+            Some(w) => {
+                use serde::ser::SerializeMap;
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("tutte", &w)?;
+                m.end()
+            }
+            None => s.serialize_str(self.name),
+        }
+    }
+}
+
+/// Edge weights of the Tutte system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TutteWeights {
+    Uniform,
+    /// Harmonic: `w_ij = (cot α_ij + cot β_ij) / 2` (Pinkall and Polthier 1993); may flip.
+    Cotan,
+    /// Mean value coordinates (Floater 2003).
+    MeanValue,
+    /// Shape-preserving (Floater 1997).
+    Floater,
+}
+
+/// The convex curve the boundary is fixed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Boundary {
+    /// The unit circle, vertices spaced by arc length (as libigl's `map_vertices_to_circle`).
+    #[default]
+    Circle,
+    /// The unit square `[0,1]²`, corners at quarter arc lengths, vertices spaced by arc length.
+    Square,
+}
+
+/// The start map of ARAP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Init {
+    Lscm,
+    Tutte(TutteWeights),
+}
+
+/// Options of the ARAP iteration.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct ArapOptions {
+    /// Maximum number of iterations (default 100).
+    pub iterations: usize,
+    /// Stop when the relative energy decrease falls below this (default [`DEFAULT_TOL`]);
+    /// 0 runs every iteration.
+    pub tol: f64,
+    /// The vertex kept at its start position; `None` picks the first boundary vertex (or 0).
+    pub fixed_vertex: Option<u32>,
+}
+
+impl Default for ArapOptions {
+    fn default() -> Self {
+        ArapOptions {
+            iterations: 100,
+            tol: DEFAULT_TOL,
+            fixed_vertex: None,
+        }
+    }
+}
+
+/// Options of the SLIM iteration.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SlimOptions {
+    /// Maximum number of iterations (default 100, as ARAP's and the CLI's `--iterations`).
+    pub iterations: usize,
+    /// Stop when the relative energy decrease falls below this (default [`DEFAULT_TOL`]); 0 runs
+    /// every iteration.
+    pub tol: f64,
+}
+
+impl Default for SlimOptions {
+    fn default() -> Self {
+        SlimOptions {
+            iterations: 100,
+            tol: DEFAULT_TOL,
+        }
+    }
+}
+
+/// Cutting to disks before parameterizing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CutMode {
+    /// Components must be disks already (a typed error names one that is not).
+    #[default]
+    None,
+    /// Every component is cut to a disk (closed, higher-genus and several-loop ones get seams,
+    /// vertices where several fans meet are split); seams duplicate UV vertices only.
+    Auto,
+}
+
+/// Where the hot loops of iterative methods run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// The f64 reference.
+    Cpu,
+    /// The wgpu path; software adapters (lavapipe) are accepted; failures are errors.
+    Gpu,
+    /// A hardware GPU when one exists (software ones only with `UNFOLD_ALLOW_SOFTWARE_GPU=1`),
+    /// else the CPU; falls back to the CPU if the GPU fails mid-run.
+    #[default]
+    Auto,
+}
+
+/// Options of [`crate::unwrap()`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UnwrapOptions {
+    pub method: Method,
+    /// Boundary curve of Tutte maps (also of a Tutte start of ARAP).
+    pub boundary: Boundary,
+    pub init: Init,
+    pub arap: ArapOptions,
+    /// Iterations and stopping rule of SLIM.
+    pub slim: SlimOptions,
+    /// LSCM pins (global vertex indices); `None` picks the boundary diameter.
+    pub pins: Option<(u32, u32)>,
+    /// Where iterative methods run.
+    pub backend: Backend,
+    /// Whether components that are not disks are cut to disks first ([`crate::mesh::cut`]).
+    pub cut: CutMode,
+}
+
+impl Default for UnwrapOptions {
+    fn default() -> Self {
+        UnwrapOptions {
+            method: Method::Arap,
+            boundary: Boundary::Circle,
+            init: Init::Lscm,
+            arap: ArapOptions::default(),
+            slim: SlimOptions::default(),
+            pins: None,
+            backend: Backend::Auto,
+            cut: CutMode::None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_serialize_as_before() {
+        let j = |m: Method| serde_json::to_string(&m).expect("json");
+        assert_eq!(j(Method::Arap), "\"arap\"");
+        assert_eq!(j(Method::LinearAbf), "\"linear-abf\"");
+        assert_eq!(
+            j(Method::Tutte(TutteWeights::MeanValue)),
+            r#"{"tutte":"mean-value"}"#
+        );
+        for (name, w) in TUTTE {
+            assert_eq!(Method::Tutte(w).name(), name);
+            assert_eq!(Method::Tutte(w).tutte_weights(), Some(w));
+        }
+        assert_eq!(Method::Arap.tutte_weights(), None);
+    }
+}

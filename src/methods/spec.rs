@@ -1,0 +1,155 @@
+//! The one shape of a method: what it needs of a component ([`Needs`]), how it runs on one
+//! ([`MethodSpec::run`]) and what it returns ([`MethodOutput`]). [`crate::unwrap()`] checks the
+//! needs on the input, runs the method on each component and lays the components out; the CLI,
+//! the batch and the reports read a method's name, help, label and reported energy from here.
+//!
+//! Imports [`super::options`], [`super::iterative`], `geometry` and `error` only: the method
+//! files import this one, never the other way round.
+
+use std::time::Instant;
+
+use super::iterative::Stop;
+use super::options::{TutteWeights, UnwrapOptions};
+use crate::error::Result;
+use crate::geometry::Prepared;
+
+/// What a method requires of each connected component (beyond being a manifold, oriented,
+/// genus-0 surface with a boundary, which every method requires).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Needs {
+    /// Exactly one boundary loop (a disk), e.g. for a fixed convex boundary.
+    pub one_boundary_loop: bool,
+    /// The method has no GPU path: `--backend gpu` is refused.
+    pub cpu_only: bool,
+}
+
+/// The energy a batch summary reports for a method that records none of its own (an empty
+/// `energies`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReportedEnergy {
+    /// The iterative method's own final energy (ARAP's, SLIM's symmetric Dirichlet).
+    Own,
+    /// The conformal energy of the metrics (what LSCM, SCP and ABF minimise).
+    Conformal,
+    /// The ARAP energy of the metrics (Tutte maps minimise no energy of their own).
+    Arap,
+}
+
+/// What a method returns beyond the UVs, per method.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Detail {
+    #[default]
+    None,
+    /// LSCM (also as ARAP's start): the pins used, in the component's vertex indices.
+    Pins((u32, u32)),
+    /// SLIM: the Tutte weights of the flip-free start map.
+    StartWeights(TutteWeights),
+    /// ABF++ / linear ABF: the largest triangle, vertex or wheel residual of the angles.
+    ConstraintResidual(f64),
+    /// SCP: the eigenvalue `λ` and the generalised eigen-residual reached.
+    Eigen { value: f64, residual: f64 },
+}
+
+/// The outcome of a method on one component.
+#[derive(Debug, Clone, Default)]
+pub struct MethodOutput {
+    /// One UV per vertex of the component.
+    pub uv: Vec<[f64; 2]>,
+    /// Iterations run (0 for a direct solve; ABF++'s Newton steps, SCP's eigen-iterations).
+    pub iterations: usize,
+    /// The energy after each iteration, starting with the start map's (iterative methods), or
+    /// the single final energy (ABF).
+    pub energies: Vec<f64>,
+    /// Why an iterative method stopped.
+    pub stop: Option<Stop>,
+    pub detail: Detail,
+    /// The backend that ran the iterations, when not the CPU.
+    pub backend: Option<String>,
+    /// Set when `auto` fell back to the CPU, with the reason.
+    pub fallback: Option<String>,
+}
+
+/// Progress of an iterative method, given to the callback.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    pub component: usize,
+    pub components: usize,
+    pub iteration: usize,
+    pub max_iterations: usize,
+    pub energy: f64,
+}
+
+/// Wall-clock seconds per phase.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+pub struct Timings {
+    /// Topology, validation, frames and weights.
+    pub prepare: f64,
+    /// Start map and factorisation.
+    pub setup: f64,
+    /// Iterations (or the direct solve).
+    pub solve: f64,
+}
+
+/// What a method sees while it runs on one component.
+pub struct Ctx<'a> {
+    pub opts: &'a UnwrapOptions,
+    /// LSCM pins in the component's vertex indices.
+    pub pins: Option<(u32, u32)>,
+    /// ARAP's fixed vertex in the component's vertex indices.
+    pub fixed_vertex: Option<u32>,
+    pub component: usize,
+    pub components: usize,
+    /// Returns `false` to cancel.
+    pub progress: &'a mut dyn FnMut(&Progress) -> bool,
+    pub timings: &'a mut Timings,
+    /// Start of the current phase.
+    pub clock: Instant,
+}
+
+impl Ctx<'_> {
+    /// Adds the time since the last mark to the setup phase.
+    pub fn setup_done(&mut self) {
+        self.timings.setup += self.clock.elapsed().as_secs_f64();
+        self.clock = Instant::now();
+    }
+    /// Adds the time since the last mark to the solve phase.
+    pub fn solve_done(&mut self) {
+        self.timings.solve += self.clock.elapsed().as_secs_f64();
+        self.clock = Instant::now();
+    }
+    /// Reports iteration `iteration` of `max` at `energy`; `false` means cancel.
+    pub fn report(&mut self, iteration: usize, max: usize, energy: f64) -> bool {
+        (self.progress)(&Progress {
+            component: self.component,
+            components: self.components,
+            iteration,
+            max_iterations: max,
+            energy,
+        })
+    }
+}
+
+/// A parameterization method: one file under `src/methods/` implements it and one line of
+/// [`super::registry::METHODS`] lists it.
+pub trait MethodSpec: Sync {
+    /// The registry key and CLI name (`--method NAME`).
+    fn name(&self) -> &'static str;
+    /// Other CLI names of the same method.
+    fn aliases(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// One line for the CLI's help.
+    fn help(&self) -> &'static str;
+    /// The progress bar's and summary's label.
+    fn label(&self) -> &'static str;
+    /// What the method requires of a component under these options.
+    fn needs(&self, opts: &UnwrapOptions) -> Needs;
+    /// Iterations an iterative method may run under these options (`None` for a direct one).
+    fn max_iterations(&self, _opts: &UnwrapOptions) -> Option<usize> {
+        None
+    }
+    /// The energy a batch summary reports when the method records none of its own.
+    fn reported_energy(&self) -> ReportedEnergy;
+    /// Runs on one prepared component.
+    fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput>;
+}

@@ -1,0 +1,134 @@
+//! The typed JSON reports of `unfold param --report` and `unfold atlas --report`, and the part of
+//! them the batch reads back ([`Summary`]). Reports carry a [`SCHEMA_VERSION`]; later fields are
+//! additive, and every key path of an earlier version stays.
+//!
+//! Imports `unwrap`, `atlas`, `distortion`, `mesh` (types only); nothing imports it but the CLI
+//! and the batch.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::atlas::quality::Quality;
+use crate::atlas::{ChartInfo, ChartMethod};
+use crate::distortion::Metrics;
+use crate::mesh::validate::Validation;
+use crate::unwrap::{ComponentResult, UnwrapOptions};
+
+/// The reports' schema version: 1 is the first typed one (the key paths of the untyped reports,
+/// plus `schema_version`).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Mesh counts of a report.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MeshCounts {
+    pub vertices: usize,
+    pub faces: usize,
+    pub triangles: usize,
+    /// Connected components (`param` only).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub components: Option<usize>,
+    pub uv_vertices: usize,
+}
+
+/// Wall-clock seconds of `unfold param`'s phases.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub struct ParamTimings {
+    pub load: f64,
+    pub prepare: f64,
+    pub setup: f64,
+    pub solve: f64,
+    pub write: f64,
+}
+
+/// `unfold param --report`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamReport {
+    pub schema_version: u32,
+    pub input: PathBuf,
+    pub output: PathBuf,
+    /// The method's CLI name as given (an alias stays an alias).
+    pub method: String,
+    pub options: UnwrapOptions,
+    pub backend: String,
+    pub mesh: MeshCounts,
+    /// Input vertex of every UV vertex (`vt` line order): the identity without a cut.
+    pub xref: Vec<u32>,
+    pub validation: Validation,
+    pub timings: ParamTimings,
+    /// The most iterations any component ran.
+    pub iterations: usize,
+    /// Area-weighted energy over components after each iteration.
+    pub energies: Vec<f64>,
+    pub components: Vec<ComponentResult>,
+    pub metrics: Metrics,
+}
+
+/// Wall-clock seconds of `unfold atlas`'s stages.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub struct AtlasReportTimings {
+    pub load: f64,
+    pub segment: f64,
+    pub parameterize: f64,
+    pub absorb: f64,
+    pub pack: f64,
+    /// The atlas stages together.
+    pub atlas: f64,
+    pub write: f64,
+}
+
+/// The page in texels.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub struct Page {
+    pub width: u32,
+    pub height: u32,
+}
+
+/// `unfold atlas --report`.
+#[derive(Debug, Clone, Serialize)]
+pub struct AtlasReport {
+    pub schema_version: u32,
+    pub input: PathBuf,
+    pub output: PathBuf,
+    pub method: ChartMethod,
+    pub resolution: u32,
+    pub padding: u32,
+    /// The L2-stretch bound of a chart, if any.
+    pub max_stretch: Option<f64>,
+    pub max_angle_degrees: f64,
+    pub mesh: MeshCounts,
+    pub page: Page,
+    pub segmented_charts: usize,
+    /// "single", or both atlases built (compact and plain) and which was kept.
+    pub variant: crate::atlas::build::Variant,
+    pub splits: usize,
+    /// Small charts joined to a neighbour after the splits.
+    pub absorbed: usize,
+    pub charts: Vec<ChartInfo>,
+    /// Input vertex of every UV vertex (`vt` line order).
+    pub xref: Vec<u32>,
+    pub triangle_chart: Vec<u32>,
+    pub timings: AtlasReportTimings,
+    pub quality: Quality,
+}
+
+/// The energies and flip count a summary reads from `metrics` (param) or `quality` (atlas).
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+pub struct SummaryEnergies {
+    pub arap: Option<f64>,
+    pub conformal: Option<f64>,
+    pub flipped: Option<u64>,
+}
+
+/// What `unfold batch` reads back from a child's report of either kind.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct Summary {
+    #[serde(default)]
+    pub schema_version: Option<u32>,
+    pub mesh: Option<MeshCounts>,
+    pub method: Option<String>,
+    #[serde(default)]
+    pub energies: Vec<f64>,
+    pub metrics: Option<SummaryEnergies>,
+    pub quality: Option<SummaryEnergies>,
+}

@@ -1,0 +1,401 @@
+//! One-shot unwrapping: validate, split into connected components, run the chosen method on
+//! each ([`crate::methods::registry`]), lay the components out side by side. With
+//! [`CutMode::Auto`] every component is first cut to a disk ([`crate::mesh::cut`]).
+//!
+//! Imports `mesh` and `methods`; nothing imports it but the CLI, the batch and `compare`.
+
+use std::time::Instant;
+
+use crate::error::{Error, MeshErrorKind, Result};
+use crate::geometry::Prepared;
+use crate::mesh::validate::{Validation, validate};
+use crate::mesh::{Mesh, Topology};
+use crate::methods::iterative::Stop;
+use crate::methods::registry;
+use crate::methods::spec::{Ctx, Detail};
+use crate::methods::tutte::TutteWeights;
+
+pub use crate::methods::arap::ArapOptions;
+pub use crate::methods::options::{
+    Backend, Boundary, CutMode, Init, Method, SlimOptions, UnwrapOptions,
+};
+pub use crate::methods::spec::{Progress, Timings};
+
+/// Per-component outcome.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ComponentResult {
+    pub vertices: usize,
+    pub triangles: usize,
+    pub boundary_loops: usize,
+    /// Iterations run (ARAP, SLIM; 0 for direct methods).
+    pub iterations: usize,
+    /// The iterative method's energy after each iteration, starting with the start map's:
+    /// ARAP's for ARAP, the symmetric Dirichlet energy for SLIM.
+    pub energies: Vec<f64>,
+    /// SLIM's start: the Tutte weights of the flip-free start map (cotangent, else uniform).
+    pub start_weights: Option<TutteWeights>,
+    /// ABF++ / linear ABF: the largest triangle, vertex or wheel constraint residual of the
+    /// angles (radians).
+    pub constraint_residual: Option<f64>,
+    /// SCP: the eigenvalue `λ` and the generalised eigen-residual reached.
+    pub eigenvalue: Option<f64>,
+    pub eigen_residual: Option<f64>,
+    pub stop: Option<Stop>,
+    /// LSCM pins used (global vertex indices), for LSCM and an LSCM start.
+    pub pins: Option<(u32, u32)>,
+    /// Cotangent weights clamped in this component.
+    pub clamped_triangles: usize,
+}
+
+/// The result of [`unwrap()`].
+#[derive(Debug, Clone)]
+pub struct UnwrapResult {
+    /// One UV per UV vertex: the input's vertices (unreferenced ones get (0, 0)), then, after a
+    /// cut, the extra copies of seam vertices.
+    pub uv: Vec<[f64; 2]>,
+    /// Input vertex of each UV vertex (the identity without a cut).
+    pub xref: Vec<u32>,
+    /// After a cut: the UV vertex of every input polygon corner (in `face_vertices` order).
+    pub corner_uv: Option<Vec<u32>>,
+    /// After a cut: the mesh the UVs belong to (the input's triangles over the UV vertices).
+    pub cut_mesh: Option<Mesh>,
+    pub components: Vec<ComponentResult>,
+    pub validation: Validation,
+    pub timings: Timings,
+    /// Name of the backend that ran.
+    pub backend: String,
+    /// Set when `auto` fell back to the CPU, with the reason.
+    pub fallback: Option<String>,
+}
+
+impl UnwrapResult {
+    /// The most iterations any component ran.
+    pub fn iterations(&self) -> usize {
+        self.components
+            .iter()
+            .map(|c| c.iterations)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Area-weighted ARAP energy over components after each iteration (components that stopped
+    /// early keep their last value).
+    pub fn energies(&self, areas: &[f64]) -> Vec<f64> {
+        let n = self
+            .components
+            .iter()
+            .map(|c| c.energies.len())
+            .max()
+            .unwrap_or(0);
+        let total: f64 = areas.iter().sum();
+        (0..n)
+            .map(|k| {
+                self.components
+                    .iter()
+                    .zip(areas)
+                    .map(|(c, a)| {
+                        c.energies
+                            .get(k)
+                            .or(c.energies.last())
+                            .copied()
+                            .unwrap_or(0.0)
+                            * a
+                    })
+                    .sum::<f64>()
+                    / if total > 0.0 { total } else { 1.0 }
+            })
+            .collect()
+    }
+}
+
+/// A component as a mesh of its own, with the map back to input vertex indices.
+pub struct Submesh {
+    pub mesh: Mesh,
+    /// Input vertex of each submesh vertex.
+    pub xref: Vec<u32>,
+}
+
+/// Splits the mesh's triangles by component (as numbered in `topo`).
+pub fn split_components(mesh: &Mesh, topo: &Topology) -> Result<Vec<Submesh>> {
+    let nc = topo.components.len();
+    let mut local = vec![u32::MAX; mesh.num_vertices()];
+    let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); nc];
+    let mut faces: Vec<Vec<u32>> = vec![Vec::new(); nc];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let c = topo.tri_component[t] as usize;
+        tris[c].push(*tri);
+        faces[c].push(mesh.tri_face[t]);
+    }
+    let mut out = Vec::with_capacity(nc);
+    for c in 0..nc {
+        let mut xref = Vec::new();
+        let mut positions = Vec::new();
+        let tri: Vec<[u32; 3]> = tris[c]
+            .iter()
+            .map(|t| {
+                t.map(|v| {
+                    if local[v as usize] == u32::MAX {
+                        local[v as usize] = xref.len() as u32;
+                        xref.push(v);
+                        positions.push(mesh.positions[v as usize]);
+                    }
+                    local[v as usize]
+                })
+            })
+            .collect();
+        for &v in &xref {
+            local[v as usize] = u32::MAX;
+        }
+        let mut m = Mesh::from_triangles(positions, tri)?;
+        m.source = mesh.source.clone();
+        // Keep error locations in terms of the input faces and lines.
+        m.face_line = faces[c]
+            .iter()
+            .map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0))
+            .collect();
+        m.vertex_line = xref
+            .iter()
+            .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+            .collect();
+        out.push(Submesh { mesh: m, xref });
+    }
+    Ok(out)
+}
+
+/// Unwraps every component of `mesh` with `opts`; `progress` may cancel by returning `false`.
+pub fn unwrap(
+    mesh: &Mesh,
+    opts: &UnwrapOptions,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<UnwrapResult> {
+    if opts.cut == CutMode::Auto {
+        return unwrap_cut(mesh, opts, progress);
+    }
+    let spec = registry::spec(opts.method)?;
+    let needs = spec.needs(opts);
+    let t0 = Instant::now();
+    let topo = Topology::new(mesh);
+    let validation = validate(mesh, &topo)?;
+    // Method requirements, checked on the input so errors name input faces.
+    for (ci, comp) in topo.components.iter().enumerate() {
+        let first = topo
+            .tri_component
+            .iter()
+            .position(|&c| c as usize == ci)
+            .unwrap_or(0);
+        if comp.boundary_loops.is_empty() {
+            return Err(mesh.error_at_triangle(MeshErrorKind::Closed, first).into());
+        }
+        if comp.genus >= 0.5 {
+            return Err(mesh
+                .error_at_triangle(
+                    MeshErrorKind::HigherGenus {
+                        genus: comp.genus.round() as usize,
+                    },
+                    first,
+                )
+                .into());
+        }
+        if needs.one_boundary_loop && comp.boundary_loops.len() > 1 {
+            return Err(mesh
+                .error_at_triangle(
+                    MeshErrorKind::SeveralBoundaryLoops {
+                        loops: comp.boundary_loops.len(),
+                    },
+                    first,
+                )
+                .into());
+        }
+    }
+    if needs.cpu_only && opts.backend == Backend::Gpu {
+        return Err(Error::Invalid(format!(
+            "{} runs on the CPU only (no GPU path yet): use --backend cpu or auto",
+            spec.label()
+        )));
+    }
+    let subs = split_components(mesh, &topo)?;
+    let mut timings = Timings {
+        prepare: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let mut uv = vec![[0.0; 2]; mesh.num_vertices()];
+    let mut results = Vec::with_capacity(subs.len());
+    let mut placed: Vec<Vec<[f64; 2]>> = Vec::with_capacity(subs.len());
+    let nsub = subs.len();
+    let mut backend = String::from("cpu");
+    let mut fallback = None;
+    for (ci, sub) in subs.into_iter().enumerate() {
+        let xref = sub.xref;
+        let clock = Instant::now();
+        let p = Prepared::new(sub.mesh);
+        let local = |v: u32| xref.iter().position(|&x| x == v).map(|l| l as u32);
+        let pins = match opts.pins {
+            Some((a, b)) => match (local(a), local(b)) {
+                (Some(la), Some(lb)) => Some((la, lb)),
+                (None, None) => None,
+                _ => {
+                    return Err(Error::Invalid(format!(
+                        "pins {a} and {b} lie in different components"
+                    )));
+                }
+            },
+            None => None,
+        };
+        let mut ctx = Ctx {
+            opts,
+            pins,
+            fixed_vertex: opts.arap.fixed_vertex.and_then(local),
+            component: ci,
+            components: nsub,
+            progress: &mut *progress,
+            timings: &mut timings,
+            clock,
+        };
+        let out = spec.run(&p, &mut ctx)?;
+        if let Some(b) = out.backend {
+            backend = b;
+        }
+        if out.fallback.is_some() {
+            fallback = out.fallback;
+        }
+        let mut res = ComponentResult {
+            vertices: p.mesh.num_vertices(),
+            triangles: p.mesh.num_triangles(),
+            boundary_loops: p.topo.boundary_loops.len(),
+            iterations: out.iterations,
+            energies: out.energies,
+            start_weights: None,
+            constraint_residual: None,
+            eigenvalue: None,
+            eigen_residual: None,
+            stop: out.stop,
+            pins: None,
+            clamped_triangles: p.cot.clamped,
+        };
+        match out.detail {
+            Detail::None => {}
+            Detail::Pins((a, b)) => res.pins = Some((xref[a as usize], xref[b as usize])),
+            Detail::StartWeights(w) => res.start_weights = Some(w),
+            Detail::ConstraintResidual(r) => res.constraint_residual = Some(r),
+            Detail::Eigen { value, residual } => {
+                res.eigenvalue = Some(value);
+                res.eigen_residual = Some(residual);
+            }
+        }
+        placed.push(out.uv);
+        results.push((res, xref));
+    }
+    // Lay components side by side (a single component keeps its coordinates).
+    let gap_frac = 0.05;
+    let mut cursor = 0.0;
+    let multi = placed.len() > 1;
+    let max_h = placed
+        .iter()
+        .map(|u| {
+            let (lo, hi) = u
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x[1]), h.max(x[1]))
+                });
+            hi - lo
+        })
+        .fold(0.0, f64::max);
+    for (u, (_, xref)) in placed.iter().zip(&results) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for x in u {
+            for k in 0..2 {
+                lo[k] = lo[k].min(x[k]);
+                hi[k] = hi[k].max(x[k]);
+            }
+        }
+        let shift = if multi {
+            [cursor - lo[0], -lo[1]]
+        } else {
+            [0.0, 0.0]
+        };
+        for (l, &g) in xref.iter().enumerate() {
+            uv[g as usize] = [u[l][0] + shift[0], u[l][1] + shift[1]];
+        }
+        cursor += (hi[0] - lo[0]) + gap_frac * max_h.max(hi[0] - lo[0]);
+    }
+    Ok(UnwrapResult {
+        xref: (0..uv.len() as u32).collect(),
+        uv,
+        corner_uv: None,
+        cut_mesh: None,
+        components: results.into_iter().map(|(r, _)| r).collect(),
+        validation,
+        timings,
+        backend,
+        fallback,
+    })
+}
+
+/// [`unwrap()`] after cutting every component to a disk.
+fn unwrap_cut(
+    mesh: &Mesh,
+    opts: &UnwrapOptions,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<UnwrapResult> {
+    let t0 = Instant::now();
+    let topo = Topology::new(mesh);
+    // The defects a cut cannot mend are reported on the input.
+    let validation = match validate(mesh, &topo) {
+        Ok(v) => v,
+        Err(Error::Mesh(e))
+            if matches!(
+                e.kind,
+                MeshErrorKind::NonManifoldVertex { .. }
+                    | MeshErrorKind::InconsistentOrientation { .. }
+            ) =>
+        {
+            Validation::default()
+        }
+        Err(e) => return Err(e),
+    };
+    let cut = crate::mesh::cut::cut_to_disk(mesh, &topo)?;
+    let mut cm = Mesh::from_triangles(cut.positions(mesh), cut.triangles.clone())?;
+    cm.source = mesh.source.clone();
+    cm.face_line = mesh
+        .tri_face
+        .iter()
+        .map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0))
+        .collect();
+    cm.vertex_line = cut
+        .xref
+        .iter()
+        .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+        .collect();
+    let prepare = t0.elapsed().as_secs_f64();
+    let inner = UnwrapOptions {
+        cut: CutMode::None,
+        // Pins and the fixed vertex name input vertices: their first copies keep the index.
+        ..opts.clone()
+    };
+    // A defect found on the cut mesh is named on the input: its face and vertex (the lines
+    // are the input's already).
+    let mut res = unwrap(&cm, &inner, progress).map_err(|e| match e {
+        Error::Mesh(mut m) => {
+            m.face = m
+                .face
+                .map(|t| mesh.tri_face.get(t).map_or(t, |&f| f as usize));
+            m.vertex = m.vertex.map(|v| cut.xref.get(v).map_or(v, |&x| x as usize));
+            Error::Mesh(m)
+        }
+        e => e,
+    })?;
+    res.timings.prepare += prepare;
+    res.validation = validation;
+    // Every polygon corner's UV vertex: its vertex's copy in any triangle of the polygon (the
+    // polygon's diagonals are never cut, so they agree).
+    let mut corner = mesh.polygon_corners(&cut.triangles);
+    for (j, c) in corner.iter_mut().enumerate() {
+        if *c == u32::MAX {
+            *c = mesh.face_vertices[j];
+        }
+    }
+    res.xref = cut.xref;
+    res.corner_uv = Some(corner);
+    res.cut_mesh = Some(cm);
+    Ok(res)
+}
