@@ -1,9 +1,10 @@
 //! The atlas pipeline, staged as in xatlas: segment into charts ([`super::charts`]), cut each
 //! chart to a disk ([`crate::mesh::cut`]), parameterize it (LSCM, or ARAP from LSCM), split
-//! any chart that is not valid in two and start again on the halves (a chart with a handle is
-//! split without a try; one whose map is valid but too stretched is split where its normals
-//! part, [`bisect_normals`]), then pack
-//! ([`super::pack`]) and emit one UV vertex per chart corner with an `xref` to the input.
+//! any chart that is not valid (`super::chart::valid`) in two and start again on the halves
+//! (`super::split`: a chart with a handle is split without a try; one whose map is valid but
+//! too stretched is split where its normals part), absorb small charts into a neighbour
+//! (`super::merge`), then pack ([`super::pack`]) and emit one UV vertex per chart corner
+//! with an `xref` to the input.
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
 //! (smaller charts can be packed into them), and a large chart whose map fails on the
 //! spanning-tree cut is tried on the short cut (Gu et al. 2002) before it is split. Where
@@ -11,77 +12,25 @@
 //! the higher `efficiency − 0.2 ln(charts)` is kept: more charts must pay for themselves in
 //! packing.
 //!
-//! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
-//! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
-//! disk is embedded), and its L2 stretch is within `max_stretch`.
-//!
-//! L2 stretch (Sander, Snyder, Gortler and Hoppe 2001), of the map from UV to surface, whose
-//! singular values are `1/s2` and `1/s1` for the surface-to-UV Jacobian's `s1 >= s2`:
-//! `L2(T)² = (1/s1² + 1/s2²) / 2`, and of a chart `L2 = sqrt(Σ A_T L2(T)² / Σ A_T)` (3D areas
-//! `A_T`) with the chart's UVs scaled so its UV area equals its 3D area. It is 1 for an
-//! isometry and larger otherwise.
+//! Orchestrates `super::{charts, chart, split, merge, pack}`; none of them imports this file.
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::charts::{ChartOptions, segment};
+pub use super::chart::{AtlasOptions, ChartMethod, MIN_FILL, STRETCH_SHARE, stretch_l2};
+
+use super::chart::{FILL_SHARE, Piece, Why, signed_area, valid};
+use super::charts::segment;
 use super::merge::{SMALL_SHARE, absorb_small};
-use super::pack::{ChartUv, PackOptions, pack};
-use crate::distortion::{
-    boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
-};
+use super::pack::{ChartUv, pack};
+use super::split::{bisect, bisect_normals, find_fault};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::mesh::cut::CutMethod;
-use crate::mesh::topology::NONE;
 use crate::mesh::{Mesh, Topology};
 use crate::methods::Prepared;
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
-
-/// How each chart is flattened.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ChartMethod {
-    /// Least squares conformal maps (Lévy et al. 2002).
-    Lscm,
-    /// ARAP (Liu et al. 2008) from the LSCM map; LSCM is kept where ARAP's map is not valid.
-    Arap,
-}
-
-/// Options of [`atlas`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AtlasOptions {
-    pub method: ChartMethod,
-    pub charts: ChartOptions,
-    pub pack: PackOptions,
-    /// Charts whose L2 stretch exceeds this are split (`None`: no bound).
-    pub max_stretch: Option<f64>,
-    /// Charts whose share of the atlas's stretch, `(A_c / A) (L2_c² − 1)` (3D areas), exceeds
-    /// this are split: the charts that make the atlas's L2 stretch are split first, small
-    /// stretched ones are left alone (`None`: no bound).
-    pub stretch_share: Option<f64>,
-    /// Charts of more than 5% of the area that fill less than this fraction of their
-    /// minimum-area bounding rectangle are split (a long bent strip or a ring packs badly;
-    /// its halves pack better); `None`: never.
-    pub min_fill: Option<f64>,
-    /// ARAP iterations per chart.
-    pub arap_iterations: usize,
-}
-
-impl Default for AtlasOptions {
-    fn default() -> Self {
-        AtlasOptions {
-            method: ChartMethod::Arap,
-            charts: ChartOptions::default(),
-            pack: PackOptions::default(),
-            max_stretch: None,
-            stretch_share: Some(STRETCH_SHARE),
-            min_fill: Some(MIN_FILL),
-            arap_iterations: 10,
-        }
-    }
-}
 
 /// What each doubling of the chart count must buy in packing efficiency (`0.2 ln 2 ≈ 0.14`)
 /// for the atlas with more charts to be kept over the compact one.
@@ -89,15 +38,6 @@ const CHART_COST: f64 = 0.2;
 
 /// The plain atlas is also built where compact charts cover at least this share of the area.
 const COMPACT_SHARE: f64 = 0.2;
-
-/// Charts above this share of the area are held to [`AtlasOptions::min_fill`].
-const FILL_SHARE: f64 = 0.05;
-
-/// Default of [`AtlasOptions::min_fill`].
-pub const MIN_FILL: f64 = 0.3;
-
-/// Default of [`AtlasOptions::stretch_share`].
-pub const STRETCH_SHARE: f64 = 0.0008;
 
 /// One chart of the atlas.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -170,21 +110,6 @@ impl Atlas {
     pub fn corner_uv(&self, mesh: &Mesh) -> Vec<u32> {
         mesh.polygon_corners(&self.triangles)
     }
-}
-
-/// A parameterized chart before packing.
-#[derive(Clone)]
-pub(super) struct Piece {
-    /// Input triangles.
-    pub(super) tris: Vec<u32>,
-    /// Input vertex of each UV vertex.
-    pub(super) xref: Vec<u32>,
-    /// Triangles over the UV vertices, aligned with `tris`.
-    pub(super) local: Vec<[u32; 3]>,
-    /// UVs at the 3D scale (UV area = 3D area).
-    pub(super) uv: Vec<[f64; 2]>,
-    pub(super) stretch: f64,
-    pub(super) method: ChartMethod,
 }
 
 /// Builds an atlas of `mesh`: every triangle lands in exactly one chart.
@@ -538,9 +463,8 @@ fn unwrap_region(
         // One region per connected component.
         return each(parts_of(&topo.tri_component, topo.components.len()), 0);
     }
-    // A region with a handle, cut to a disk, has not once mapped validly on the A–D corpus
-    // (18 such regions, on os_boot and vkp_heptoroid, up to 0.2 s each before the split):
-    // it is split across its middle without a try.
+    // A region with a handle, cut to a disk, rarely maps validly and costs a full try: it is
+    // split across its middle without one.
     if topo.components[0].genus > 0.0 && region.len() > 1 {
         return each(parts_of(&bisect(&sub, &topo, None), 2), 1);
     }
@@ -829,362 +753,6 @@ fn single_face(sub: &Mesh) -> Flat {
     }
 }
 
-/// The map scaled to the 3D area and its stretch, if it is valid (module docs).
-/// `topo` is `None` for a single face (which cannot cross itself).
-pub(super) fn valid(
-    mesh: &Mesh,
-    tris: &[[u32; 3]],
-    uv: &[[f64; 2]],
-    frames: &crate::geometry::Frames,
-    topo: Option<&Topology>,
-    opts: &AtlasOptions,
-    total: f64,
-) -> std::result::Result<(Vec<[f64; 2]>, f64), Why> {
-    let area3: f64 = frames.area.iter().sum();
-    let area_uv: f64 = tris.iter().map(|t| signed_area(uv, t)).sum();
-    if !(area_uv > 0.0 && area3 > 0.0) {
-        return Err(Why::Map);
-    }
-    let s = (area3 / area_uv).sqrt();
-    let uv: Vec<[f64; 2]> = uv.iter().map(|q| [q[0] * s, q[1] * s]).collect();
-    if tris.iter().any(|t| !(orient(&uv, t) > 0.0)) {
-        return Err(Why::Map);
-    }
-    // One face cannot cross itself; a chart's boundary can, and a vertex's ring can wind
-    // around it twice with every triangle positive. With neither, the disk is embedded.
-    if let Some(topo) = topo {
-        let li = local_injectivity(topo, &uv);
-        if li.bad_interior + li.bad_boundary > 0
-            || boundary_crossings(&boundary_edges(topo), &uv) > 0
-        {
-            return Err(Why::Map);
-        }
-    }
-    let st = stretch_l2(mesh, frames, &uv);
-    if let Some(m) = opts.max_stretch
-        && !(st <= m)
-    {
-        return Err(Why::Stretch);
-    }
-    if let Some(share) = opts.stretch_share
-        && tris.len() > 1
-        && !(area3 / total * (st * st - 1.0) <= share)
-    {
-        return Err(Why::Stretch);
-    }
-    // A large chart that fills little of its smallest bounding rectangle (a C, an L, a long
-    // bent strip) packs badly: halves pack better.
-    if let Some(fill) = opts.min_fill
-        && tris.len() > 1
-        && area3 / total > FILL_SHARE
-        && rect_fill(&uv, area3) < fill
-    {
-        return Err(Why::Fill);
-    }
-    Ok((uv, st))
-}
-
-/// Why [`valid`] refused a map.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Why {
-    /// A flipped triangle, a ring winding twice or crossing boundary edges.
-    Map,
-    /// Over `max_stretch` or the stretch share.
-    Stretch,
-    /// A large chart filling too little of its rectangle.
-    Fill,
-}
-
-fn signed_area(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
-    let [a, b, c] = t.map(|v| uv[v as usize]);
-    0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
-}
-
-/// Exact sign of a triangle's UV area (Shewchuk's adaptive `orient2d`; NaN if not finite).
-fn orient(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {
-    let [a, b, c] = t.map(|v| uv[v as usize]);
-    crate::distortion::orient(a, b, c)
-}
-
-/// L2 stretch of a chart at its present scale (module docs); infinite if a triangle is
-/// degenerate in UV.
-pub fn stretch_l2(mesh: &Mesh, frames: &crate::geometry::Frames, uv: &[[f64; 2]]) -> f64 {
-    let d = triangle_distortion(mesh, frames, uv);
-    let (mut num, mut den) = (0.0, 0.0);
-    for (t, s) in d.s.iter().enumerate() {
-        if d.degenerate[t] {
-            continue;
-        }
-        let a = frames.area[t];
-        let (s1, s2) = (s[0].abs(), s[1].abs());
-        num += a * 0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2));
-        den += a;
-    }
-    if den > 0.0 { (num / den).sqrt() } else { 1.0 }
-}
-
-/// Splits of charts of at least this many triangles are kept balanced ([`bisect`]).
-const BALANCE_MIN: usize = 4000;
-/// The smallest share of a large chart's triangles a split may peel off ([`bisect`]).
-const BALANCE_SHARE: f64 = 0.2;
-
-/// Two halves of a connected submesh: breadth-first from two triangles at once — on either
-/// side of the fault when one is known, else far apart (the farthest from triangle 0, then the
-/// farthest from that); where the fault's halves of a large chart would be unbalanced, two
-/// equal halves grown in turn from seeds far apart (see the body); label 1 marks the second
-/// half.
-fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec<u32> {
-    let nt = sub.num_triangles();
-    let bfs = |seeds: &[usize]| {
-        let mut label = vec![u32::MAX; nt];
-        let mut queue = std::collections::VecDeque::new();
-        for (i, &s) in seeds.iter().enumerate() {
-            label[s] = i as u32;
-            queue.push_back(s);
-        }
-        let mut last = seeds[0];
-        while let Some(t) = queue.pop_front() {
-            last = t;
-            for n in across(topo, t) {
-                if label[n] == u32::MAX {
-                    label[n] = label[t];
-                    queue.push_back(n);
-                }
-            }
-        }
-        (label, last)
-    };
-    // Both halves grown in turn, breadth-first, the smaller first: equal halves whatever the
-    // shape (the plain breadth-first split of a body with a long leg gives the leg's tip alone).
-    let even = |seeds: [usize; 2]| {
-        let mut label = vec![u32::MAX; nt];
-        let mut queues = [
-            std::collections::VecDeque::new(),
-            std::collections::VecDeque::new(),
-        ];
-        let mut count = [0usize; 2];
-        for (i, &s) in seeds.iter().enumerate() {
-            label[s] = i as u32;
-            queues[i].push_back(s);
-            count[i] += 1;
-        }
-        loop {
-            let r = if queues[0].is_empty() {
-                1
-            } else if queues[1].is_empty() || count[0] <= count[1] {
-                0
-            } else {
-                1
-            };
-            let Some(t) = queues[r].pop_front() else {
-                break;
-            };
-            for n in across(topo, t) {
-                if label[n] == u32::MAX {
-                    label[n] = r as u32;
-                    count[r] += 1;
-                    queues[r].push_back(n);
-                }
-            }
-        }
-        label
-    };
-    let (a, b) = match hint.and_then(|h| seeds(sub, h)) {
-        Some(s) => s,
-        None => {
-            let (_, a) = bfs(&[0]);
-            let (_, b) = bfs(&[a]);
-            (a, b)
-        }
-    };
-    let b = if b == a { (a + 1) % nt } else { b };
-    let (label, _) = bfs(&[a, b]);
-    // A split at a local fault tends to peel a small piece off a large chart, leaving the rest
-    // to be flattened, found invalid and split again, level after level (0.3 s a level at 20k
-    // faces). Where the smaller part would hold under BALANCE_SHARE of a chart of at least
-    // BALANCE_MIN triangles, the chart is split into two equal halves instead (seeds far
-    // apart, grown in turn); a fault left in one half is met again there.
-    let ones = label.iter().filter(|&&l| l == 1).count();
-    let small = ones.min(nt - ones);
-    if nt >= BALANCE_MIN && (small as f64) < BALANCE_SHARE * nt as f64 {
-        let (_, a) = bfs(&[0]);
-        let (_, b) = bfs(&[a]);
-        if a != b {
-            let label = even([a, b]);
-            return label.iter().map(|&l| (l == 1) as u32).collect();
-        }
-    }
-    label.iter().map(|&l| (l == 1) as u32).collect()
-}
-
-/// Two halves of a connected submesh by its normals, for a chart too stretched: seeds at the
-/// two most opposed normals (the one farthest from the mean normal, then the one farthest from
-/// it), both halves grown at once across edges, best-aligned face first (to its half's seed
-/// normal, then, for `LLOYD` rounds, to its half's mean normal from the seed nearest that
-/// mean), as in D-Charts' Lloyd iterations (Julius et al. 2005). Falls back to [`bisect`]
-/// where all normals agree.
-fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
-    const LLOYD: usize = 2;
-    let nt = sub.num_triangles();
-    let an = super::charts::area_normals(sub);
-    let un: Vec<[f64; 3]> = an.iter().map(|&n| super::charts::unit(n)).collect();
-    let dot = super::charts::dot;
-    let sum = an
-        .iter()
-        .fold([0.0; 3], |s, n| [s[0] + n[0], s[1] + n[1], s[2] + n[2]]);
-    let mean = super::charts::unit(sum);
-    let argmin =
-        |f: &dyn Fn(usize) -> f64| (0..nt).min_by(|&x, &y| f(x).total_cmp(&f(y)).then(x.cmp(&y)));
-    let Some(a) = argmin(&|t| dot(un[t], mean)) else {
-        return bisect(sub, topo, None);
-    };
-    let Some(b) = argmin(&|t| dot(un[t], un[a])) else {
-        return bisect(sub, topo, None);
-    };
-    if a == b {
-        return bisect(sub, topo, None);
-    }
-    let grow = |seeds: [usize; 2], normals: [[f64; 3]; 2]| {
-        let mut label = vec![u32::MAX; nt];
-        let mut heap = std::collections::BinaryHeap::new();
-        for r in 0..2 {
-            heap.push(super::charts::Cand(
-                f64::INFINITY,
-                (2 * seeds[r] + r) as u32,
-            ));
-        }
-        while let Some(super::charts::Cand(_, key)) = heap.pop() {
-            let (t, r) = (key as usize / 2, key as usize % 2);
-            if label[t] != u32::MAX {
-                continue;
-            }
-            label[t] = r as u32;
-            for n in across(topo, t) {
-                if label[n] == u32::MAX {
-                    heap.push(super::charts::Cand(
-                        dot(un[n], normals[r]),
-                        (2 * n + r) as u32,
-                    ));
-                }
-            }
-        }
-        label
-    };
-    let mut seeds = [a, b];
-    let mut label = grow(seeds, [un[a], un[b]]);
-    for _ in 0..LLOYD {
-        let mut sums = [[0.0; 3]; 2];
-        for t in 0..nt {
-            let r = label[t] as usize;
-            for i in 0..3 {
-                sums[r][i] += an[t][i];
-            }
-        }
-        let means = sums.map(super::charts::unit);
-        // Each half holds at least its seed, so each gets a new one.
-        seeds = [0, 1].map(|r| {
-            (0..nt)
-                .filter(|&t| label[t] == r as u32)
-                .min_by(|&x, &y| {
-                    dot(un[y], means[r])
-                        .total_cmp(&dot(un[x], means[r]))
-                        .then(x.cmp(&y))
-                })
-                .unwrap_or(seeds[r])
-        });
-        label = grow(seeds, means);
-    }
-    label
-}
-
-/// The triangles across the edges of triangle `t`.
-fn across(topo: &Topology, t: usize) -> impl Iterator<Item = usize> + '_ {
-    (0..3).filter_map(move |k| {
-        let th = topo.twin[3 * t + k];
-        (th != NONE).then_some(th as usize / 3)
-    })
-}
-
-/// Two seed triangles around a fault: for one vertex, the triangle of its fan farthest (3D
-/// centroids) from the first; for two, a triangle at each.
-fn seeds(sub: &Mesh, hint: [u32; 2]) -> Option<(usize, usize)> {
-    let at = |v: u32| -> Vec<usize> {
-        (0..sub.num_triangles())
-            .filter(|&t| sub.triangles[t].contains(&v))
-            .collect()
-    };
-    let centroid = |t: usize| {
-        let p = sub.triangles[t].map(|v| sub.positions[v as usize]);
-        [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0)
-    };
-    let d2 = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>();
-    if hint[0] == hint[1] {
-        let fan = at(hint[0]);
-        let a = *fan.first()?;
-        let ca = centroid(a);
-        let b = fan
-            .iter()
-            .copied()
-            .max_by(|&x, &y| d2(centroid(x), ca).total_cmp(&d2(centroid(y), ca)))?;
-        (b != a).then_some((a, b))
-    } else {
-        let (a, b) = (*at(hint[0]).first()?, *at(hint[1]).first()?);
-        (a != b).then_some((a, b))
-    }
-}
-
-/// Where a map of a cut chart fails: a vertex whose ring does not wind once, or the first
-/// pair of crossing boundary edges (a sweep over x with exact orientation tests).
-fn find_fault(p: &Prepared, uv: &[[f64; 2]]) -> Option<[u32; 2]> {
-    if let Some(v) = local_injectivity(&p.topo, uv).first_bad_vertex {
-        return Some([v, v]);
-    }
-    let edges = boundary_edges(&p.topo);
-    let mut order: Vec<usize> = (0..edges.len()).collect();
-    let lo = |e: [u32; 2]| uv[e[0] as usize][0].min(uv[e[1] as usize][0]);
-    let hi = |e: [u32; 2]| uv[e[0] as usize][0].max(uv[e[1] as usize][0]);
-    order.sort_by(|&i, &j| lo(edges[i]).total_cmp(&lo(edges[j])));
-    let o = |a: u32, b: u32, c: u32| orient(uv, &[a, b, c]);
-    let mut active: Vec<usize> = Vec::new();
-    for &i in &order {
-        let e = edges[i];
-        active.retain(|&j| hi(edges[j]) >= lo(e));
-        for &j in &active {
-            let f = edges[j];
-            if e.iter().any(|v| f.contains(v)) {
-                continue;
-            }
-            let (o1, o2) = (o(e[0], e[1], f[0]), o(e[0], e[1], f[1]));
-            let (o3, o4) = (o(f[0], f[1], e[0]), o(f[0], f[1], e[1]));
-            if o1 * o2 <= 0.0 && o3 * o4 <= 0.0 {
-                let ylo = |g: [u32; 2]| uv[g[0] as usize][1].min(uv[g[1] as usize][1]);
-                let yhi = |g: [u32; 2]| uv[g[0] as usize][1].max(uv[g[1] as usize][1]);
-                if ylo(e) <= yhi(f) && ylo(f) <= yhi(e) {
-                    return Some([e[0], f[0]]);
-                }
-            }
-        }
-        active.push(i);
-    }
-    None
-}
-
-/// UV area (here equal to the 3D area) over the area of the minimum-area bounding rectangle.
-pub(super) fn rect_fill(uv: &[[f64; 2]], area: f64) -> f64 {
-    let angle = super::pack::min_area_angle(uv);
-    let (sn, cs) = angle.sin_cos();
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in uv {
-        let q = [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]];
-        for k in 0..2 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
-    let rect = (hi[0] - lo[0]) * (hi[1] - lo[1]);
-    if rect > 0.0 { area / rect } else { 1.0 }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1208,122 +776,6 @@ mod tests {
             }
         }
         Mesh::from_triangles(pos, tris).expect("annulus")
-    }
-
-    #[test]
-    fn a_stretched_chart_is_split_at_its_crease_not_across_its_middle() {
-        // A 16 × 4 grid of unit squares, flat for x ≤ 4 and rising at 45° beyond: the crease is
-        // at x = 4, a quarter of the way along, where a split by distance alone would not go.
-        let (w, h) = (16u32, 4u32);
-        let mut pos = Vec::new();
-        for j in 0..=h {
-            for i in 0..=w {
-                let x = i as f64;
-                pos.push([
-                    x.min(4.0) + (x - 4.0).max(0.0) / 2f64.sqrt(),
-                    j as f64,
-                    (x - 4.0).max(0.0) / 2f64.sqrt(),
-                ]);
-            }
-        }
-        let mut tris = Vec::new();
-        for j in 0..h {
-            for i in 0..w {
-                let v = j * (w + 1) + i;
-                tris.push([v, v + 1, v + w + 2]);
-                tris.push([v, v + w + 2, v + w + 1]);
-            }
-        }
-        let mesh = Mesh::from_triangles(pos, tris.clone()).unwrap();
-        let topo = Topology::new(&mesh);
-        let label = bisect_normals(&mesh, &topo);
-        // Side of each triangle by its first vertex's column (triangles never straddle x = 4).
-        let side: Vec<u32> = tris
-            .iter()
-            .map(|t| ((t[0] % (w + 1)) >= 4) as u32)
-            .collect();
-        let same = label.iter().zip(&side).filter(|(a, b)| a == b).count();
-        assert!(
-            same == tris.len() || same == 0,
-            "{same} of {} on the crease's sides",
-            tris.len()
-        );
-        // The distance split does not find it.
-        let far = bisect(&mesh, &topo, None);
-        let same = far.iter().zip(&side).filter(|(a, b)| a == b).count();
-        assert!(same != tris.len() && same != 0);
-    }
-
-    #[test]
-    fn a_large_chart_with_a_long_leg_is_split_into_equal_connected_halves() {
-        // A 40 × 40 block of unit squares with a 2 × 300 strip off one side: 4400 triangles.
-        // Split at a fault at the strip's tip, breadth-first halves would peel the tip alone,
-        // and from far-apart seeds they would give the strip most of one half.
-        let mut pos = Vec::new();
-        let mut tris = Vec::new();
-        // A unit square at corner (x, y), two triangles.
-        let mut square = |x: f64, y: f64, pos: &mut Vec<[f64; 3]>| {
-            let v = pos.len() as u32;
-            pos.extend([
-                [x, y, 0.0],
-                [x + 1.0, y, 0.0],
-                [x + 1.0, y + 1.0, 0.0],
-                [x, y + 1.0, 0.0],
-            ]);
-            tris.push([v, v + 1, v + 2]);
-            tris.push([v, v + 2, v + 3]);
-        };
-        for j in 0..40 {
-            for i in 0..40 {
-                square(i as f64, j as f64, &mut pos);
-            }
-        }
-        for j in 0..300 {
-            for i in 0..2 {
-                square(19.0 + i as f64, 40.0 + j as f64, &mut pos);
-            }
-        }
-        // Weld the quads' corners.
-        let mut id = std::collections::HashMap::new();
-        let mut welded = Vec::new();
-        let remap: Vec<u32> = pos
-            .iter()
-            .map(|p| {
-                let key = (p[0] as i64, p[1] as i64);
-                *id.entry(key).or_insert_with(|| {
-                    welded.push(*p);
-                    welded.len() as u32 - 1
-                })
-            })
-            .collect();
-        let tris: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|v| remap[v as usize])).collect();
-        let tip = id[&(20, 339)];
-        let mesh = Mesh::from_triangles(welded, tris).unwrap();
-        let topo = Topology::new(&mesh);
-        assert_eq!(topo.components.len(), 1);
-        let label = bisect(&mesh, &topo, Some([tip, tip]));
-        let ones = label.iter().filter(|&&l| l == 1).count();
-        let nt = label.len();
-        assert_eq!(nt, 4400);
-        assert!(ones.abs_diff(nt - ones) <= 1, "{ones} of {nt}");
-        // Each half is connected across edges.
-        for side in 0..2 {
-            let start = (0..nt).find(|&t| label[t] == side).unwrap();
-            let mut seen = vec![false; nt];
-            let mut stack = vec![start];
-            seen[start] = true;
-            let mut n = 0;
-            while let Some(t) = stack.pop() {
-                n += 1;
-                for u in across(&topo, t) {
-                    if label[u] == side && !seen[u] {
-                        seen[u] = true;
-                        stack.push(u);
-                    }
-                }
-            }
-            assert_eq!(n, label.iter().filter(|&&l| l == side).count());
-        }
     }
 
     #[test]

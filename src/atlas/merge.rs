@@ -10,7 +10,7 @@
 
 use faer::Mat;
 
-use super::build::{AtlasOptions, Piece, rect_fill, valid};
+use super::chart::{AtlasOptions, Piece, rect_fill, valid};
 use crate::geometry::Frames;
 use crate::mesh::topology::NONE;
 use crate::mesh::{Mesh, Topology};
@@ -268,7 +268,7 @@ fn merged(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::atlas::build::ChartMethod;
+    use crate::atlas::chart::ChartMethod;
 
     /// A 4 × 4 grid of unit squares (two triangles each) in z = 0, with the corner vertex
     /// (4, 4) lifted to height `lift`.

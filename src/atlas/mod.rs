@@ -1,10 +1,13 @@
-//! Texture atlases: charts ([`charts`]), the pipeline that cuts, flattens and splits them
-//! ([`build`]), and the packer ([`pack`]).
+//! Texture atlases: segmentation into charts ([`charts`]), the chart and its validity test
+//! ([`chart`]), splitting (`split`) and merging (`merge`) of charts, the pipeline that
+//! cuts, flattens, splits and packs them ([`build`]), and the packer ([`pack`]).
 
 pub mod build;
+pub mod chart;
 pub mod charts;
 mod merge;
 pub mod pack;
 pub mod quality;
+mod split;
 
 pub use build::{Atlas, AtlasOptions, ChartInfo, ChartMethod, atlas};
