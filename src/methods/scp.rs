@@ -65,6 +65,7 @@ use faer::Mat;
 use super::Prepared;
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::cholesky::sym_lower_matvec_sub;
+use crate::solve::eigen::{BSpace, combine, orthonormalise, sym_eigen};
 use crate::solve::{Cholesky, Layout, Triplets};
 
 /// SCP options.
@@ -117,7 +118,11 @@ struct Problem {
     l_norm: f64,
 }
 
-impl Problem {
+impl BSpace for Problem {
+    fn dim(&self) -> usize {
+        self.b.len()
+    }
+
     fn b_dot(&self, x: &[f64], y: &[f64]) -> f64 {
         self.b
             .iter()
@@ -142,7 +147,9 @@ impl Problem {
             *xi -= if u { mu } else { mv };
         }
     }
+}
 
+impl Problem {
     /// `L_C x` for every column.
     fn apply_l(&self, cols: &[Vec<f64>]) -> Vec<Vec<f64>> {
         let m = self.b.len();
@@ -153,149 +160,6 @@ impl Problem {
             .map(|j| (0..m).map(|i| -r[(i, j)]).collect())
             .collect()
     }
-}
-
-/// Deterministic pseudo-random vector (a fill-in when the block loses rank).
-fn filler(m: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed
-        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add(0x2545_F491_4F6C_DD1D);
-    (0..m)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        })
-        .collect()
-}
-
-/// B-orthonormal basis of `cols`, B-orthogonal to the constants (modified Gram–Schmidt, two
-/// passes). A column that loses all but `1e-10` of its B-norm is dropped, or with `fill`
-/// replaced by a filler vector (`None` if that keeps failing).
-fn orthonormalise(
-    pr: &Problem,
-    cols: Vec<Vec<f64>>,
-    fill: bool,
-    seed: &mut u64,
-) -> Option<Vec<Vec<f64>>> {
-    let m = pr.b.len();
-    let mut out: Vec<Vec<f64>> = Vec::with_capacity(cols.len());
-    for c in cols {
-        let mut y = c;
-        let mut tries = 0;
-        loop {
-            pr.deflate(&mut y);
-            let before = pr.b_dot(&y, &y).sqrt();
-            for _ in 0..2 {
-                for q in &out {
-                    let d = pr.b_dot(q, &y);
-                    for (yi, qi) in y.iter_mut().zip(q) {
-                        *yi -= d * qi;
-                    }
-                }
-                pr.deflate(&mut y);
-            }
-            let after = pr.b_dot(&y, &y).sqrt();
-            if after.is_finite() && after > 0.0 && after > 1e-10 * before {
-                for yi in &mut y {
-                    *yi /= after;
-                }
-                out.push(y);
-                break;
-            }
-            if !fill {
-                break;
-            }
-            tries += 1;
-            if tries > 8 {
-                return None;
-            }
-            *seed += 1;
-            y = filler(m, *seed);
-        }
-    }
-    Some(out)
-}
-
-/// Eigen-decomposition of a small symmetric matrix by cyclic Jacobi rotations: eigenvalues in
-/// ascending order (ties by index) and the eigenvectors as columns `v[row][col]`.
-fn sym_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let k = a.len();
-    let mut v: Vec<Vec<f64>> = (0..k)
-        .map(|i| (0..k).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
-        .collect();
-    for _sweep in 0..64 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for i in 0..k {
-            diag += a[i][i] * a[i][i];
-            for j in i + 1..k {
-                off += a[i][j] * a[i][j];
-            }
-        }
-        if off <= 1e-32 * diag || off == 0.0 {
-            break;
-        }
-        for p in 0..k {
-            for q in p + 1..k {
-                let apq = a[p][q];
-                if apq == 0.0 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-                let t = if theta.abs() > 1e150 {
-                    0.5 / theta
-                } else {
-                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-                };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                // A ← Jᵀ A J with J the rotation in the (p, q) plane.
-                for r in 0..k {
-                    let (arp, arq) = (a[r][p], a[r][q]);
-                    a[r][p] = c * arp - s * arq;
-                    a[r][q] = s * arp + c * arq;
-                }
-                for r in 0..k {
-                    let (apr, aqr) = (a[p][r], a[q][r]);
-                    a[p][r] = c * apr - s * aqr;
-                    a[q][r] = s * apr + c * aqr;
-                }
-                a[p][q] = 0.0;
-                a[q][p] = 0.0;
-                for row in v.iter_mut() {
-                    let (vp, vq) = (row[p], row[q]);
-                    row[p] = c * vp - s * vq;
-                    row[q] = s * vp + c * vq;
-                }
-            }
-        }
-    }
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&i, &j| a[i][i].total_cmp(&a[j][j]).then(i.cmp(&j)));
-    let vals = order.iter().map(|&i| a[i][i]).collect();
-    let vecs = (0..k)
-        .map(|r| order.iter().map(|&c| v[r][c]).collect())
-        .collect();
-    (vals, vecs)
-}
-
-/// `cols · V` for a basis `cols` and a small coefficient matrix `v[row][col]`.
-fn combine(cols: &[Vec<f64>], v: &[Vec<f64>]) -> Vec<Vec<f64>> {
-    let m = cols.first().map_or(0, Vec::len);
-    (0..v.first().map_or(0, Vec::len))
-        .map(|j| {
-            let mut out = vec![0.0; m];
-            for (q, row) in cols.iter().zip(v) {
-                let c = row[j];
-                for (o, qi) in out.iter_mut().zip(q) {
-                    *o += c * qi;
-                }
-            }
-            out
-        })
-        .collect()
 }
 
 /// Spectral conformal parameterization of a connected mesh with boundary (module docs).
