@@ -196,7 +196,7 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
         // triangle is from the origin (f32 UVs add 2u·max|uv|·|Δx_k| here), and the angle moves
         // by at most ~δS/r (r as above); the test allows 10 δS/r + 1e-6.
         let u32_ = f32::EPSILON as f64 / 2.0;
-        let dx = unfold::backend::cpu::opposite_edges(&p.frames);
+        let dx = unfold::backend::opposite_edges(&p.frames);
         let (mut e64, mut e32) = (0.0f64, 0.0f64);
         for (t, tri) in p.mesh.triangles.iter().enumerate() {
             let (r, e, _) = CpuArap::fit_reference(*tri, &dx[t], &p.cot.w[t], &uv64);
@@ -237,8 +237,8 @@ fn local_step_matches_mirror_and_f64_reference_on_real_meshes() {
     }
 }
 
+use unfold::backend::ArapSystem;
 use unfold::backend::LocalGlobal;
-use unfold::backend::cpu::ArapSystem;
 use unfold::gpu::arap::GpuArap;
 use unfold::gpu::residual;
 use unfold::gpu::rhs::{self, Incidence};
@@ -405,7 +405,8 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
                 ]
             })
             .collect();
-        unfold::gpu::pcg::mirror(&csr, &b, &mut xm, fx, unfold::gpu::pcg::DEFAULT_TOL, 2000);
+        use unfold::gpu::pcg;
+        pcg::mirror(&csr, &b, &mut xm, fx, pcg::DEFAULT_TOL, pcg::MAX_ITER);
         let diag = unfold::align::bbox_diagonal(&x64);
         let dev = x64
             .iter()

@@ -2,8 +2,10 @@
 //! the energy. The method (`methods::arap`) reads the same whatever backend runs it.
 
 pub mod cpu;
+pub mod system;
 
 pub use cpu::CpuArap;
+pub use system::{ArapSystem, opposite_edges};
 
 use crate::error::Result;
 

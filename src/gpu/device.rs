@@ -48,6 +48,15 @@ fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (kind, backend)
 }
 
+/// The variable that lets `--backend auto` take a software adapter.
+pub const ALLOW_SOFTWARE_ENV: &str = "UNFOLD_ALLOW_SOFTWARE_GPU";
+
+/// Whether `UNFOLD_ALLOW_SOFTWARE_GPU=1` lets `auto` take a software adapter (the argument of
+/// [`GpuContext::shared`] for `--backend auto`).
+pub fn software_allowed() -> bool {
+    std::env::var(ALLOW_SOFTWARE_ENV).as_deref() == Ok("1")
+}
+
 static SHARED: OnceLock<std::result::Result<GpuContext, GpuError>> = OnceLock::new();
 
 impl GpuContext {

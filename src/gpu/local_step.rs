@@ -1,10 +1,11 @@
 //! Host side of `shaders/local_step.wgsl`: the ARAP local step (rotation fit, energy, rotated
-//! edges for the right-hand side), and its f32 CPU mirror.
+//! edges for the right-hand side), and its f32 CPU mirror. Imports only `gpu::` siblings below
+//! `arap`, `backend::opposite_edges` and `methods::Prepared`.
 
 use super::GpuContext;
 use super::buffers;
 use super::fixed::{Fixed, diff_f32, unpack};
-use super::program::{Res, bind_group};
+use super::program::{Bind, Kernel, Program, Res, Segments};
 use super::segments::Limits;
 use crate::error::Result;
 
@@ -12,16 +13,36 @@ pub const SHADER: &str = concat!(
     include_str!("../../shaders/fixed.wgsl"),
     include_str!("../../shaders/local_step.wgsl")
 );
-const WG: u32 = 64;
+pub const WG: u32 = 64;
 
+/// `local_step.wgsl`'s uniform: `n_tri` triangles, `inv_scale = 2^-F` of the fixed-point UVs.
 #[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Params {
-    n_tri: u32,
-    row_stride: u32,
-    inv_scale: f32,
-    _pad: u32,
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    pub n_tri: u32,
+    pub row_stride: u32,
+    pub inv_scale: f32,
+    pub _pad1: u32,
 }
+
+/// Bindings: params, tris, dx, w, uv, rot, energy, q.
+pub const KERNEL: Kernel = Kernel {
+    label: "local_step",
+    source: SHADER,
+    binds: &[
+        Bind::Uniform,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+    ],
+    entries: &["main"],
+    workgroup_size: WG,
+    params_size: std::mem::size_of::<Params>(),
+};
 
 /// Per-triangle inputs in the layout the kernel reads.
 #[derive(Debug, Clone)]
@@ -37,7 +58,7 @@ pub struct LocalInputs {
 impl LocalInputs {
     /// The inputs of a prepared mesh, rounded to f32.
     pub fn from_prepared(p: &crate::methods::Prepared) -> LocalInputs {
-        let dx = crate::backend::cpu::opposite_edges(&p.frames);
+        let dx = crate::backend::opposite_edges(&p.frames);
         LocalInputs {
             tris: p.mesh.triangles.iter().flatten().copied().collect(),
             dx: dx
@@ -132,67 +153,13 @@ pub fn mirror_fixed(inp: &LocalInputs, uv: &[[u32; 4]], f: Fixed) -> LocalOutput
 
 /// The compiled kernel.
 pub struct LocalStep {
-    pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-}
-
-fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
+    program: Program,
 }
 
 impl LocalStep {
     pub fn new(ctx: &GpuContext) -> Result<LocalStep> {
-        ctx.checked("local_step pipeline", || {
-            let module = ctx
-                .device
-                .create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some("local_step.wgsl"),
-                    source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-                });
-            let ro = wgpu::BufferBindingType::Storage { read_only: true };
-            let rw = wgpu::BufferBindingType::Storage { read_only: false };
-            let layout = ctx
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("local_step"),
-                    entries: &[
-                        entry(0, wgpu::BufferBindingType::Uniform),
-                        entry(1, ro),
-                        entry(2, ro),
-                        entry(3, ro),
-                        entry(4, ro),
-                        entry(5, rw),
-                        entry(6, rw),
-                        entry(7, rw),
-                    ],
-                });
-            let pl = ctx
-                .device
-                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("local_step"),
-                    bind_group_layouts: &[Some(&layout)],
-                    immediate_size: 0,
-                });
-            let pipeline = ctx
-                .device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("local_step"),
-                    layout: Some(&pl),
-                    module: &module,
-                    entry_point: Some("main"),
-                    compilation_options: Default::default(),
-                    cache: None,
-                });
-            LocalStep { pipeline, layout }
+        Ok(LocalStep {
+            program: Program::of(ctx, &KERNEL)?,
         })
     }
 
@@ -225,7 +192,7 @@ impl LocalStep {
                     n_tri: r.end - r.start,
                     row_stride: gx * WG,
                     inv_scale: fixed.inv_scale(),
-                    _pad: 0,
+                    _pad1: 0,
                 },
             )?;
             let res = [
@@ -238,7 +205,7 @@ impl LocalStep {
                 Res::items(&energy, r.clone(), 4),
                 Res::items(&q, r.clone(), 24),
             ];
-            segments.push((bind_group(ctx, "local_step", &self.layout, &res)?, (gx, gy)));
+            segments.push((self.program.bind_res(ctx, &res)?, (gx, gy)));
             params_keep.push(params);
         }
         Ok(LocalBinding {
@@ -254,17 +221,13 @@ impl LocalStep {
 
     /// Records one local step into `pass` (one dispatch per triangle range).
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, b: &LocalBinding) {
-        pass.set_pipeline(&self.pipeline);
-        for (group, (gx, gy)) in &b.segments {
-            pass.set_bind_group(0, group, &[]);
-            pass.dispatch_workgroups(*gx, *gy, 1);
-        }
+        self.program.dispatch_all(pass, "main", &b.segments);
     }
 }
 
 /// A mesh bound to the local-step kernel.
 pub struct LocalBinding {
-    segments: Vec<(wgpu::BindGroup, (u32, u32))>,
+    segments: Segments,
     pub n: u32,
     pub rot: wgpu::Buffer,
     pub energy: wgpu::Buffer,
@@ -297,19 +260,7 @@ pub fn run_fixed(
     let k = LocalStep::new(ctx)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
     let b = k.bind(ctx, inp, &uvb, fixed, &Limits::of(ctx))?;
-    let mut enc = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("local_step"),
-        });
-    {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("local_step"),
-            timestamp_writes: None,
-        });
-        k.encode(&mut pass, &b);
-    }
-    ctx.checked("local_step submit", || ctx.queue.submit([enc.finish()]))?;
+    super::program::submit(ctx, "local_step", |pass| k.encode(pass, &b))?;
     ctx.wait("local_step")?;
     let n = b.n as usize;
     Ok(LocalOutputs {

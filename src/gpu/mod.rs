@@ -15,7 +15,7 @@ pub mod rhs;
 pub mod segments;
 pub mod spmv;
 
-pub use device::GpuContext;
+pub use device::{GpuContext, software_allowed};
 
 /// WGSL sources of every kernel, by file name, as compiled (libraries such as `fixed.wgsl`
 /// prepended; validated by naga in a unit test).
@@ -28,11 +28,89 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("spmv.wgsl", spmv::SHADER),
 ];
 
+/// The interface of every kernel as its host file binds it (checked against naga's
+/// reflection of the WGSL in a unit test).
+pub const KERNELS: &[&program::Kernel] = &[
+    &local_step::KERNEL,
+    &pcg::KERNEL,
+    &residual::KERNEL,
+    &rhs::KERNEL,
+    &spmv::KERNEL,
+];
+
 /// WGSL libraries: functions only, prepended to the kernels that use them.
 pub const LIBRARIES: &[(&str, &str)] = &[("fixed.wgsl", fixed::SOURCE)];
 
 #[cfg(test)]
 mod tests {
+    use super::program::Bind;
+
+    /// Each kernel's bind list, entry points, `@workgroup_size` and uniform size as naga reads
+    /// them from its WGSL.
+    #[test]
+    fn every_bind_list_matches_naga_reflection() {
+        for k in super::KERNELS {
+            let name = k.label;
+            let module = naga::front::wgsl::parse_str(k.source)
+                .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(k.source)));
+            assert!(
+                super::SHADERS.iter().any(|(_, s)| *s == k.source),
+                "{name}: source not in gpu::SHADERS"
+            );
+            let mut binds: Vec<(u32, Bind, naga::Handle<naga::Type>)> = module
+                .global_variables
+                .iter()
+                .filter_map(|(_, g)| {
+                    let rb = g.binding.as_ref()?;
+                    assert_eq!(rb.group, 0, "{name}: {:?} in group {}", g.name, rb.group);
+                    let b = match g.space {
+                        naga::AddressSpace::Uniform => Bind::Uniform,
+                        naga::AddressSpace::Storage { access }
+                            if access.contains(naga::StorageAccess::STORE) =>
+                        {
+                            Bind::ReadWrite
+                        }
+                        naga::AddressSpace::Storage { .. } => Bind::Read,
+                        s => panic!("{name}: {:?} in {s:?}", g.name),
+                    };
+                    Some((rb.binding, b, g.ty))
+                })
+                .collect();
+            binds.sort_by_key(|b| b.0);
+            let reflected: Vec<(u32, Bind)> = binds.iter().map(|b| (b.0, b.1)).collect();
+            let host: Vec<(u32, Bind)> = k
+                .binds
+                .iter()
+                .enumerate()
+                .map(|(i, b)| (i as u32, *b))
+                .collect();
+            assert_eq!(host, reflected, "{name}: bind list against the WGSL");
+            let ty = binds[0].2;
+            assert_eq!(
+                module.types[ty].inner.size(module.to_ctx()) as usize,
+                k.params_size,
+                "{name}: Params size against the WGSL uniform"
+            );
+            let mut entries: Vec<&str> = module
+                .entry_points
+                .iter()
+                .map(|e| e.name.as_str())
+                .collect();
+            let mut host_entries = k.entries.to_vec();
+            entries.sort();
+            host_entries.sort();
+            assert_eq!(host_entries, entries, "{name}: entry points");
+            for e in &module.entry_points {
+                assert_eq!(
+                    e.workgroup_size,
+                    [k.workgroup_size, 1, 1],
+                    "{name}: @workgroup_size of {} against WG",
+                    e.name
+                );
+            }
+        }
+    }
+
     /// Every WGSL file parses and validates with naga, adapter or not.
     #[test]
     fn every_shader_validates_with_naga() {

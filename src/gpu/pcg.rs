@@ -1,12 +1,22 @@
 //! Host side of `shaders/pcg.wgsl`: the on-GPU Jacobi-preconditioned conjugate gradient
-//! (scalars stay on the device; K iterations per submit, then one 64-byte status readback),
-//! and its f32 CPU mirror.
+//! (Hestenes and Stiefel 1952) of the ARAP global step, [`Pcg`]: its buffers, its dispatch
+//! sequence with `spmv.wgsl` and `residual.wgsl` (start, K iterations per submit, then one
+//! 64-byte status readback; restarts from the true residual), and its f32 CPU mirror.
+//! Imports only `gpu::` siblings below `arap`.
 
+use super::GpuContext;
+use super::buffers;
 use super::fixed::Fixed;
-use super::spmv::Csr;
+use super::program::{self, Bind, Kernel, Program, Segments};
+use super::residual::{self, ResidualKernel, Vectors};
+use super::segments::Limits;
+use super::spmv::{Csr, CsrBuffers, Spmv};
+use crate::error::{GpuError, Result};
 
 pub const SHADER: &str = include_str!("../../shaders/pcg.wgsl");
 pub const WG: u32 = 256;
+/// Iterations per round (between restarts) before the solve gives up on the target.
+pub const MAX_ITER: u32 = 2000;
 /// Default stopping target: `‖r‖₂ ≤ tol ‖b‖₂` per column (the recurrence residual, in f32,
 /// confirmed by recomputing the true residual).
 pub const DEFAULT_TOL: f32 = 1e-6;
@@ -19,6 +29,47 @@ pub const ETA: f32 = 1e-7;
 pub const ITERATIONS_PER_SUBMIT: u32 = 16;
 /// Restarts from the recomputed true residual after the recurrence reports convergence.
 pub const MAX_RESTARTS: u32 = 3;
+
+/// `pcg.wgsl`'s uniform: `n` rows, `n_partials` workgroup partial sums, `max_iter` per round.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    pub n: u32,
+    pub row_stride: u32,
+    pub n_partials: u32,
+    pub max_iter: u32,
+}
+
+/// Bindings: params, b, x, r, p, ap, z, inv_diag, partials, mail.
+pub const KERNEL: Kernel = Kernel {
+    label: "pcg",
+    source: SHADER,
+    binds: &[
+        Bind::Uniform,
+        Bind::Read,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::Read,
+        Bind::ReadWrite,
+        Bind::Read,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+    ],
+    entries: &[
+        "init_residual",
+        "dot_bb",
+        "dot_pap",
+        "reduce_init",
+        "reduce_bb",
+        "reduce_pap",
+        "update_xr",
+        "reduce_rz",
+        "update_p",
+    ],
+    workgroup_size: WG,
+    params_size: std::mem::size_of::<Params>(),
+};
 
 /// The scalars of the iteration, as the shader's `Mail` struct.
 #[repr(C)]
@@ -40,6 +91,231 @@ pub struct Mail {
     pub _pad1: u32,
 }
 
+/// What one solve did.
+#[derive(Debug, Clone, Copy)]
+pub struct Solve {
+    /// The status after the last round.
+    pub mail: Mail,
+    /// CG iterations over all rounds.
+    pub iterations: u32,
+}
+
+/// The global solve on the device: `A d = b − A u` by PCG, then `u += d` in fixed point,
+/// repeated from the recomputed true residual (iterative refinement) up to [`MAX_RESTARTS`]
+/// times. `u` is the per-vertex fixed-point UV buffer, `b` the right-hand side.
+pub struct Pcg {
+    program: Program,
+    spmv: Spmv,
+    residual: ResidualKernel,
+    group: wgpu::BindGroup,
+    rows: (u32, u32),
+    spmv_g: Segments,
+    residual_g: Segments,
+    apply_g: (wgpu::BindGroup, (u32, u32)),
+    mail: wgpu::Buffer,
+    csr_ranges: usize,
+    _keep: Vec<wgpu::Buffer>,
+}
+
+impl Pcg {
+    /// Uploads `a` and allocates the CG vectors; `uv` skips `fixed_vertex` (its row is
+    /// eliminated), `b` is read each solve.
+    pub fn new(
+        ctx: &GpuContext,
+        a: &Csr,
+        uv: &wgpu::Buffer,
+        b: &wgpu::Buffer,
+        fixed_vertex: u32,
+        f: Fixed,
+        lim: &Limits,
+    ) -> Result<Pcg> {
+        let nf = a.n() as u32;
+        let program = Program::of(ctx, &KERNEL)?;
+        let spmv = Spmv::new(ctx)?;
+        let residual = ResidualKernel::new(ctx)?;
+        let inv_diag: Vec<f32> = a
+            .diag
+            .iter()
+            .map(|&d| if d != 0.0 { 1.0 / d } else { 0.0 })
+            .collect();
+        let rows = buffers::dispatch_size(ctx, nf, WG);
+        let n_partials = rows.0 * rows.1;
+        let params = buffers::uniform(
+            ctx,
+            "pcg params",
+            &Params {
+                n: nf,
+                row_stride: rows.0 * WG,
+                n_partials,
+                max_iter: MAX_ITER,
+            },
+        )?;
+        let m = CsrBuffers::upload(ctx, a)?;
+        let d = buffers::storage_zeroed::<[f32; 2]>(ctx, "d", nf as usize)?;
+        let r = buffers::storage_zeroed::<[f32; 2]>(ctx, "r", nf as usize)?;
+        let p = buffers::storage_zeroed::<[f32; 2]>(ctx, "p", nf as usize)?;
+        let ap = buffers::storage_zeroed::<[f32; 2]>(ctx, "ap", nf as usize)?;
+        let z = buffers::storage_zeroed::<[f32; 2]>(ctx, "z", nf as usize)?;
+        let invd = buffers::storage(ctx, "inv_diag", &inv_diag)?;
+        let partials = buffers::storage_zeroed::<[f32; 4]>(ctx, "partials", n_partials as usize)?;
+        lim.check_whole("CG partial sums", 16 * n_partials as u64)?;
+        let mail = buffers::storage(ctx, "mail", &[Mail::default()])?;
+        let mut keep = Vec::new();
+        // SpMV and the residual: one dispatch per row range whose CSR entries bind. The
+        // residual's rounding scale goes into `ap`, free until the first CG iteration.
+        let csr_ranges = lim.by_rows(&a.row_ptr, 4)?;
+        let spmv_g = spmv.bind_ranges(ctx, &m, &csr_ranges, &p, &ap, &mut keep)?;
+        let v = Vectors {
+            x: uv,
+            b,
+            r: &r,
+            scale: &ap,
+            d: &d,
+        };
+        let residual_g =
+            residual.bind_ranges(ctx, &m, &csr_ranges, fixed_vertex, f, &v, &mut keep)?;
+        let apply_g =
+            residual.bind_apply(ctx, &m, &csr_ranges[0], nf, fixed_vertex, f, &v, &mut keep)?;
+        for (label, bytes) in [
+            ("CG vectors", 8 * nf as u64),
+            ("row pointers", 4 * (nf as u64 + 1)),
+        ] {
+            lim.check_whole(label, bytes)?;
+        }
+        let group = program.bind(
+            ctx,
+            &[&params, b, &d, &r, &p, &ap, &z, &invd, &partials, &mail],
+        )?;
+        let CsrBuffers {
+            row_ptr,
+            col,
+            val,
+            diag,
+            row_sum,
+        } = m;
+        keep.extend([
+            params, row_ptr, col, val, diag, row_sum, d, r, p, ap, z, invd, partials,
+        ]);
+        Ok(Pcg {
+            program,
+            spmv,
+            residual,
+            group,
+            rows,
+            spmv_g,
+            residual_g,
+            apply_g,
+            mail,
+            csr_ranges: csr_ranges.len(),
+            _keep: keep,
+        })
+    }
+
+    /// Dispatches per SpMV or residual pass (1 unless the CSR entries were split).
+    pub fn csr_row_ranges(&self) -> usize {
+        self.csr_ranges
+    }
+
+    /// Records `entry`: a reduction runs in one workgroup, the rest one invocation per row.
+    fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, entry: &str) {
+        let groups = if entry.starts_with("reduce") {
+            (1, 1)
+        } else {
+            self.rows
+        };
+        self.program.dispatch(pass, entry, &self.group, groups);
+    }
+
+    /// Records the start: the true residual and its scale, `b·b` and `S·S`, then `r·z`, `r·r`.
+    pub fn encode_start(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.residual.encode(pass, &self.residual_g);
+        for e in ["dot_bb", "reduce_bb", "init_residual", "reduce_init"] {
+            self.dispatch(pass, e);
+        }
+    }
+
+    /// Records `k` CG iterations (each a no-op once the status says done).
+    pub fn encode_iterations(&self, pass: &mut wgpu::ComputePass<'_>, k: u32) {
+        for _ in 0..k {
+            self.spmv.encode(pass, &self.spmv_g);
+            for e in [
+                "dot_pap",
+                "reduce_pap",
+                "update_xr",
+                "reduce_rz",
+                "update_p",
+            ] {
+                self.dispatch(pass, e);
+            }
+        }
+    }
+
+    /// Records `u += d`.
+    pub fn encode_apply(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.residual.encode_apply(pass, &self.apply_g);
+    }
+
+    /// Records a restart from the true residual of the updated `u`.
+    pub fn encode_restart(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.residual.encode(pass, &self.residual_g);
+        for e in ["init_residual", "reduce_init"] {
+            self.dispatch(pass, e);
+        }
+    }
+
+    fn read_mail(&self, ctx: &GpuContext) -> Result<Mail> {
+        Ok(buffers::read::<Mail>(ctx, &self.mail, 1)?[0])
+    }
+
+    /// Solves to the relative residual `tol` per column (or the rounding floor [`ETA`]),
+    /// [`ITERATIONS_PER_SUBMIT`] iterations per submit, and waits for the last update of `u`.
+    pub fn solve(&self, ctx: &GpuContext, tol: f32) -> Result<Solve> {
+        let mail0 = Mail {
+            tol2: tol * tol,
+            eta2: ETA * ETA,
+            ..Default::default()
+        };
+        ctx.queue
+            .write_buffer(&self.mail, 0, bytemuck::bytes_of(&mail0));
+        program::submit(ctx, "pcg start", |pass| self.encode_start(pass))?;
+        let mut mail = self.read_mail(ctx)?;
+        let mut submits = 0;
+        let mut total = 0u32;
+        let mut restarts = 0;
+        loop {
+            while mail.done == 0 {
+                program::submit(ctx, "pcg iterations", |pass| {
+                    self.encode_iterations(pass, ITERATIONS_PER_SUBMIT)
+                })?;
+                mail = self.read_mail(ctx)?;
+                submits += 1;
+                if submits > 4 * (MAX_ITER / ITERATIONS_PER_SUBMIT + 2) {
+                    return Err(GpuError::Other("PCG did not report completion".into()).into());
+                }
+            }
+            total += mail.iters;
+            // u += d in fixed point. The f32 recurrence residual drifts from the true one on
+            // ill-conditioned systems: recompute r = b − A u and solve for a further correction
+            // until the true residual meets the target (iterative refinement).
+            program::submit(ctx, "pcg apply", |pass| self.encode_apply(pass))?;
+            if restarts == MAX_RESTARTS || mail.iters >= MAX_ITER {
+                break;
+            }
+            restarts += 1;
+            program::submit(ctx, "pcg restart", |pass| self.encode_restart(pass))?;
+            mail = self.read_mail(ctx)?;
+            if mail.done != 0 {
+                break;
+            }
+        }
+        ctx.wait("pcg apply")?;
+        Ok(Solve {
+            mail,
+            iterations: total,
+        })
+    }
+}
+
 /// The CPU mirror: the same preconditioned CG in f32 on the correction of the fixed-point rows
 /// `x`, with the same true-residual restarts (sums in f64, so it is the reference the GPU's
 /// f32 tree sums are compared with). Returns the iterations run.
@@ -51,7 +327,6 @@ pub fn mirror(
     tol: f32,
     max_iter: u32,
 ) -> u32 {
-    use super::residual;
     let n = a.n();
     let inv: Vec<f32> = a
         .diag

@@ -1,15 +1,34 @@
-//! A WGSL module with one bind-group layout shared by its entry points, one pipeline each.
+//! A WGSL module with one bind-group layout shared by its entry points, one pipeline each, and
+//! [`Kernel`], the interface a host file declares for it (checked against naga's reflection of
+//! the WGSL in `gpu::tests`). Imports only `gpu::device`, `gpu::segments` and `error`.
 
 use super::GpuContext;
 use crate::error::Result;
 
 /// How a binding is used.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Bind {
     Uniform,
     Read,
     ReadWrite,
 }
+
+/// One WGSL module as its host file binds it: bindings 0, 1, ... of group 0 in order, the entry
+/// points, and the `@workgroup_size` of every entry point.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel {
+    pub label: &'static str,
+    /// The WGSL as compiled (libraries prepended).
+    pub source: &'static str,
+    pub binds: &'static [Bind],
+    pub entries: &'static [&'static str],
+    pub workgroup_size: u32,
+    /// `size_of` the host's `Params`, the uniform at binding 0.
+    pub params_size: usize,
+}
+
+/// Bind groups and their workgroup counts, dispatched in order.
+pub type Segments = Vec<(wgpu::BindGroup, (u32, u32))>;
 
 pub struct Program {
     layout: wgpu::BindGroupLayout,
@@ -89,6 +108,11 @@ impl Program {
         })
     }
 
+    /// The pipelines of `k`.
+    pub fn of(ctx: &GpuContext, k: &Kernel) -> Result<Program> {
+        Program::new(ctx, k.label, k.source, k.binds, k.entries)
+    }
+
     pub fn pipeline(&self, entry: &str) -> &wgpu::ComputePipeline {
         &self
             .pipelines
@@ -117,19 +141,9 @@ impl Program {
         group: &wgpu::BindGroup,
         groups: (u32, u32),
     ) -> Result<()> {
-        let mut enc = ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some(self.label),
-            });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(self.label),
-                timestamp_writes: None,
-            });
-            self.dispatch(&mut pass, entry, group, groups);
-        }
-        ctx.checked(self.label, || ctx.queue.submit([enc.finish()]))?;
+        submit(ctx, self.label, |pass| {
+            self.dispatch(pass, entry, group, groups)
+        })?;
         ctx.wait(self.label)
     }
 
@@ -161,7 +175,28 @@ impl Program {
     }
 }
 
-/// The uniform every kernel reads: row count, row stride of a 2D dispatch, and two extras.
+/// Records one compute pass with `f` and submits it (without waiting).
+pub fn submit(
+    ctx: &GpuContext,
+    label: &str,
+    f: impl FnOnce(&mut wgpu::ComputePass<'_>),
+) -> Result<()> {
+    let mut enc = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+    {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(label),
+            timestamp_writes: None,
+        });
+        f(&mut pass);
+    }
+    ctx.checked(label, || ctx.queue.submit([enc.finish()]))?;
+    Ok(())
+}
+
+/// An untyped uniform of row count, row stride of a 2D dispatch and two extras, for kernels
+/// whose host file has no typed `Params` of its own.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params {

@@ -1,10 +1,45 @@
 //! Host side of `shaders/spmv.wgsl`: the reduced cotangent Laplacian as gather-CSR with the
-//! diagonal apart, and the f32 mirror of `y = A x`.
+//! diagonal apart, the kernel `y = A x` ([`Spmv`]) and its f32 mirror. Imports only `gpu::`
+//! siblings below `arap`/`pcg`, and faer.
 
 use faer::sparse::SparseColMatRef;
 
+use super::GpuContext;
+use super::buffers;
+use super::program::{Bind, Kernel, Program, Res, Segments};
+use super::segments::RowRange;
+use crate::error::Result;
+
 pub const SHADER: &str = include_str!("../../shaders/spmv.wgsl");
 pub const WG: u32 = 64;
+
+/// `spmv.wgsl`'s uniform: rows `row0 .. row0 + n`, `col` and `val` bound from entry `e_base`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    pub n: u32,
+    pub row_stride: u32,
+    pub row0: u32,
+    pub e_base: u32,
+}
+
+/// Bindings: params, row_ptr, col, val, diag, x, y.
+pub const KERNEL: Kernel = Kernel {
+    label: "spmv",
+    source: SHADER,
+    binds: &[
+        Bind::Uniform,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::ReadWrite,
+    ],
+    entries: &["main"],
+    workgroup_size: WG,
+    params_size: std::mem::size_of::<Params>(),
+};
 
 /// A symmetric matrix as full rows: off-diagonal entries in column order, the diagonal apart.
 #[derive(Debug, Clone)]
@@ -150,57 +185,104 @@ pub fn mirror(a: &Csr, x: &[[f32; 2]]) -> Vec<[f32; 2]> {
         .collect()
 }
 
-/// The compiled kernel; bindings: params, row_ptr, col, val, diag, x, y.
-pub fn program(ctx: &super::GpuContext) -> crate::Result<super::program::Program> {
-    use super::program::{Bind, Program};
-    Program::new(
-        ctx,
-        "spmv",
-        SHADER,
-        &[
-            Bind::Uniform,
-            Bind::Read,
-            Bind::Read,
-            Bind::Read,
-            Bind::Read,
-            Bind::Read,
-            Bind::ReadWrite,
-        ],
-        &["main"],
-    )
+/// A [`Csr`] on the device.
+pub struct CsrBuffers {
+    pub row_ptr: wgpu::Buffer,
+    pub col: wgpu::Buffer,
+    pub val: wgpu::Buffer,
+    pub diag: wgpu::Buffer,
+    pub row_sum: wgpu::Buffer,
+}
+
+impl CsrBuffers {
+    pub fn upload(ctx: &GpuContext, a: &Csr) -> Result<CsrBuffers> {
+        Ok(CsrBuffers {
+            row_ptr: buffers::storage(ctx, "row_ptr", &a.row_ptr)?,
+            col: buffers::storage(ctx, "col", &a.col)?,
+            val: buffers::storage(ctx, "val", &a.val)?,
+            diag: buffers::storage(ctx, "diag", &a.diag)?,
+            row_sum: buffers::storage(ctx, "row_sum", &a.row_sum)?,
+        })
+    }
+}
+
+/// The compiled kernel.
+pub struct Spmv {
+    program: Program,
+}
+
+impl Spmv {
+    pub fn new(ctx: &GpuContext) -> Result<Spmv> {
+        Ok(Spmv {
+            program: Program::of(ctx, &KERNEL)?,
+        })
+    }
+
+    /// `y = A x` over `ranges`, one dispatch per row range whose CSR entries bind; the
+    /// uniforms go to `keep`.
+    pub fn bind_ranges(
+        &self,
+        ctx: &GpuContext,
+        a: &CsrBuffers,
+        ranges: &[RowRange],
+        x: &wgpu::Buffer,
+        y: &wgpu::Buffer,
+        keep: &mut Vec<wgpu::Buffer>,
+    ) -> Result<Segments> {
+        let mut out = Vec::new();
+        for rr in ranges {
+            let groups = buffers::dispatch_size(ctx, rr.rows.len() as u32, WG);
+            let params = buffers::uniform(
+                ctx,
+                "spmv params",
+                &Params {
+                    n: rr.rows.len() as u32,
+                    row_stride: groups.0 * WG,
+                    row0: rr.rows.start,
+                    e_base: rr.base,
+                },
+            )?;
+            use Res::Whole as W;
+            let group = self.program.bind_res(
+                ctx,
+                &[
+                    W(&params),
+                    W(&a.row_ptr),
+                    Res::items(&a.col, rr.base..rr.end, 4),
+                    Res::items(&a.val, rr.base..rr.end, 4),
+                    W(&a.diag),
+                    W(x),
+                    W(y),
+                ],
+            )?;
+            out.push((group, groups));
+            keep.push(params);
+        }
+        Ok(out)
+    }
+
+    /// Records `y = A x` (one dispatch per segment).
+    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, segments: &Segments) {
+        self.program.dispatch_all(pass, "main", segments);
+    }
+}
+
+/// The compiled kernel as a bare [`Program`].
+#[deprecated(note = "use Spmv::new")]
+pub fn program(ctx: &GpuContext) -> Result<Program> {
+    Program::of(ctx, &KERNEL)
 }
 
 /// Runs the kernel once, `y = A x` on the device, and reads `y` back (tests, `unfold compare`).
-pub fn run(ctx: &super::GpuContext, a: &Csr, x: &[[f32; 2]]) -> crate::Result<Vec<[f32; 2]>> {
-    use super::buffers;
-    use super::program::Params;
-    let n = a.n() as u32;
-    let prog = program(ctx)?;
-    let groups = buffers::dispatch_size(ctx, n, WG);
-    let params = buffers::uniform(
-        ctx,
-        "spmv params",
-        &Params {
-            n,
-            row_stride: groups.0 * WG,
-            a: 0,
-            b: 0,
-        },
-    )?;
-    let bufs = [
-        buffers::storage(ctx, "row_ptr", &a.row_ptr)?,
-        buffers::storage(ctx, "col", &a.col)?,
-        buffers::storage(ctx, "val", &a.val)?,
-        buffers::storage(ctx, "diag", &a.diag)?,
-        buffers::storage(ctx, "x", x)?,
-        buffers::storage_zeroed::<[f32; 2]>(ctx, "y", a.n())?,
-    ];
-    let group = prog.bind(
-        ctx,
-        &[
-            &params, &bufs[0], &bufs[1], &bufs[2], &bufs[3], &bufs[4], &bufs[5],
-        ],
-    )?;
-    prog.run_once(ctx, "main", &group, groups)?;
-    buffers::read(ctx, &bufs[5], a.n())
+pub fn run(ctx: &GpuContext, a: &Csr, x: &[[f32; 2]]) -> Result<Vec<[f32; 2]>> {
+    let k = Spmv::new(ctx)?;
+    let m = CsrBuffers::upload(ctx, a)?;
+    let xb = buffers::storage(ctx, "x", x)?;
+    let y = buffers::storage_zeroed::<[f32; 2]>(ctx, "y", a.n())?;
+    let ranges = super::segments::Limits::of(ctx).by_rows(&a.row_ptr, 4)?;
+    let mut keep = Vec::new();
+    let segments = k.bind_ranges(ctx, &m, &ranges, &xb, &y, &mut keep)?;
+    super::program::submit(ctx, "spmv", |pass| k.encode(pass, &segments))?;
+    ctx.wait("spmv")?;
+    buffers::read(ctx, &y, a.n())
 }
