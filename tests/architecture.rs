@@ -72,8 +72,7 @@ fn code_of(text: &str) -> String {
                     i += 1;
                 }
             }
-        } else if b[i] == b'r'
-            && (b.get(i + 1) == Some(&b'#') || b.get(i + 1) == Some(&b'"'))
+        } else if b[i] == b'r' && (b.get(i + 1) == Some(&b'#') || b.get(i + 1) == Some(&b'"'))
             && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'))
         {
             // Raw string r#"..."#.
@@ -93,14 +92,7 @@ fn code_of(text: &str) -> String {
                 if j >= b.len() {
                     break;
                 }
-                if b[j] == b'"'
-                    && b[j + 1..]
-                        .iter()
-                        .take(hashes)
-                        .filter(|&&c| c == b'#')
-                        .count()
-                        == hashes
-                {
+                if b[j] == b'"' && b[j + 1..].iter().take(hashes).filter(|&&c| c == b'#').count() == hashes {
                     j += 1 + hashes;
                     break;
                 }
@@ -121,10 +113,7 @@ fn code_of(text: &str) -> String {
         } else if b[i] == b'\'' {
             // A char literal ('x', '\n', '\u{..}') or a lifetime ('a).
             let close = if b.get(i + 1) == Some(&b'\\') {
-                b[i + 2..]
-                    .iter()
-                    .position(|&c| c == b'\'')
-                    .map(|p| i + 2 + p)
+                b[i + 2..].iter().position(|&c| c == b'\'').map(|p| i + 2 + p)
             } else if b.get(i + 2) == Some(&b'\'') {
                 Some(i + 2)
             } else {
@@ -237,12 +226,7 @@ fn ident_after(code: &str, kw: &str) -> Vec<String> {
 }
 
 /// Resolves a relative path (`crate::`, `super::`, `self::`, or a child module) to absolute.
-fn absolute(
-    m: &[String],
-    is_parent_file: bool,
-    rel: &[String],
-    children: &BTreeSet<String>,
-) -> Option<Vec<String>> {
+fn absolute(m: &[String], is_parent_file: bool, rel: &[String], children: &BTreeSet<String>) -> Option<Vec<String>> {
     let first = rel.first()?;
     // The module whose children `self::` names: a file's own module.
     let _ = is_parent_file;
@@ -278,9 +262,7 @@ fn parse(src: &Path, file: &Path) -> Module {
     let path = module_of(src, file);
     let children: BTreeSet<String> = ident_after(&code, "mod ").into_iter().collect();
     let mut items = BTreeSet::new();
-    for kw in [
-        "fn ", "struct ", "enum ", "trait ", "type ", "const ", "static ", "union ",
-    ] {
+    for kw in ["fn ", "struct ", "enum ", "trait ", "type ", "const ", "static ", "union "] {
         items.extend(ident_after(&code, kw));
     }
     let mut reexports = BTreeMap::new();
@@ -296,8 +278,7 @@ fn parse(src: &Path, file: &Path) -> Module {
         let Some(end) = tail.find(';') else { break };
         if ok {
             let stmt = &tail[..end];
-            let is_pub =
-                rest[..i].trim_end().ends_with("pub") || rest[..i].trim_end().ends_with(')');
+            let is_pub = rest[..i].trim_end().ends_with("pub") || rest[..i].trim_end().ends_with(')');
             let mut paths = Vec::new();
             expand_use(stmt, &[], &mut paths);
             for rel in paths {
@@ -431,9 +412,7 @@ fn cycles(g: &BTreeMap<PathBuf, BTreeSet<PathBuf>>) -> Vec<Vec<PathBuf>> {
         t.on.insert(v);
         if let Some(ws) = t.g.get(v) {
             for w in ws {
-                let Some((w, _)) = t.g.get_key_value(w) else {
-                    continue;
-                };
+                let Some((w, _)) = t.g.get_key_value(w) else { continue };
                 if !t.index.contains_key(w) {
                     visit(t, w);
                     let lw = t.low[w];
@@ -501,34 +480,18 @@ fn the_checker_finds_a_planted_cycle() {
     std::fs::create_dir_all(src.join("m")).expect("mkdir");
     std::fs::write(src.join("lib.rs"), "//! x\npub mod m;\npub mod z;\n").expect("write");
     // m/mod.rs only re-exports: no cycle through it.
-    std::fs::write(
-        src.join("m/mod.rs"),
-        "//! x\npub mod a;\npub mod b;\npub use a::A;\n",
-    )
-    .expect("write");
-    std::fs::write(
-        src.join("m/a.rs"),
-        "//! x\nuse crate::m::b::B;\npub struct A;\n",
-    )
-    .expect("write");
+    std::fs::write(src.join("m/mod.rs"), "//! x\npub mod a;\npub mod b;\npub use a::A;\n").expect("write");
+    std::fs::write(src.join("m/a.rs"), "//! x\nuse crate::m::b::B;\npub struct A;\n").expect("write");
     std::fs::write(src.join("m/b.rs"), "//! x\n// use crate::m::a; (a comment)\npub struct B;\nfn f() { let _ = \"crate::m::a\"; }\n").expect("write");
     std::fs::write(src.join("z.rs"), "//! x\nuse crate::m::A;\n").expect("write");
     assert!(cycles(&graph(src)).is_empty());
     // b reaching back to a through the re-export makes a cycle a <-> b.
-    std::fs::write(
-        src.join("m/b.rs"),
-        "//! x\npub struct B;\nfn f() { let _ = crate::m::A; }\n",
-    )
-    .expect("write");
+    std::fs::write(src.join("m/b.rs"), "//! x\npub struct B;\nfn f() { let _ = crate::m::A; }\n").expect("write");
     let c = cycles(&graph(src));
     assert_eq!(c.len(), 1, "{c:?}");
     assert_eq!(c[0], vec![src.join("m/a.rs"), src.join("m/b.rs")]);
     // A test module may import anything.
-    std::fs::write(
-        src.join("m/b.rs"),
-        "//! x\npub struct B;\n#[cfg(test)]\nmod tests {\n    use super::super::a::A;\n}\n",
-    )
-    .expect("write");
+    std::fs::write(src.join("m/b.rs"), "//! x\npub struct B;\n#[cfg(test)]\nmod tests {\n    use super::super::a::A;\n}\n").expect("write");
     assert!(cycles(&graph(src)).is_empty());
     let _ = std::fs::remove_dir_all(src);
 }
@@ -542,12 +505,7 @@ fn no_source_file_over_1200_lines() {
         .iter()
         .filter_map(|f| {
             let n = std::fs::read_to_string(f).expect("read").lines().count();
-            (n > MAX_LINES).then(|| {
-                format!(
-                    "{} ({n} lines)",
-                    f.strip_prefix(&src).unwrap_or(f).display()
-                )
-            })
+            (n > MAX_LINES).then(|| format!("{} ({n} lines)", f.strip_prefix(&src).unwrap_or(f).display()))
         })
         .collect();
     assert!(long.is_empty(), "files over {MAX_LINES} lines: {long:?}");
@@ -566,8 +524,5 @@ fn every_source_file_opens_with_a_doc_comment() {
         })
         .map(|f| f.strip_prefix(&src).unwrap_or(f).display().to_string())
         .collect();
-    assert!(
-        bare.is_empty(),
-        "files without a leading //! doc comment: {bare:?}"
-    );
+    assert!(bare.is_empty(), "files without a leading //! doc comment: {bare:?}");
 }
