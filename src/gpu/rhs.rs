@@ -119,6 +119,7 @@ impl Gather {
 
     /// Uploads `inc` and the pinned term, and binds them with the local step's `q` (3 per
     /// triangle, `n_tri` triangles) and the output `b`.
+    #[allow(clippy::too_many_arguments)]
     pub fn bind(
         &self,
         ctx: &GpuContext,
