@@ -3,8 +3,10 @@
 
 pub mod cpu;
 pub mod select;
+pub mod system;
 
 pub use cpu::CpuArap;
+pub use system::{ArapSystem, opposite_edges};
 
 use crate::error::Result;
 
