@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
-use crate::mesh::io;
+use crate::mesh::{Format, io};
 
 /// Which command runs on each mesh.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -74,9 +74,6 @@ pub struct FileResult {
     pub flips: Option<u64>,
 }
 
-/// Mesh files the readers know, by extension.
-const EXTENSIONS: &[&str] = &["obj", "off", "ply", "gltf", "glb"];
-
 /// The meshes of `dir` (by extension, not recursing), sorted by name.
 pub fn mesh_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
@@ -84,10 +81,8 @@ pub fn mesh_files(dir: &Path) -> Result<Vec<PathBuf>> {
     for entry in rd {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
         let p = entry.path();
-        let known = p
-            .extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+        // Mesh files the readers know, by extension (the format registry).
+        let known = Format::from_path(&p).is_some();
         if known && p.is_file() {
             out.push(p);
         }
@@ -421,7 +416,7 @@ fn write_summary(opts: &BatchOptions, results: &[FileResult]) -> Result<()> {
         "failed": failed,
         "results": results,
     });
-    crate::cli::write_json(&opts.output_dir.join("summary.json"), &json)
+    io::write_json(&opts.output_dir.join("summary.json"), &json)
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use serde_json::json;
 use crate::distortion;
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
-use crate::mesh::{Mesh, Topology, io, validate::validate};
+use crate::mesh::{Format, Mesh, Topology, io, validate::validate};
 use crate::methods::arap::{ArapOptions, DEFAULT_TOL};
 use crate::methods::tutte::{Boundary, TutteWeights};
 use crate::param::{Backend, Init, Method, ParamOptions, ParamResult, Progress, param};
@@ -599,14 +599,8 @@ fn component_areas(mesh: &Mesh, topo: &Topology, frames: &Frames) -> Vec<f64> {
     a
 }
 
-/// Writes pretty JSON atomically.
-pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
-    io::atomic_write(path, |w| {
-        serde_json::to_writer_pretty(&mut *w, v).map_err(|e| Error::io(path, e.into()))?;
-        use std::io::Write;
-        writeln!(w).map_err(|e| Error::io(path, e))
-    })
-}
+/// Writes pretty JSON atomically (the CLI's and the batch's reports).
+pub use crate::mesh::io::write_json;
 
 fn demo() -> Result<()> {
     let dir = std::env::temp_dir().join(format!("unfold-demo-{}", std::process::id()));
@@ -1048,7 +1042,7 @@ fn write_output(
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let gltf = ext == "gltf" || ext == "glb";
+    let gltf = Format::from_path(out) == Some(Format::Gltf);
     if uv_set != 0 && !gltf {
         return Err(Error::Invalid(format!(
             "--uv-set {uv_set}: {} is not glTF, whose format holds one UV set",
