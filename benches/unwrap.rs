@@ -152,8 +152,8 @@ fn main() {
         let mut row = serde_json::json!({
             "mesh": name, "faces": faces, "threads": threads,
             "factor_s": t_factor, "iter1_s": t_iter1, "iters100_s": t_iters, "total_s": t_total,
-            "arap_energy": m.arap, "arap_flipped": m.flipped,
-            "arap_from_lscm_energy": m_lscm.arap, "arap_from_lscm_flipped": m_lscm.flipped,
+            "arap_energy": m.arap_energy, "arap_flipped": m.flipped,
+            "arap_from_lscm_energy": m_lscm.arap_energy, "arap_from_lscm_flipped": m_lscm.flipped,
             "lscm_s": t_lscm,
         });
         let mut igl_cols = (
@@ -205,7 +205,7 @@ fn main() {
                         format!("{it:.3}"),
                         format!("{:.2}", t_total / it),
                         format!("{ie:.6}"),
-                        format!("{:+.1e}", 100.0 * (m.arap - ie) / ie),
+                        format!("{:+.1e}", 100.0 * (m.arap_energy - ie) / ie),
                         format!("{}/{iflip}", m.flipped),
                         format!("{dev:.1e}"),
                         format!("{dec:+.1e}"),
@@ -229,7 +229,7 @@ fn main() {
             t_total,
             igl_cols.0,
             igl_cols.1,
-            m.arap,
+            m.arap_energy,
             igl_cols.2,
             igl_cols.3,
             if with_igl {
@@ -237,7 +237,7 @@ fn main() {
             } else {
                 format!("{}/-", m.flipped)
             },
-            m_lscm.arap,
+            m_lscm.arap_energy,
             t_lscm * 1e3,
             igl_cols.5,
             igl_cols.6,

@@ -3,8 +3,9 @@
 // E = (a+d)/2, F = (a-d)/2, G = (c+b)/2, H = (c-b)/2, s1 = |(E,H)| + |(F,G)|,
 // s2 = det J / s1 (det by Kahan's FMA algorithm, so its sign is exact): s2 < 0 exactly when
 // the triangle is flipped. The matrix is scaled by a power of two first, so no overflow.
-// Degenerate 3D triangles (y2 <= 1e-12 l or l = 0) get J = 0, s = 0 and the flag bit 2, with
-// bit 1 set from the sign of the UV area. ARAP energy per triangle: A ((s1-1)^2 + (s2-1)^2).
+// Degenerate 3D triangles (degenerate_frame: y2 <= 1e-12 l or l = 0) get J = 0, s = 0 and the
+// flag bit 2, with bit 1 set from the sign of the UV area. ARAP energy per triangle:
+// A ((s1-1)^2 + (s2-1)^2).
 // The UVs are 64-bit fixed point (fixed.wgsl, prepended): u1 - u0, u2 - u0 are exact
 // differences rounded once, so small triangles far from the origin keep full precision.
 //
@@ -25,6 +26,12 @@ struct Params {
 @group(0) @binding(5) var<storage, read_write> sv: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> flags: array<u32>;     // 1 flipped, 2 degenerate
 @group(0) @binding(7) var<storage, read_write> energy: array<f32>;
+
+// The degenerate-triangle test of the f32 kernels (mirror: gpu::distortion::
+// is_degenerate_frame_f32): frame edge l not positive, or height y2 at most 1e-12 l.
+fn degenerate_frame(l: f32, y2: f32) -> bool {
+    return !(l > 0.0) || !(y2 > 1e-12 * l);
+}
 
 fn det2(a: f32, b: f32, c: f32, d: f32) -> f32 {
     let w = b * c;
@@ -49,7 +56,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let l = fr.x;
     let x2 = fr.y;
     let y2 = fr.z;
-    if (!(l > 0.0) || !(y2 > 1e-12 * l)) {
+    if (degenerate_frame(l, y2)) {
         jac[t] = vec4<f32>(0.0);
         sv[t] = vec2<f32>(0.0);
         let area = du1.x * du2.y - du2.x * du1.y;

@@ -559,7 +559,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, ParamResult, distortion::Metric
             if res.components.len() == 1 { "" } else { "s" },
             res.backend,
             iters,
-            m.arap,
+            m.arap_energy,
             m.conformal,
             match (opts.method, m.symmetric_dirichlet) {
                 (Method::Slim, Some(e)) => format!(", symmetric Dirichlet {e:.6}"),
@@ -641,7 +641,7 @@ fn demo() -> Result<()> {
     );
     println!("  method     ARAP from LSCM, backend {}", res.backend);
     println!("  iterations {iters}");
-    println!("  energy     {:.6} (ARAP, area-weighted)", m.arap);
+    println!("  energy     {:.6} (ARAP, area-weighted)", m.arap_energy);
     println!("  flipped    {}", m.flipped);
     println!(
         "  time       {:.3} s (setup {:.3} s, iterations {:.3} s)",
@@ -772,7 +772,7 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
         "  triangles {}  flipped {}  degenerate {}",
         m.triangles, m.flipped, m.degenerate
     );
-    println!("  ARAP                {:.6}", m.arap);
+    println!("  ARAP                {:.6}", m.arap_energy);
     println!("  conformal (LSCM)    {:.6e}", m.conformal);
     println!("  MIPS                {}", opt(m.mips));
     println!("  AMIPS               {}", opt(m.amips));
@@ -780,7 +780,7 @@ fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
     println!("  area distortion     {:.6}", m.area_distortion);
     println!(
         "  stretch max s1 {:.6}  min s2 {:.6}",
-        m.max_stretch, m.min_singular
+        m.max_sigma, m.min_singular
     );
     println!("  UV area {:.6}  3D area {:.6}", m.uv_area, m.area_3d);
     println!(
@@ -834,7 +834,7 @@ fn print_quality(q: &crate::atlas::quality::Quality) {
     );
     println!(
         "  packing efficiency {:.4}  ARAP (best scale) {:.6}  L2 stretch {:.4} (max chart {:.4})",
-        q.efficiency, q.arap, q.stretch, q.max_chart_stretch
+        q.efficiency, q.arap_best_scale, q.stretch, q.max_chart_stretch
     );
 }
 
@@ -960,7 +960,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             at.splits,
             at.absorbed,
             q.efficiency,
-            q.arap,
+            q.arap_best_scale,
             q.stretch,
             q.flipped,
             q.overlaps,

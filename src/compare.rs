@@ -254,8 +254,9 @@ pub fn compare(
     let mg = metrics(&p.mesh, &p.topo, &p.frames, &uv_gpu);
     let uv_deviation = align(&uv_gpu, &uv_cpu, Fit::Rigid).max_deviation
         / bbox_diagonal(&uv_cpu).max(f64::MIN_POSITIVE);
-    let energy_rel_diff = (mg.arap - mc.arap).abs() / mc.arap.max(f64::MIN_POSITIVE);
-    let pass = (mg.arap - mc.arap).abs() <= 0.005 * mc.arap + 1e-7
+    let energy_rel_diff =
+        (mg.arap_energy - mc.arap_energy).abs() / mc.arap_energy.max(f64::MIN_POSITIVE);
+    let pass = (mg.arap_energy - mc.arap_energy).abs() <= 0.005 * mc.arap_energy + 1e-7
         && mg.flipped.abs_diff(mc.flipped) <= 2usize.max(mc.flipped / 100)
         && uv_deviation < 1e-3;
     Ok(CompareReport {

@@ -80,7 +80,7 @@ fn check(name: &str, mesh: &Mesh, a: &Atlas, opts: &AtlasOptions) {
         a.charts.len(),
         a.splits,
         q.efficiency,
-        q.arap,
+        q.arap_best_scale,
         q.stretch,
         q.min_chart_distance * side,
         a.timings.total

@@ -136,9 +136,9 @@ fn arap_matches_libigl_figures() {
         // 0.1% of libigl's energy, plus half a unit in the last digit the figure was given with.
         let half_ulp = 0.5 * 10f64.powi(e_igl.log10().floor() as i32 - 2);
         assert!(
-            (m.arap - e_igl).abs() <= 1e-3 * e_igl + half_ulp,
+            (m.arap_energy - e_igl).abs() <= 1e-3 * e_igl + half_ulp,
             "{name}: E {} vs libigl {e_igl}",
-            m.arap
+            m.arap_energy
         );
         let allowed = 2usize.max((0.005 * flips_igl as f64).ceil() as usize);
         assert!(
@@ -148,10 +148,10 @@ fn arap_matches_libigl_figures() {
         );
         // The ARAP energy of the solver equals the metric's on these (unclamped) meshes.
         assert!(
-            (a.energy() - m.arap).abs() <= 1e-9 * m.arap.max(1e-12),
+            (a.energy() - m.arap_energy).abs() <= 1e-9 * m.arap_energy.max(1e-12),
             "{name}: {} vs {}",
             a.energy(),
-            m.arap
+            m.arap_energy
         );
 
         // From the default LSCM start: at most 1.01 times libigl's figure.
@@ -168,9 +168,9 @@ fn arap_matches_libigl_figures() {
         a.solve(100, |_, _| true).unwrap();
         let m = metrics(&p.mesh, &p.topo, &frames, &a.uv().unwrap());
         assert!(
-            m.arap <= 1.01 * e_igl + half_ulp,
+            m.arap_energy <= 1.01 * e_igl + half_ulp,
             "{name}: from LSCM E {} vs libigl {e_igl}",
-            m.arap
+            m.arap_energy
         );
     }
 }

@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use crate::distortion::{jacobian, orient, signed_svd2};
+use crate::distortion::{Energy, jacobian, orient, signed_svd2};
 use crate::geometry::Frames;
 use crate::mesh::{Mesh, Topology};
 
@@ -38,9 +38,11 @@ pub struct Quality {
     pub min_chart_distance: f64,
     /// Summed UV area over the area of the UVs' bounding box.
     pub efficiency: f64,
-    /// ARAP energy `Σ A ((s σ1 − 1)² + (s σ2 − 1)²) / Σ A` at the best uniform scale
-    /// `s = Σ A (σ1 + σ2) / Σ A (σ1² + σ2²)` (signed singular values, 3D areas `A`).
-    pub arap: f64,
+    /// ARAP energy ([`Energy::Arap`]) at the best uniform scale,
+    /// `Σ A ((s σ1 − 1)² + (s σ2 − 1)²) / Σ A` with `s = Σ A (σ1 + σ2) / Σ A (σ1² + σ2²)`
+    /// (signed singular values, 3D areas `A`). JSON key `arap`.
+    #[serde(rename = "arap")]
+    pub arap_best_scale: f64,
     /// L2 stretch of the whole atlas, its UV area scaled to the 3D area (Sander et al. 2001).
     pub stretch: f64,
     /// Largest L2 stretch of a chart, each scaled to its own 3D area.
@@ -143,9 +145,7 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
         sv.iter()
             .enumerate()
             .filter_map(|(t, s)| {
-                s.map(|[s1, s2]| {
-                    frames.area[t] * ((scale * s1 - 1.0).powi(2) + (scale * s2 - 1.0).powi(2))
-                })
+                s.map(|[s1, s2]| frames.area[t] * Energy::Arap.of(scale * s1, scale * s2))
             })
             .sum::<f64>()
             / w
@@ -158,7 +158,7 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
         if let Some([s1, s2]) = *s {
             let at = frames.area[t];
             let k = &mut per_chart[chart[t] as usize];
-            k.0 += at * 0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2));
+            k.0 += at * Energy::L2Stretch.of(s1, s2);
             k.1 += at;
             k.2 += 0.5 * orient_f(uv[t][0], uv[t][1], uv[t][2]).abs();
         }
@@ -191,7 +191,7 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
         close_charts: close,
         min_chart_distance: min_dist,
         efficiency,
-        arap,
+        arap_best_scale: arap,
         stretch,
         max_chart_stretch,
     }
@@ -500,7 +500,7 @@ mod tests {
         );
         assert!((q.min_chart_distance - 1.0).abs() < 1e-15);
         assert!((q.efficiency - 1.0 / 3.0).abs() < 1e-12);
-        assert!(q.arap < 1e-24 && (q.stretch - 1.0).abs() < 1e-12);
+        assert!(q.arap_best_scale < 1e-24 && (q.stretch - 1.0).abs() < 1e-12);
         // Scaled down inside the first: one overlap, too close.
         let inner = [[0.1, 0.1], [0.3, 0.1], [0.1, 0.3]];
         let q = evaluate(&m, &[big, inner], 0.01);
@@ -514,11 +514,15 @@ mod tests {
         let q = evaluate(&m, &[big, mirrored], 0.5);
         assert_eq!((q.flipped, q.mirrored_charts), (1, 1));
         // A whole chart mirrored is read un-mirrored: still an isometry.
-        assert!(q.arap < 1e-24, "{}", q.arap);
+        assert!(q.arap_best_scale < 1e-24, "{}", q.arap_best_scale);
         // Half size: best-scale ARAP energy of (s, s) against (1, 1) with s = 1 (one at 1,
         // one at 1/2): s* = (2 + 1) / (2 + 1/2) = 1.2, E = ((0.2)²·2 + (0.4)²·2) / 2 = 0.2.
         let half = [[2.0, 0.0], [2.5, 0.0], [2.0, 0.5]];
         let q = evaluate(&m, &[big, half], 0.5);
-        assert!((q.arap - 0.2).abs() < 1e-12, "{}", q.arap);
+        assert!(
+            (q.arap_best_scale - 0.2).abs() < 1e-12,
+            "{}",
+            q.arap_best_scale
+        );
     }
 }

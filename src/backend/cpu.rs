@@ -38,19 +38,11 @@ pub struct CpuArap {
     inv_area: f64,
 }
 
-/// The rotation closest to `s` in the Frobenius norm: the angle maximising `tr(Rᵀ S)`,
-/// `θ = atan2(s₁₀ − s₀₁, s₀₀ + s₁₁)` (identity for `s = 0`), i.e. the rotation factor of the
-/// signed SVD `U Vᵀ`.
+/// The rotation closest to `s` in the Frobenius norm (the angle maximising `tr(Rᵀ S)`).
+#[deprecated(note = "renamed to unfold::distortion::closest_rotation")]
 #[inline]
 pub fn fit_rotation(s: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
-    let x = s[0][0] + s[1][1];
-    let y = s[1][0] - s[0][1];
-    let r = (x * x + y * y).sqrt();
-    if !(r > 0.0) || !r.is_finite() {
-        return [[1.0, 0.0], [0.0, 1.0]];
-    }
-    let (c, sn) = (x / r, y / r);
-    [[c, -sn], [sn, c]]
+    crate::distortion::closest_rotation(s)
 }
 
 /// The edge opposite each corner of every triangle in its isometric frame,
@@ -248,7 +240,7 @@ impl CpuArap {
             s[1][0] += c * du[k][1] * dx[k][0];
             s[1][1] += c * du[k][1] * dx[k][1];
         }
-        let rot = fit_rotation(s);
+        let rot = crate::distortion::closest_rotation(s);
         let mut e = 0.0;
         let mut q = [[0.0; 2]; 3];
         for k in 0..3 {

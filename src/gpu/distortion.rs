@@ -51,6 +51,21 @@ pub struct DistortionOutputs {
     pub energy: Vec<f32>,
 }
 
+/// Largest height of a triangle's isometric frame, relative to its first edge `l`, taken as
+/// degenerate by the `f32` kernels ([`is_degenerate_frame_f32`]).
+pub const DEGENERATE_HEIGHT_F32: f32 = 1e-12;
+
+/// The degenerate-triangle test of the `f32` kernels (WGSL: `degenerate_frame` in
+/// `shaders/distortion.wgsl`): the frame `e1 = (l, 0)`, `e2 = (x2, y2)` is degenerate when
+/// `l` is not positive or `y2 <= 1e-12 l`, i.e. its area is at most `5e-13 l²`. Stricter than
+/// the `f64` rule ([`crate::distortion::is_degenerate_frame`], area at most `1e-300` of the
+/// longest squared edge): in `f32` the Jacobian `[du1, du2] [e1, e2]⁻¹` of a thinner sliver
+/// overflows.
+#[inline]
+pub fn is_degenerate_frame_f32(l: f32, y2: f32) -> bool {
+    !(l > 0.0) || !(y2 > DEGENERATE_HEIGHT_F32 * l)
+}
+
 /// The CPU mirror on f32 UVs (converted to fixed point as [`run`] converts them).
 pub fn mirror(inp: &DistortionInputs, uv: &[[f32; 2]]) -> DistortionOutputs {
     let (f, u) = super::local_step::to_fixed(uv);
@@ -77,7 +92,7 @@ pub fn mirror_fixed(inp: &DistortionInputs, uv: &[[u32; 4]], f: Fixed) -> Distor
         );
         let (du1, du2) = (d(u1, u0), d(u2, u0));
         let [l, x2, y2, area] = inp.frame[t];
-        if !(l > 0.0) || !(y2 > 1e-12 * l) {
+        if is_degenerate_frame_f32(l, y2) {
             let a = du1[0] * du2[1] - du2[0] * du1[1];
             o.flags[t] = 2 | (a < 0.0) as u32;
             continue;

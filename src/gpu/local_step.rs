@@ -107,14 +107,8 @@ pub fn mirror_fixed(inp: &LocalInputs, uv: &[[u32; 4]], f: Fixed) -> LocalOutput
             s10 += c * d[1] * e[0];
             s11 += c * d[1] * e[1];
         }
-        let x = s00 + s11;
-        let y = s10 - s01;
-        let r = (x * x + y * y).sqrt();
-        let (cs, sn) = if r > 0.0 && r.is_finite() {
-            (x / r, y / r)
-        } else {
-            (1.0, 0.0)
-        };
+        let rot = crate::distortion::closest_rotation_f32([[s00, s01], [s10, s11]]);
+        let (cs, sn) = (rot[0][0], rot[1][0]);
         out.rot[t] = [cs, sn];
         let mut en = 0.0f32;
         for k in 0..3 {

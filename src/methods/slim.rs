@@ -204,9 +204,9 @@ fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] 
 ///
 /// With `E, H, F, G = (a + d)/2, (c − b)/2, (a − d)/2, (c + b)/2` for `J = [[a, b], [c, d]]`,
 /// `q = |(E, H)|`, `r = |(F, G)|`, the signed singular values are `s1 = q + r`,
-/// `s2 = det J / s1` and `R = [[E, −H], [H, E]] / q`. `M = U diag(w²(s1), w²(s2)) Uᵀ` with
-/// `w²(s) = 1 + s⁻¹ + s⁻² + s⁻³` is a function of `S = J Jᵀ` (eigenvalues `s_i²`, vectors
-/// `U`), so `M = α I + β S` with the divided difference
+/// `s2 = det J / s1` and `R = [[E, −H], [H, E]] / q` ([`crate::distortion::closest_rotation`]).
+/// `M = U diag(w²(s1), w²(s2)) Uᵀ` with `w²(s) = 1 + s⁻¹ + s⁻² + s⁻³` is a function of
+/// `S = J Jᵀ` (eigenvalues `s_i²`, vectors `U`), so `M = α I + β S` with the divided difference
 /// `β = (w²(s1) − w²(s2)) / (s1² − s2²) = −(1 + 2q/D + (4q² − D)/D²) / (2qD)`, `D = det J`
 /// (no cancellation, and `g′` itself when `s1 = s2`), and `α = w²(s1) − β s1²`.
 pub fn weights_and_rotation(j: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
@@ -228,7 +228,7 @@ pub fn weights_and_rotation(j: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [[f64; 2]; 2]) 
         [alpha + beta * s00, beta * s01],
         [beta * s01, alpha + beta * s11],
     ];
-    let r = [[e / q, -h / q], [h / q, e / q]];
+    let r = crate::distortion::closest_rotation(j);
     (m, r)
 }
 
@@ -289,9 +289,7 @@ impl Slim {
         for t in 0..tris.len() {
             let (e1, e2) = (p.frames.e1[t], p.frames.e2[t]);
             let det = e1[0] * e2[1] - e2[0] * e1[1];
-            let sq = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
-            let l2 = sq(e1).max(sq(e2)).max(sq([e2[0] - e1[0], e2[1] - e1[1]]));
-            if !det.is_finite() || 0.5 * det.abs() <= 1e-300 * l2 || !(p.frames.area[t] > 0.0) {
+            if crate::distortion::is_degenerate_frame(e1, e2) || !(p.frames.area[t] > 0.0) {
                 return Err(p
                     .mesh
                     .error_at_triangle(MeshErrorKind::DegenerateTriangle, t)

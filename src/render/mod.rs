@@ -12,12 +12,16 @@
 //!   UV vertices ([`charts`]), coloured by [`colormap::chart_color`].
 //! * Heat maps ([`Heat`]), from the signed singular values `s1 ≥ |s2|` of each triangle's
 //!   surface-to-UV Jacobian ([`distortion::triangle_distortion`]), after scaling the map by `c`
-//!   so that the total UV area equals the total 3D area (`c² = A_3D / A_UV`):
+//!   so that the total UV area equals the total 3D area (`c² = A_3D / A_UV`), each value read
+//!   from the energy table [`distortion::Energy`]:
 //!   - stretch: Sander, Snyder, Gortler and Hoppe 2001 L2 stretch
 //!     `sqrt((Γ² + γ²)/2)`, `Γ, γ` the singular values of the UV-to-surface map, i.e.
-//!     `sqrt((1/(c s1)² + 1/(c s2)²)/2)` (1 for an isometry; as `unfold metrics --atlas`);
-//!   - conformal: `s1/|s2|`, the quasi-conformal distortion (1 for a conformal map);
-//!   - area: `log2(c² s1 |s2|)`, UV over 3D area on a log scale, diverging map centred on 0.
+//!     `sqrt((1/(c s1)² + 1/(c s2)²)/2)` (1 for an isometry; as `unfold metrics --atlas`;
+//!     [`Energy::L2Stretch`]);
+//!   - conformal: `s1/|s2|`, the quasi-conformal distortion (1 for a conformal map;
+//!     [`Energy::QuasiConformal`]);
+//!   - area: `log2(c² s1 |s2|)`, UV over 3D area on a log scale ([`Energy::Area`]), diverging
+//!     map centred on 0.
 //!
 //!   Over the finite values of the unflipped triangles, the sequential maps span the 2nd to the
 //!   98th percentile (nearest rank; the minimum and maximum below 50 triangles), so that a
@@ -37,7 +41,7 @@ use std::path::Path;
 
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
-use crate::distortion;
+use crate::distortion::{self, Energy};
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
 use crate::mesh::{Mesh, io};
@@ -213,10 +217,12 @@ fn values_of(frames: &Frames, d: &distortion::TriangleDistortion, heat: Heat) ->
             let (s1, s2) = (d.s[t][0], d.s[t][1].abs());
             match heat {
                 Heat::Stretch if s2 == 0.0 => f64::INFINITY,
-                Heat::Stretch => ((1.0 / (s1 * s1) + 1.0 / (s2 * s2)) / (2.0 * c2)).sqrt(),
+                // Scaling the map by c divides the squared stretch by c²,
+                Heat::Stretch => (Energy::L2Stretch.of(s1, s2) / c2).sqrt(),
                 Heat::Conformal if s2 == 0.0 => f64::INFINITY,
-                Heat::Conformal => s1 / s2,
-                Heat::Area => (c2 * s1 * s2).log2(),
+                Heat::Conformal => Energy::QuasiConformal.of(s1, s2),
+                // and multiplies the area ratio by c².
+                Heat::Area => Energy::Area.of(c2 * s1, s2).log2(),
             }
         })
         .collect()
