@@ -204,7 +204,7 @@ fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] 
 ///
 /// With `E, H, F, G = (a + d)/2, (c − b)/2, (a − d)/2, (c + b)/2` for `J = [[a, b], [c, d]]`,
 /// `q = |(E, H)|`, `r = |(F, G)|`, the signed singular values are `s1 = q + r`,
-/// `s2 = det J / s1` and `R = [[E, −H], [H, E]] / q` ([`crate::distortion::closest_rotation`]).
+/// `s2 = det J / s1` and `R = [[E, −H], [H, E]] / q` (as [`crate::distortion::closest_rotation`]).
 /// `M = U diag(w²(s1), w²(s2)) Uᵀ` with `w²(s) = 1 + s⁻¹ + s⁻² + s⁻³` is a function of
 /// `S = J Jᵀ` (eigenvalues `s_i²`, vectors `U`), so `M = α I + β S` with the divided difference
 /// `β = (w²(s1) − w²(s2)) / (s1² − s2²) = −(1 + 2q/D + (4q² − D)/D²) / (2qD)`, `D = det J`
@@ -228,7 +228,10 @@ pub fn weights_and_rotation(j: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [[f64; 2]; 2]) 
         [alpha + beta * s00, beta * s01],
         [beta * s01, alpha + beta * s11],
     ];
-    let r = crate::distortion::closest_rotation(j);
+    // The closest rotation by SLIM's own operation order (`e / hypot(e, h)`), not
+    // `distortion::closest_rotation` (`e / √(e² + h²)` after scaling): SLIM's iterations
+    // amplify a last-bit difference in `R` to ~1e-6 of the diagonal after 100 iterations.
+    let r = [[e / q, -h / q], [h / q, e / q]];
     (m, r)
 }
 
