@@ -538,8 +538,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metri
         {
             #[cfg(feature = "gpu")]
             {
-                let allow = std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1");
-                if let Err(e) = crate::gpu::GpuContext::shared(allow) {
+                if let Err(e) = crate::gpu::GpuContext::shared(crate::gpu::software_allowed()) {
                     eprintln!("unfold: note: auto chose the CPU: {e}");
                 }
             }

@@ -11,7 +11,7 @@ use crate::distortion::{jacobian, metrics};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::gpu::GpuContext;
 use crate::gpu::arap::GpuArap;
-use crate::gpu::distortion::{self as gd, DistortionInputs};
+use crate::gpu::triangle_metrics::{self as gd, DistortionInputs};
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
 use crate::methods::{Iterative, Prepared};

@@ -462,7 +462,7 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
     let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
-    use unfold::gpu::distortion::{self as gd, DistortionInputs};
+    use unfold::gpu::triangle_metrics::{self as gd, DistortionInputs};
     use unfold::methods::arap::{Arap, ArapOptions};
     use unfold::methods::tutte::{Boundary, TutteWeights, tutte};
     // gp_bunny_tutte after ARAP has 154 flipped triangles: flips must be found on both sides.
@@ -623,7 +623,7 @@ fn split_bindings_give_the_same_bits() {
     assert_eq!(uw, us);
 
     // The distortion kernel split the same way.
-    use unfold::gpu::distortion::{self as gd, DistortionInputs};
+    use unfold::gpu::triangle_metrics::{self as gd, DistortionInputs};
     let inp = DistortionInputs::new(&p.mesh, &p.frames);
     let uv32: Vec<[f32; 2]> = us.iter().map(|x| [x[0] as f32, x[1] as f32]).collect();
     // Its per-triangle arrays take up to 16 bytes a triangle.

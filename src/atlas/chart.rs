@@ -16,7 +16,7 @@
 use super::charts::ChartOptions;
 use super::pack::PackOptions;
 use crate::distortion::{
-    boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
+    Energy, boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
 };
 use crate::mesh::{Mesh, Topology};
 
@@ -176,7 +176,7 @@ pub fn stretch_l2(mesh: &Mesh, frames: &crate::geometry::Frames, uv: &[[f64; 2]]
         }
         let a = frames.area[t];
         let (s1, s2) = (s[0].abs(), s[1].abs());
-        num += a * 0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2));
+        num += a * Energy::L2Stretch.of(s1, s2);
         den += a;
     }
     if den > 0.0 { (num / den).sqrt() } else { 1.0 }

@@ -99,6 +99,7 @@ impl CpuArap {
     }
 
     /// The f64 reference of one triangle's local step (for GPU comparisons).
+    #[doc(hidden)]
     pub fn fit_reference(
         tri: [u32; 3],
         dx: &[[f64; 2]; 3],
@@ -192,7 +193,6 @@ impl LocalGlobal for CpuArap {
                 }
                 *out = b;
             });
-        let _ = layout;
         for (r, b) in col.iter().enumerate() {
             self.rhs[(r, 0)] = b[0];
             self.rhs[(r, 1)] = b[1];

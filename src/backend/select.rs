@@ -21,10 +21,7 @@ pub fn arap_backend(
         let gpu = match choice {
             Backend::Cpu => None,
             Backend::Gpu => Some(crate::gpu::GpuContext::shared(true)?),
-            Backend::Auto => crate::gpu::GpuContext::shared(
-                std::env::var("UNFOLD_ALLOW_SOFTWARE_GPU").as_deref() == Ok("1"),
-            )
-            .ok(),
+            Backend::Auto => crate::gpu::GpuContext::shared(crate::gpu::software_allowed()).ok(),
         };
         if let Some(ctx) = gpu {
             return Ok(Box::new(crate::gpu::arap::GpuArap::new(

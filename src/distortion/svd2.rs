@@ -519,7 +519,10 @@ mod tests {
         let h = std::f64::consts::FRAC_1_SQRT_2;
         for k in [1e300, 1e-300, 1e-310] {
             let r = closest_rotation([[k, -k], [k, k]]);
-            assert!((r[0][0] - h).abs() < 1e-15 && (r[1][0] - h).abs() < 1e-15, "{k}: {r:?}");
+            assert!(
+                (r[0][0] - h).abs() < 1e-15 && (r[1][0] - h).abs() < 1e-15,
+                "{k}: {r:?}"
+            );
         }
     }
 

@@ -5,7 +5,6 @@
 pub mod arap;
 pub mod buffers;
 pub mod device;
-pub mod distortion;
 pub mod fixed;
 pub mod local_step;
 pub mod pcg;
@@ -14,18 +13,22 @@ pub mod residual;
 pub mod rhs;
 pub mod segments;
 pub mod spmv;
+pub mod triangle_metrics;
+
+/// The former name of [`triangle_metrics`].
+pub use triangle_metrics as distortion;
 
 pub use device::{GpuContext, software_allowed};
 
 /// WGSL sources of every kernel, by file name, as compiled (libraries such as `fixed.wgsl`
 /// prepended; validated by naga in a unit test).
 pub const SHADERS: &[(&str, &str)] = &[
-    ("distortion.wgsl", distortion::SHADER),
     ("local_step.wgsl", local_step::SHADER),
     ("pcg.wgsl", pcg::SHADER),
     ("residual.wgsl", residual::SHADER),
     ("rhs.wgsl", rhs::SHADER),
     ("spmv.wgsl", spmv::SHADER),
+    ("triangle_metrics.wgsl", triangle_metrics::SHADER),
 ];
 
 /// The interface of every kernel as its host file binds it (checked against naga's
@@ -36,6 +39,7 @@ pub const KERNELS: &[&program::Kernel] = &[
     &residual::KERNEL,
     &rhs::KERNEL,
     &spmv::KERNEL,
+    &triangle_metrics::KERNEL,
 ];
 
 /// WGSL libraries: functions only, prepended to the kernels that use them.

@@ -195,17 +195,6 @@ pub fn submit(
     Ok(())
 }
 
-/// An untyped uniform of row count, row stride of a 2D dispatch and two extras, for kernels
-/// whose host file has no typed `Params` of its own.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Params {
-    pub n: u32,
-    pub row_stride: u32,
-    pub a: u32,
-    pub b: u32,
-}
-
 /// A binding: a whole buffer, or `(buffer, offset, size)` in bytes.
 #[derive(Clone, Copy)]
 pub enum Res<'a> {

@@ -1,17 +1,72 @@
-//! Host side of `shaders/distortion.wgsl`: per-triangle Jacobians, signed singular values,
-//! flips and ARAP energy on the GPU, and the f32 mirror.
+//! Host side of `shaders/triangle_metrics.wgsl`: per-triangle Jacobians, signed singular values,
+//! flips and ARAP energy on the GPU ([`TriangleMetrics`]), and the f32 mirror. Imports only
+//! `gpu::` siblings below `arap` and `crate::distortion`'s f32 SVD.
 
 use super::GpuContext;
 use super::buffers;
 use super::fixed::{Fixed, diff_f32, unpack};
-use super::program::{Bind, Params, Program, Res};
+use super::program::{Bind, Kernel, Program, Res};
 use crate::error::Result;
 
 pub const SHADER: &str = concat!(
     include_str!("../../shaders/fixed.wgsl"),
-    include_str!("../../shaders/distortion.wgsl")
+    include_str!("../../shaders/triangle_metrics.wgsl")
 );
-const WG: u32 = 64;
+pub const WG: u32 = 64;
+
+/// Bindings: params, tris, frame, uv, jac, sv, flags, energy.
+pub const KERNEL: Kernel = Kernel {
+    label: "triangle_metrics",
+    source: SHADER,
+    binds: &[
+        Bind::Uniform,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
+    ],
+    entries: &["main"],
+    workgroup_size: WG,
+    params_size: std::mem::size_of::<Params>(),
+};
+
+/// The kernel's uniform (`triangle_metrics.wgsl`'s `Params`): `n_tri` triangles of a range,
+/// laid out `row_stride` to a row of the 2D dispatch, UVs in fixed point of scale `2^F`
+/// (`inv_scale = 2^-F`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    pub n_tri: u32,
+    pub row_stride: u32,
+    pub inv_scale: f32,
+    pub _pad1: u32,
+}
+
+/// The kernel's pipeline.
+pub struct TriangleMetrics {
+    program: Program,
+}
+
+impl TriangleMetrics {
+    pub fn new(ctx: &GpuContext) -> Result<TriangleMetrics> {
+        Ok(TriangleMetrics {
+            program: Program::of(ctx, &KERNEL)?,
+        })
+    }
+
+    /// Records the kernel over one triangle range's bind group.
+    pub fn encode(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        groups: (u32, u32),
+    ) {
+        self.program.dispatch(pass, "main", group, groups);
+    }
+}
 
 /// Kernel inputs: corners and frames `(l, x2, y2, area)` in f32.
 #[derive(Debug, Clone)]
@@ -56,7 +111,7 @@ pub struct DistortionOutputs {
 pub const DEGENERATE_HEIGHT_F32: f32 = 1e-12;
 
 /// The degenerate-triangle test of the `f32` kernels (WGSL: `degenerate_frame` in
-/// `shaders/distortion.wgsl`): the frame `e1 = (l, 0)`, `e2 = (x2, y2)` is degenerate when
+/// `shaders/triangle_metrics.wgsl`): the frame `e1 = (l, 0)`, `e2 = (x2, y2)` is degenerate when
 /// `l` is not positive or `y2 <= 1e-12 l`, i.e. its area is at most `5e-13 l²`. Stricter than
 /// the `f64` rule ([`crate::distortion::is_degenerate_frame`], area at most `1e-300` of the
 /// longest squared edge): in `f32` the Jacobian `[du1, du2] [e1, e2]⁻¹` of a thinner sliver
@@ -126,22 +181,7 @@ pub fn run_with_limits(
     lim: &super::segments::Limits,
 ) -> Result<DistortionOutputs> {
     let n = inp.frame.len();
-    let prog = Program::new(
-        ctx,
-        "distortion",
-        SHADER,
-        &[
-            Bind::Uniform,
-            Bind::Read,
-            Bind::Read,
-            Bind::Read,
-            Bind::ReadWrite,
-            Bind::ReadWrite,
-            Bind::ReadWrite,
-            Bind::ReadWrite,
-        ],
-        &["main"],
-    )?;
+    let kernel = TriangleMetrics::new(ctx)?;
     let tris = buffers::storage(ctx, "tris", &inp.tris)?;
     let frame = buffers::storage(ctx, "frame", &inp.frame)?;
     let uvb = buffers::storage(ctx, "uv", uv)?;
@@ -155,15 +195,15 @@ pub fn run_with_limits(
         let groups = buffers::dispatch_size(ctx, r.end - r.start, WG);
         let params = buffers::uniform(
             ctx,
-            "distortion params",
+            "triangle_metrics params",
             &Params {
-                n: r.end - r.start,
+                n_tri: r.end - r.start,
                 row_stride: groups.0 * WG,
-                a: f.inv_scale().to_bits(),
-                b: 0,
+                inv_scale: f.inv_scale(),
+                _pad1: 0,
             },
         )?;
-        let group = prog.bind_res(
+        let group = kernel.program.bind_res(
             ctx,
             &[
                 Res::Whole(&params),
@@ -176,7 +216,10 @@ pub fn run_with_limits(
                 Res::items(&energy, r.clone(), 4),
             ],
         )?;
-        prog.run_once(ctx, "main", &group, groups)?;
+        super::program::submit(ctx, KERNEL.label, |pass| {
+            kernel.encode(pass, &group, groups)
+        })?;
+        ctx.wait(KERNEL.label)?;
     }
     Ok(DistortionOutputs {
         jac: buffers::read(ctx, &jac, n)?,

@@ -9,7 +9,7 @@
 // The UVs are 64-bit fixed point (fixed.wgsl, prepended): u1 - u0, u2 - u0 are exact
 // differences rounded once, so small triangles far from the origin keep full precision.
 //
-// CPU mirror: gpu::distortion::mirror.
+// CPU mirror: gpu::triangle_metrics::mirror.
 
 struct Params {
     n_tri: u32,
@@ -27,7 +27,7 @@ struct Params {
 @group(0) @binding(6) var<storage, read_write> flags: array<u32>;     // 1 flipped, 2 degenerate
 @group(0) @binding(7) var<storage, read_write> energy: array<f32>;
 
-// The degenerate-triangle test of the f32 kernels (mirror: gpu::distortion::
+// The degenerate-triangle test of the f32 kernels (mirror: gpu::triangle_metrics::
 // is_degenerate_frame_f32): frame edge l not positive, or height y2 at most 1e-12 l.
 fn degenerate_frame(l: f32, y2: f32) -> bool {
     return !(l > 0.0) || !(y2 > 1e-12 * l);
