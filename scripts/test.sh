@@ -31,3 +31,5 @@ fi
 
 cargo test --all-targets "$@"
 cargo test --doc "$@"
+# The CPU-only build (no wgpu/naga): the library and the CLI build and pass without them.
+cargo test --no-default-features --lib --test cli "$@"
