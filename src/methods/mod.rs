@@ -1,23 +1,36 @@
 //! Parameterization methods, one file each, all of one shape ([`spec::MethodSpec`]) and listed
-//! once in [`registry`]. Each works on one connected component; [`crate::unwrap()`] validates,
+//! once, by one line of the `methods!` list below ([`METHODS`], looked up by [`registry`]). Each works on one connected component; [`crate::unwrap()`] validates,
 //! splits meshes into components, runs the method on each and lays them out.
 //!
 //! Below the method files: [`options`] (every method's options), [`spec`] (the method shape) and
 //! [`iterative`] (the solver loop ARAP and SLIM share). Methods import `geometry`, `solve`,
 //! `backend` and `mesh`, never `gpu`, `atlas` or the CLI.
 
-pub mod abf;
-pub mod arap;
 pub mod iterative;
-pub mod lscm;
 pub mod options;
-#[cfg(test)]
-mod plane;
 pub mod registry;
-pub mod scp;
-pub mod slim;
 pub mod spec;
-pub mod tutte;
+
+/// Declares each method file as a module and lists its entries in [`METHODS`], in CLI order.
+macro_rules! methods {
+    ($($(#[$attr:meta])* $vis:vis $module:ident => [$($entry:ident),+]),* $(,)?) => {
+        $($(#[$attr])* $vis mod $module;)*
+        /// Every method, in the order the CLI lists them ([`registry`] looks them up).
+        pub static METHODS: &[&dyn spec::MethodSpec] = &[$($(#[$attr])* $(&$module::$entry,)+)*];
+    };
+}
+
+// The registry: a method is one file and one line here.
+methods! {
+    pub arap => [ARAP],
+    pub lscm => [LSCM],
+    pub tutte => [TUTTE_UNIFORM, TUTTE_COTAN, TUTTE_MVC, TUTTE_FLOATER],
+    pub slim => [SLIM],
+    pub abf => [ABF, LINEAR_ABF],
+    pub scp => [SCP],
+    #[cfg(test)]
+    plane => [PLANE],
+}
 
 pub(crate) use crate::geometry::dist3;
 pub use crate::geometry::{Prepared, diameter_pair};

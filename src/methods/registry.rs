@@ -1,28 +1,13 @@
-//! The list of methods: one line each. The CLI's `--method` values, labels and help, the batch's
-//! energy column and [`crate::unwrap()`]'s dispatch all read it.
+//! Looking methods up by name in [`METHODS`] (declared, one line a method, by the `methods!`
+//! list in `methods/mod.rs`). The CLI's `--method` values, labels and help, the batch's energy
+//! column and [`crate::unwrap()`]'s dispatch all read it.
 //!
-//! Imports the method files and [`super::spec`].
+//! Imports [`super::spec`] and [`super::options`] only.
 
+pub use super::METHODS;
 use super::options::Method;
 use super::spec::MethodSpec;
-use super::{abf, arap, lscm, scp, slim, tutte};
 use crate::error::{Error, Result};
-
-/// Every method, in the order the CLI lists them.
-pub static METHODS: &[&dyn MethodSpec] = &[
-    &arap::ARAP,
-    &lscm::LSCM,
-    &tutte::TUTTE_UNIFORM,
-    &tutte::TUTTE_COTAN,
-    &tutte::TUTTE_MVC,
-    &tutte::TUTTE_FLOATER,
-    &slim::SLIM,
-    &abf::ABF,
-    &abf::LINEAR_ABF,
-    &scp::SCP,
-    #[cfg(test)]
-    &super::plane::PLANE,
-];
 
 /// The method of a CLI name or alias.
 pub fn find(name: &str) -> Option<&'static dyn MethodSpec> {

@@ -129,8 +129,8 @@ impl Ctx<'_> {
     }
 }
 
-/// A parameterization method: one file under `src/methods/` implements it and one line of
-/// [`super::registry::METHODS`] lists it.
+/// A parameterization method: one file under `src/methods/` implements it and one line of the
+/// `methods!` list in `methods/mod.rs` declares and lists it ([`super::METHODS`]).
 pub trait MethodSpec: Sync {
     /// The registry key and CLI name (`--method NAME`).
     fn name(&self) -> &'static str;
