@@ -336,6 +336,19 @@ fn remove_temporaries(path: &Path, pid: u32) {
     }
 }
 
+/// `summary.json`: the run's options and every file's outcome.
+#[derive(Debug, serde::Serialize)]
+pub struct BatchSummary<'a> {
+    pub schema_version: u32,
+    pub mode: Mode,
+    pub input_dir: &'a Path,
+    pub output_dir: &'a Path,
+    pub options: &'a [String],
+    pub files: usize,
+    pub failed: usize,
+    pub results: &'a [FileResult],
+}
+
 /// Faces, energy and flips from a child's JSON report ([`crate::report::Summary`]).
 fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
     let Ok(text) = std::fs::read_to_string(path) else {
@@ -403,16 +416,17 @@ fn write_summary(opts: &BatchOptions, results: &[FileResult]) -> Result<()> {
         Ok(())
     })?;
     let failed = results.iter().filter(|r| r.status != Status::Ok).count();
-    let json = serde_json::json!({
-        "mode": opts.mode,
-        "input_dir": opts.input_dir,
-        "output_dir": opts.output_dir,
-        "options": opts.options,
-        "files": results.len(),
-        "failed": failed,
-        "results": results,
-    });
-    io::write_json(&opts.output_dir.join("summary.json"), &json)
+    let summary = BatchSummary {
+        schema_version: crate::report::SCHEMA_VERSION,
+        mode: opts.mode,
+        input_dir: &opts.input_dir,
+        output_dir: &opts.output_dir,
+        options: &opts.options,
+        files: results.len(),
+        failed,
+        results,
+    };
+    io::write_json(&opts.output_dir.join("summary.json"), &summary)
 }
 
 #[cfg(test)]

@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use serde_json::json;
 
 use crate::distortion;
 use crate::error::{Error, Result};
@@ -657,26 +656,27 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe(path)?),
         _ => None,
     };
-    let v = json!({
-        "file": path,
-        "format": mesh.format,
-        "gltf": gltf,
-        "vertices": mesh.num_vertices(),
-        "faces": mesh.num_faces(),
-        "triangles": mesh.num_triangles(),
-        "polygons_triangulated": mesh.num_polygons_triangulated(),
-        "unreferenced_vertices": topo.unreferenced.len(),
-        "edges": topo.num_edges,
-        "euler_characteristic": topo.euler(),
-        "components": topo.components,
-        "boundary_loops": loops,
-        "non_manifold_edges": topo.non_manifold_edges.len(),
-        "non_manifold_vertices": topo.non_manifold_vertices.len(),
-        "orientation_flips": topo.orientation_flips.len(),
-        "manifold": topo.is_manifold(),
-        "valid": verdict.is_ok(),
-        "error": verdict.as_ref().err().map(|e| e.to_string()),
-    });
+    let v = crate::report::InfoReport {
+        schema_version: SCHEMA_VERSION,
+        file: path,
+        format: mesh.format,
+        gltf: gltf.clone(),
+        vertices: mesh.num_vertices(),
+        faces: mesh.num_faces(),
+        triangles: mesh.num_triangles(),
+        polygons_triangulated: mesh.num_polygons_triangulated(),
+        unreferenced_vertices: topo.unreferenced.len(),
+        edges: topo.num_edges,
+        euler_characteristic: topo.euler(),
+        components: &topo.components,
+        boundary_loops: loops.clone(),
+        non_manifold_edges: topo.non_manifold_edges.len(),
+        non_manifold_vertices: topo.non_manifold_vertices.len(),
+        orientation_flips: topo.orientation_flips.len(),
+        manifold: topo.is_manifold(),
+        valid: verdict.is_ok(),
+        error: verdict.as_ref().err().map(|e| e.to_string()),
+    };
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
         return Ok(());

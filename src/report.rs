@@ -132,3 +132,29 @@ pub struct Summary {
     pub metrics: Option<SummaryEnergies>,
     pub quality: Option<SummaryEnergies>,
 }
+
+/// `unfold info --json`: counts, topology and the validation verdict of a mesh.
+#[derive(Debug, Clone, Serialize)]
+pub struct InfoReport<'a> {
+    pub schema_version: u32,
+    pub file: &'a std::path::Path,
+    pub format: crate::mesh::Format,
+    /// glTF inputs: meshes, primitives, nodes, materials, morph targets, attributes.
+    pub gltf: Option<crate::mesh::io::gltf::Description>,
+    pub vertices: usize,
+    pub faces: usize,
+    pub triangles: usize,
+    pub polygons_triangulated: usize,
+    pub unreferenced_vertices: usize,
+    pub edges: usize,
+    pub euler_characteristic: i64,
+    pub components: &'a [crate::mesh::topology::Component],
+    /// Vertex count of each boundary loop.
+    pub boundary_loops: Vec<usize>,
+    pub non_manifold_edges: usize,
+    pub non_manifold_vertices: usize,
+    pub orientation_flips: usize,
+    pub manifold: bool,
+    pub valid: bool,
+    pub error: Option<String>,
+}
