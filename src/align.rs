@@ -2,6 +2,8 @@
 //! Umeyama 1991, in complex numbers: `b ≈ z a + t`, `z = Σ conj(a′) b′ / Σ |a′|²` over centred
 //! points, normalised to `|z| = 1` for a rigid motion), used to compare maps that agree only up
 //! to such a transform.
+//!
+//! Imports nothing from the crate; `compare` imports it.
 
 /// Which transform to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,6 +2,9 @@
 //! own child process (so a per-file timeout can stop it: a thread inside a factorisation
 //! cannot be stopped), `jobs` at a time, going on past files that fail, with a summary of
 //! every file written as CSV and JSON (atomically) beside the outputs.
+//!
+//! Imports `error`, `mesh` (formats, atomic writes), `methods::registry`, `methods::spec` and
+//! `report`; never the CLI, which imports it.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};

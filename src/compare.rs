@@ -1,6 +1,9 @@
 //! `unfold compare`: the same ARAP run on the CPU reference and on the GPU, from one start map
 //! computed once on the CPU, with a per-stage equivalence report. Users run it to certify a GPU
 //! and driver against the f64 reference.
+//!
+//! Imports `align`, `backend`, `distortion`, `gpu`, `methods`, `solve` and `error` (it is built
+//! with the `gpu` feature only); never `atlas`, `unwrap` or the CLI, which imports it.
 
 use std::time::Instant;
 
@@ -78,8 +81,8 @@ pub struct CompareReport {
     pub gpu_splits: crate::gpu::arap::Splits,
     /// GPU time per phase over the whole run, and CG iterations.
     pub gpu_phases: crate::gpu::arap::PhaseTimes,
-    /// The acceptance test: energy within 0.5% + 1e-7, flips within max(2, 1%), UV
-    /// deviation below 1e-3 of the diagonal.
+    /// The acceptance test of a GPU against the reference: energy within 0.5% + 1e-7, flips
+    /// within max(2, 1%), UV deviation below 1e-3 of the diagonal.
     pub pass: bool,
 }
 

@@ -1,4 +1,6 @@
 //! One error type for the crate. Every variant says *where*: file and line, face or vertex.
+//!
+//! Imports nothing from the crate; every other module imports it.
 
 use std::path::PathBuf;
 

@@ -1,5 +1,11 @@
 //! unfold: triangle-mesh parameterization (UV unwrapping).
 //!
+//! Declares the modules and re-exports the main types; imports nothing itself. Imports between
+//! modules go downwards only, lowest first: `error`; `mesh` and `geometry`; `solve` and
+//! `distortion`; `methods`, `backend` and `gpu` (one layer: a method picks a backend, the GPU
+//! backend implements `backend`'s trait; no cycle between files); `atlas` and `render`; `unwrap`,
+//! `report` and `param`; `align`, `compare`, `batch` and `cli` at the top.
+//!
 //! Data flow: `mesh::io` → [`Mesh`] → [`Topology`] → `mesh::validate` → [`unwrap()`] runs a
 //! method of [`methods::registry`] (using `solve` and a [`backend`]) on each component → UVs →
 //! [`distortion`] metrics → a typed [`report`] and the `mesh::io` writer.

@@ -1,4 +1,6 @@
 //! The `unfold` binary: parses the command line and runs it ([`unfold::cli`]).
+//!
+//! Imports only `unfold::cli`.
 fn main() {
     // Output piped into `head` and the like: end quietly when the reader goes away, as Unix
     // tools do, instead of panicking in `println!` on EPIPE.

@@ -1,17 +1,19 @@
-//! The former name of [`crate::unwrap`]: every item is re-exported, and the renamed ones keep a
-//! deprecated alias.
+//! The deprecated path `unfold::param` of [`crate::unwrap`]: every item is re-exported, and the
+//! items whose names differ keep a deprecated alias.
+//!
+//! Imports `unwrap`, `methods::arap` and `geometry` only; nothing in the crate imports it.
 
 pub use crate::unwrap::*;
 
-/// Renamed [`crate::unwrap::UnwrapOptions`].
+/// Deprecated alias of [`crate::unwrap::UnwrapOptions`].
 #[deprecated(note = "renamed to unfold::unwrap::UnwrapOptions")]
 pub type ParamOptions = crate::unwrap::UnwrapOptions;
 
-/// Renamed [`crate::unwrap::UnwrapResult`].
+/// Deprecated alias of [`crate::unwrap::UnwrapResult`].
 #[deprecated(note = "renamed to unfold::unwrap::UnwrapResult")]
 pub type ParamResult = crate::unwrap::UnwrapResult;
 
-/// Renamed [`crate::unwrap::unwrap()`].
+/// Deprecated alias of [`crate::unwrap::unwrap()`].
 #[deprecated(note = "renamed to unfold::unwrap()")]
 pub fn param(
     mesh: &crate::Mesh,
@@ -21,7 +23,8 @@ pub fn param(
     crate::unwrap::unwrap(mesh, opts, progress)
 }
 
-/// An ARAP solver on the chosen backend; now [`crate::methods::arap::Arap::on_backend`].
+/// An ARAP solver on the chosen backend: a deprecated alias of
+/// [`crate::methods::arap::Arap::on_backend`].
 #[deprecated(note = "use unfold::methods::arap::Arap::on_backend")]
 pub fn make_arap(
     p: &crate::geometry::Prepared,

@@ -2,7 +2,8 @@
 //! each ([`crate::methods::registry`]), lay the components out side by side. With
 //! [`CutMode::Auto`] every component is first cut to a disk ([`crate::mesh::cut`]).
 //!
-//! Imports `mesh` and `methods`; nothing imports it but the CLI, the batch and `compare`.
+//! Imports `mesh`, `methods`, `geometry` and `error`; only the CLI, `report` and `param` import
+//! it.
 
 use std::time::Instant;
 

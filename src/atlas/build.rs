@@ -5,14 +5,16 @@
 //! too stretched is split where its normals part), absorb small charts into a neighbour
 //! (`super::merge`), then pack ([`super::pack`]) and emit one UV vertex per chart corner
 //! with an `xref` to the input.
+//!
+//! Imports `super::{chart, charts, merge, pack, split}`, `mesh`, `geometry`, `methods` (LSCM, ARAP)
+//! and `error`; none of the `atlas` files imports this one, and it never imports `gpu` or the CLI.
+//!
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
 //! (smaller charts can be packed into them), and a large chart whose map fails on the
 //! spanning-tree cut is tried on the short cut (Gu et al. 2002) before it is split. Where
 //! compact charts cover a fifth of the area, the atlas is also built plainly and the one with
 //! the higher `efficiency − 0.2 ln(charts)` is kept: more charts must pay for themselves in
 //! packing.
-//!
-//! Orchestrates `super::{charts, chart, split, merge, pack}`; none of them imports this file.
 
 use std::time::Instant;
 

@@ -3,6 +3,8 @@
 //! edges, best-aligned face first, while every face it takes stays within `max_angle` of the
 //! chart's area-weighted mean normal; charts smaller than `min_faces` are merged into the
 //! neighbour whose normal is closest. Deterministic (ties by triangle index).
+//!
+//! Imports `mesh` only; nothing of `atlas::`, so every other file of `atlas` may import it.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

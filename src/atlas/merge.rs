@@ -7,6 +7,9 @@
 //! (every triangle positive, rings winding once, no boundary crossings, stretch and fill
 //! bounds). Charts are tried smallest first, ties by position, so the result is the same
 //! whatever the number of threads.
+//!
+//! Imports `super::chart`, `geometry`, `mesh`, `methods` (`Prepared` and LSCM's conformal Hessian)
+//! and `solve`; never `super::build` or `super::split`.
 
 use faer::Mat;
 

@@ -1,6 +1,8 @@
 //! What an atlas is worth, judged from its UVs alone, whoever made them (this crate, xatlas,
 //! Blender): charts, flips, overlaps, spacing, packing efficiency, ARAP energy and stretch.
 //!
+//! Imports `distortion`, `geometry` and `mesh` only; nothing of `atlas::` or `methods`.
+//!
 //! The input is the mesh and three UVs per triangle. Charts are rebuilt from the UVs: two
 //! triangles across an input edge are in one chart when both ends of the edge have the same UV
 //! on both sides. An *overlap* is a pair of triangles whose interiors intersect (decided with

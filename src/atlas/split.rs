@@ -1,6 +1,7 @@
 //! Splitting a chart in two: at the fault of an invalid map ([`bisect`]), across the middle
 //! of a large or handled one, or where the normals of a too-stretched one part
-//! ([`bisect_normals`]). Imports `super::chart` and `super::charts`, never `super::build`.
+//! ([`bisect_normals`]). Imports `super::chart`, `super::charts`, `distortion`, `mesh` and
+//! `methods::Prepared`; never `super::build` or `super::merge`.
 
 use super::chart::orient;
 use crate::distortion::{boundary_edges, local_injectivity};

@@ -1,5 +1,7 @@
 //! Backends supply the hot loops of local/global methods: the local step, the global solve and
 //! the energy. The method (`methods::arap`) reads the same whatever backend runs it.
+//!
+//! Imports `error` only (its children say what they import); never `atlas`, `unwrap` or the CLI.
 
 pub mod cpu;
 pub mod select;

@@ -1,7 +1,7 @@
 //! The ARAP global system both backends take (the CPU factors it, the GPU uploads it as CSR):
 //! the cotangent Laplacian with the fixed vertex eliminated, its constant right-hand-side term,
 //! and the vertex → corner incidence the right-hand-side gather walks (Liu et al. 2008).
-//! Imports `methods::Prepared` and `solve::`; nothing from either backend.
+//! Imports `methods::Prepared`, `geometry`, `solve::` and `error`; nothing from either backend.
 
 use crate::error::{Error, Result};
 use crate::methods::Prepared;

@@ -1,5 +1,7 @@
 //! Distortion of a UV map and checks that it is injective.
 //!
+//! Imports nothing above `geometry::` and `mesh::`.
+//!
 //! * [`svd2`]: the signed 2x2 SVD and the closest rotation (`f64`, and the `f32` mirrors of the
 //!   GPU kernels).
 //! * Per triangle (this file) the Jacobian `J` of the affine map from the triangle's isometric 2D
@@ -14,8 +16,6 @@
 //!
 //! Everything is deterministic and independent of the number of threads: per-triangle work is
 //! split into fixed-size chunks and partial sums are added in chunk order.
-//!
-//! Imports nothing above `geometry::` and `mesh::`.
 
 pub mod energy;
 pub mod injectivity;

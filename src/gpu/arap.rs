@@ -8,8 +8,8 @@
 //! coordinates; the per-triangle energies are summed on the host in f64.
 //!
 //! `GpuArap` assembles the kernels ([`LocalStep`], [`Gather`], [`Pcg`]) and submits them; the
-//! solve's dispatch sequence is in [`super::pcg`]. Imports `gpu::` siblings, `backend::` and
-//! `methods::Prepared`.
+//! solve's dispatch sequence is in [`super::pcg`]. Imports `gpu::` siblings, `backend::`,
+//! `methods::Prepared` and `error`.
 
 use super::GpuContext;
 use super::buffers;

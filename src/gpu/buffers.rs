@@ -1,4 +1,6 @@
 //! Storage, uniform and readback buffers.
+//!
+//! Imports only `gpu::device` (through `super::GpuContext`) and `error`.
 
 use wgpu::util::DeviceExt;
 

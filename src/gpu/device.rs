@@ -1,6 +1,8 @@
 //! Headless GPU device acquisition: one device per process, adapters chosen Vulkan first,
 //! limits requested as the adapter offers them, and a timeout on every poll.
 //!
+//! Imports only `error`.
+//!
 //! Environment: `WGPU_BACKEND` (wgpu's own: `vulkan`, `gl`, ...), `UNFOLD_GPU_ADAPTER` (a
 //! substring of the adapter name to pick), `UNFOLD_ALLOW_SOFTWARE_GPU=1` (let `auto` take
 //! software adapters such as lavapipe), `UNFOLD_GPU_TIMEOUT_S` (poll timeout; default 60 s on

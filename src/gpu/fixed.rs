@@ -1,9 +1,11 @@
 //! 64-bit fixed-point UVs for the GPU kernels (`shaders/fixed.wgsl`) and their CPU mirror.
 //!
+//! Imports nothing from the crate.
+//!
 //! A coordinate is `n · 2⁻ᶠ` with `n` an `i64`, stored as `[lo, hi]` `u32` halves; a UV as
 //! `[u.lo, u.hi, v.lo, v.hi]`. Edge vectors `u_j − u_i` are exact integer differences rounded
-//! once to f32 (relative error `u = 2⁻²⁴`), where f32 UVs round them at `u |u| / |u_j − u_i|`:
-//! `2e-4` on the smallest triangles of bff_spothead. The CG's corrections are added in integer
+//! once to f32 (relative error `u = 2⁻²⁴`), where f32 UVs round them at `u |u| / |u_j − u_i|`,
+//! large on small triangles far from the origin. The CG's corrections are added in integer
 //! arithmetic, so the solution accumulates without rounding.
 
 /// The WGSL library the UV-reading kernels are prepended with.

@@ -1,6 +1,7 @@
 //! Host side of `shaders/local_step.wgsl`: the ARAP local step (rotation fit, energy, rotated
 //! edges for the right-hand side), and its f32 CPU mirror. Imports only `gpu::` siblings below
-//! `arap`, `backend::opposite_edges` and `methods::Prepared`.
+//! `arap`, `backend::opposite_edges`, `distortion::closest_rotation_f32`, `methods::Prepared`
+//! and `error`.
 
 use super::GpuContext;
 use super::buffers;

@@ -2,7 +2,7 @@
 //! (Hestenes and Stiefel 1952) of the ARAP global step, [`Pcg`]: its buffers, its dispatch
 //! sequence with `spmv.wgsl` and `residual.wgsl` (start, K iterations per submit, then one
 //! 64-byte status readback; restarts from the true residual), and its f32 CPU mirror.
-//! Imports only `gpu::` siblings below `arap`.
+//! Imports only `gpu::` siblings below `arap`, and `error`.
 
 use super::GpuContext;
 use super::buffers;

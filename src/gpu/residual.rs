@@ -1,7 +1,7 @@
 //! Host side of `shaders/residual.wgsl`: the true residual `r = b − A x` of the global step in
 //! difference form, with the rounding scale `S` of the CG's stopping floor, the update
-//! `x += d` in fixed point ([`ResidualKernel`]), and their f32 mirrors. Imports only `gpu::` siblings
-//! below `arap`/`pcg`.
+//! `x += d` in fixed point ([`ResidualKernel`]), and their f32 mirrors. Imports only `gpu::`
+//! siblings below `arap`/`pcg`, and `error`.
 
 use super::GpuContext;
 use super::buffers;

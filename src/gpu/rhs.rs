@@ -1,5 +1,5 @@
 //! Host side of `shaders/rhs.wgsl`: the right-hand-side gather ([`Gather`]), with its f32
-//! mirror. Imports only `gpu::` siblings below `arap` and `backend::ArapSystem`.
+//! mirror. Imports only `gpu::` siblings below `arap`, `backend::ArapSystem` and `error`.
 
 use super::GpuContext;
 use super::buffers;

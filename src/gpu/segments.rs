@@ -4,6 +4,8 @@
 //! ranges; arrays reached through a row pointer (CSR entries, vertex corners) by row ranges.
 //! Per-row vectors are bound whole: a mesh whose vertex vectors (8 bytes a vertex) exceed the
 //! binding limit gets a typed error.
+//!
+//! Imports only `gpu::device` (through `super::GpuContext`) and `error`.
 
 use std::ops::Range;
 

@@ -1,6 +1,6 @@
 //! Host side of `shaders/spmv.wgsl`: the reduced cotangent Laplacian as gather-CSR with the
 //! diagonal apart, the kernel `y = A x` ([`Spmv`]) and its f32 mirror. Imports only `gpu::`
-//! siblings below `arap`/`pcg`, and faer.
+//! siblings below `arap`/`pcg`, `error` and faer.
 
 use faer::sparse::SparseColMatRef;
 

@@ -1,4 +1,7 @@
 //! Mesh types, file I/O, topology and validation.
+//!
+//! Imports nothing itself; its children import only each other and `error`, never anything above
+//! `mesh`.
 
 pub mod cut;
 pub mod io;

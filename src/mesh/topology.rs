@@ -1,5 +1,7 @@
 //! Half-edge topology: twins, boundary loops, components, Euler characteristic and genus,
 //! non-manifold edges and vertices, orientation consistency.
+//!
+//! Imports only `mesh::types`.
 
 use super::Mesh;
 

@@ -1,4 +1,6 @@
 //! The mesh model: positions, triangles, and the input polygons they came from.
+//!
+//! Imports only `error`.
 
 use crate::error::{MeshError, MeshErrorKind, Result};
 use std::path::PathBuf;

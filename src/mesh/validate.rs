@@ -1,5 +1,7 @@
 //! Validation: every defect that would make a method fail or produce garbage becomes a typed
 //! error naming the defect and where it is (face, vertex, file line).
+//!
+//! Imports only `mesh::types`, `mesh::topology` and `error`.
 
 use super::{Mesh, Topology};
 use crate::error::{MeshErrorKind, Result};

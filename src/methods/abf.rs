@@ -1,6 +1,9 @@
 //! Angle based flattening: ABF++ (Sheffer, Lévy, Mogilnitsky and Bogomyakov 2005) and linear
 //! ABF (Zayer, Lévy and Seidel 2007), with the angle-based LSCM reconstruction of ABF++.
 //!
+//! Imports `super::spec`, `super::options`, `super::lscm` (the pins), `geometry` (through
+//! `super::Prepared`), `solve` and `error`; never `gpu`, `atlas` or the CLI.
+//!
 //! Unknowns: the corner angles `α` of every triangle. With `β` the 3D angles, scaled by
 //! `2π / Σ β` around interior vertices (the "optimal angles" of ABF++), both minimise
 //!
@@ -40,8 +43,8 @@
 //! in the paper (an SQP step: quadratic convergence of the constraints, linear of the
 //! gradient). The wheel constraint's second derivatives are diagonal too (`−λ/sin² α`), so
 //! `exact_hessian: true` uses the Lagrangian's Hessian, floored at `w_c` to keep the reduced
-//! system positive definite; on the shared disk meshes neither choice is consistently faster
-//! (obtuse corners get an indefinite exact Hessian and hit the floor).
+//! system positive definite. Neither choice converges consistently faster (obtuse corners get
+//! an indefinite exact Hessian and hit the floor), so the paper's is the default.
 //!
 //! **Linear ABF** linearises the sine law around `β` (`ln sin(β + e) ≈ ln sin β + cot β · e`)
 //! and minimises `Σ w e²` over the corrections `e = α − β` subject to the (now linear)

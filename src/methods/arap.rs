@@ -3,6 +3,9 @@
 //! global step solves the Poisson system `L u = Σ_t c R_t Δx` with the cotangent Laplacian `L`
 //! factored once. Each iteration can only lower `E = Σ_t A_t |J_t − R_t|²_F / Σ_t A_t`.
 //!
+//! Imports `super::{spec, options, iterative, lscm, tutte}`, `backend` (which picks the CPU or the
+//! GPU) and `error`; never `gpu` itself, `atlas` or the CLI.
+//!
 //! ARAP does not prevent flips and may leave some (libigl's does too); use SLIM for flip-free
 //! maps.
 //!

@@ -1,5 +1,8 @@
 //! Least squares conformal maps (Lévy, Petitjean, Ray and Maillot 2002), equal to ASAP.
 //!
+//! Imports `super::spec`, `super::options`, `geometry` (through `super::Prepared`), `solve` and
+//! `error`; never `gpu`, `atlas` or the CLI.
+//!
 //! Minimises `E_C = Σ_t A_t ((a − d)² + (b + c)²) / 2` over the Jacobians `J_t = [[a, b], [c, d]]`,
 //! i.e. `E_C = ½ E_D − A_uv`: half the Dirichlet energy (cotangent form, Pinkall and Polthier
 //! 1993) minus the signed UV area, with two vertices pinned. With pins eliminated the Hessian is

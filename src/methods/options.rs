@@ -8,8 +8,8 @@ use super::iterative::DEFAULT_TOL;
 
 /// A parameterization method: the key of a [`super::registry`] entry (its CLI name).
 ///
-/// The built-in methods are constants of the same names as the variants of the former enum, so
-/// `Method::Arap` and `Method::Tutte(TutteWeights::Cotan)` read as before.
+/// The built-in methods are associated constants named like enum variants, so that
+/// `Method::Arap` and `Method::Tutte(TutteWeights::Cotan)` read as variants do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Method {
     name: &'static str,

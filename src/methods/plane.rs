@@ -3,7 +3,7 @@
 //! `u = ((x − c)·e1, (x − c)·e2)` for an orthonormal basis `e1, e2` of `n⊥`. On a planar disk it
 //! is an isometry.
 //!
-//! Imports [`super::spec`] and `geometry` only.
+//! Imports [`super::spec`], [`super::options`], `geometry` and `error` only.
 
 use glam::DVec3;
 

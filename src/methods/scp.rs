@@ -1,5 +1,8 @@
 //! Spectral conformal parameterization (Mullen, Tong, Alliez and Desbrun 2008).
 //!
+//! Imports `super::spec`, `super::options`, `super::lscm` (the conformal Hessian), `geometry`,
+//! `solve` (Cholesky and the block eigensolver) and `error`; never `gpu`, `atlas` or the CLI.
+//!
 //! Free-boundary conformal map as the first non-trivial solution of the generalised eigenproblem
 //!
 //! ```text
@@ -22,7 +25,7 @@
 //! the paper's indicator on a uniformly sampled boundary.
 //!
 //! Solver. `L_C` is singular, so it is not shifted (`L_C + σB` would need `σ` far below
-//! `λ₃`, which is `1e-9 ‖L_C‖∞` on `bff_maze`, to separate the eigenvalues) but factored once
+//! `λ₃`, which can be as small as `1e-9 ‖L_C‖∞`, to separate the eigenvalues) but factored once
 //! (sparse Cholesky) as `K`, `L_C` without the rows and columns of one boundary vertex: for `f`
 //! in the range of `L_C` (its `u` entries and its `v` entries each sum to zero), `K y = f` with
 //! that vertex at 0 solves `L_C y = f`, and deflated `y = L_C⁺ f`. `K` is definite unless the
@@ -49,9 +52,9 @@
 //! (an upper bound on its 2-norm) and `‖x‖_B = sqrt(xᵀBx)`, *and* the correction has settled:
 //! `δ = ‖d₀ − P d₀‖_B / ‖x‖_B`, `P` the B-projection onto the lowest Ritz pair, is at most `tol`,
 //! or at most `√tol` and less than halved by the last step (its rounding floor, about
-//! `ε ‖L_C‖∞ / (λ₃ − λ₁)`: 3e-5 on `wrapd_hilbert`). `δ` is the error of `x` along the other
-//! eigenvectors, weighted by `1 − λ₁/λ_i`; the residual alone does not tell apart eigenvectors of
-//! small, nearly equal eigenvalues (on `bff_maze` a vector of the second pair, `λ = 8e-10`, has
+//! `ε ‖L_C‖∞ / (λ₃ − λ₁)`, large when `λ₃` is close to `λ₁`). `δ` is the error of `x` along the
+//! other eigenvectors, weighted by `1 − λ₁/λ_i`; the residual alone does not tell apart
+//! eigenvectors of small, nearly equal eigenvalues (a vector of the second pair can have a
 //! residual below 1e-8).
 //!
 //! The result is scaled so its UV area equals the 3D area, translated so its area centroid is at

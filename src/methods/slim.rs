@@ -1,6 +1,9 @@
 //! Flip-free symmetric Dirichlet maps by scalable locally injective mappings (SLIM;
 //! Rabinovich, Poranne, Panozzo and Sorkine-Hornung 2017).
 //!
+//! Imports `super::{spec, options, iterative, tutte}`, `distortion` (the degenerate-triangle test),
+//! `geometry`, `solve` and `error`; never `gpu`, `atlas` or the CLI.
+//!
 //! Minimises `E = Σ_t A_t (‖J_t‖²_F + ‖J_t⁻¹‖²_F) / Σ_t A_t`
 //! `= Σ_t A_t (s1² + s2² + s1⁻² + s2⁻²) / Σ_t A_t` (Smith and Schaefer 2015; 4 for an isometry).
 //! Each iteration:

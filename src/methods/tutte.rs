@@ -2,6 +2,9 @@
 //! curve and every interior vertex is a weighted average of its neighbours,
 //! `Σ_j w_ij (u_i − u_j) = 0`.
 //!
+//! Imports `super::spec`, `super::options`, `geometry` (the weights), `mesh::topology`, `solve` and
+//! `error`; never `gpu`, `atlas` or the CLI.
+//!
 //! For positive weights — uniform, mean value (Floater 2003), shape preserving (Floater 1997) —
 //! the result is a bijection onto the convex boundary polygon, so no triangle flips (Floater
 //! 2003). Cotangent (harmonic) weights can be negative on obtuse triangles, and then flips are

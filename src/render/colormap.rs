@@ -1,5 +1,7 @@
 //! Colours of the UV previews: the chart palette, the two heat maps and the reserved colours.
 //!
+//! Imports nothing from the crate.
+//!
 //! Every colour here is opaque sRGB. [`FLIPPED`] (pure magenta) is reserved for flipped
 //! triangles: no palette or heat-map colour has a green channel below 40, so none equals it, and
 //! neither does any blend of them with the background or the dark edges.

@@ -1,4 +1,6 @@
 //! A 3×5 pixel bitmap font for the legend's numbers: digits, `.`, `-`, `+` and `e`.
+//!
+//! Imports nothing from the crate.
 
 /// Rows (top first) of a glyph, 3 bits each, most significant bit on the left.
 fn glyph(c: char) -> Option<[u8; 5]> {

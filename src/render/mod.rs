@@ -1,6 +1,9 @@
 //! UV layout previews: a mesh's UV triangles drawn to an image (tiny-skia, anti-aliased) and
 //! written as PNG (crate `png`, RGBA 8-bit).
 //!
+//! Imports `distortion` (the energy table), `geometry`, `mesh` and `error` only; never `methods`,
+//! `atlas`, `gpu` or the CLI.
+//!
 //! * Domain ([`Domain::Auto`]): the UV square `[0, 1]²` when every UV lies in it (an atlas page),
 //!   else the UVs' bounding box, made square around its centre (aspect kept) and widened by 4%.
 //!   It maps to a square of `S` pixels at the top of the `N × N` image, `v` up (`v = 0` at the

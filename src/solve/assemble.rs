@@ -1,4 +1,6 @@
 //! Sparse assembly: triplets into compressed columns, with pinned unknowns eliminated.
+//!
+//! Imports only `error`.
 
 use faer::sparse::{SparseColMat, Triplet};
 

@@ -1,6 +1,8 @@
 //! Sparse Cholesky (`A = L Lᵀ`, faer's supernodal/simplicial with AMD ordering) and sparse LU,
 //! factored once and reused: the symbolic analysis is kept so refactoring with new values of the
 //! same pattern is numeric only.
+//!
+//! Imports only `error`.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;

@@ -1,5 +1,8 @@
 //! Raster ("Tetris") chart packing (Lévy, Petitjean, Ray and Maillot 2002; as in xatlas).
 //!
+//! Imports its children and `error` only; nothing else of `atlas::` (`chart` and `build` import
+//! it).
+//!
 //! Charts are scaled to one texel density, each turned by its minimum-area bounding rectangle
 //! (rotating calipers over its convex hull, Toussaint 1983) plus 90° steps — never mirrored —
 //! rasterised conservatively into bit-row masks dilated by the padding, and placed largest

@@ -1,7 +1,7 @@
 //! The initial cut graph of a piece: a shortest path on a closed genus-0 piece, the greedy
 //! system of loops (Erickson and Whittlesey 2005) with the boundary contracted, or the
 //! complement of a maximum dual spanning tree (Gu et al. 2002); dangling edges pruned
-//! (Eppstein 2003). Imports `super::surface` and `super::work` only.
+//! (Eppstein 2003). Imports `super::surface`, `super::work` and `mesh::topology` only.
 
 use super::surface::{Kind, Surface};
 use super::work::{Near, Work};

@@ -1,5 +1,8 @@
 //! Cutting a mesh to topological disks, one per connected component, for parameterization.
 //!
+//! Imports nothing above `mesh::` (`error`, the mesh types, `topology`, `validate`); its children
+//! do not import this file.
+//!
 //! Cuts are made per piece: triangles joined across twinned edges, each vertex split into its
 //! fans. A piece of genus `g = (2 − χ − b)/2` with `b` boundary loops is cut along a short cut
 //! graph `G`:
@@ -37,8 +40,7 @@
 //! This file holds the entry points and the per-piece driver; `surface` holds the surface the
 //! cut is made on, `work` the cut graph being built, `graph` its initial cut graph (system of
 //! loops, shortest path, tree complement), `straighten` the straightening, `wedges` the cut
-//! vertices and the disk check, `spanning` the spanning-tree cut. None of them imports this
-//! file. Imports nothing above `mesh::`.
+//! vertices and the disk check, `spanning` the spanning-tree cut.
 
 mod graph;
 mod spanning;

@@ -1,6 +1,6 @@
 //! Straightening a cut graph (Gu, Gortler and Hoppe 2002): each branch replaced by the
 //! shortest path that keeps the cut a disk, when shorter (module docs of `super`). Imports
-//! `super::surface` and `super::work` only.
+//! `super::surface`, `super::work` and `mesh::topology` only.
 
 use super::surface::{Anchor, Kind, Surface, next, prev};
 use super::work::{Near, Work};

@@ -1,5 +1,6 @@
 //! The cut's vertices (one per wedge of a vertex between seams) and the check that every
-//! piece of the cut is a disk. Imports `super::surface` only.
+//! piece of the cut is a disk. Imports `super::surface` and
+//! `mesh::topology` only.
 
 use super::surface::{Surface, next};
 use crate::mesh::Topology;

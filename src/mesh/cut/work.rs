@@ -1,5 +1,6 @@
 //! The cut graph being built over a [`Surface`] and the scratch space of its searches
-//! ([`Work`], [`Near`]). Imports `super::surface` only.
+//! ([`Work`], [`Near`]). Imports `super::surface` and
+//! `mesh::topology` only.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

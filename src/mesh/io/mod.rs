@@ -2,6 +2,8 @@
 //! and writer, listed once), the dispatch by extension or by [`Format`] to them, and the shared
 //! output helpers.
 //!
+//! Imports its children, `crate::error` and `crate::mesh` types only.
+//!
 //! One module per format: [`obj`], [`off`], [`ply`], [`gltf`]; each owns its parser, its UV
 //! read-back and its writer, and imports only `common` (the [`UvMesh`], the writers' argument
 //! checks) and `atomic` ([`atomic_write`], [`write_json`]), which import no format module. Only

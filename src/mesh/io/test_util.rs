@@ -1,6 +1,6 @@
 //! Helpers of the `io` unit tests: temp files, loading a string, and picking errors apart.
 //!
-//! Test-only; imports only `io` and `crate::error`.
+//! Test-only. Imports only `io`, `crate::error` and `crate::mesh` types.
 
 use crate::error::{Error, MeshError, Result};
 use crate::mesh::Mesh;

@@ -1,6 +1,8 @@
 //! glTF 2.0 (`.gltf`, `.glb`) in and out, after the Khronos glTF 2.0 specification
 //! (registry.khronos.org/glTF/specs/2.0/glTF-2.0.html).
 //!
+//! Imports only its children, `io::common`, `io::atomic`, `crate::error` and `crate::mesh` types.
+//!
 //! Reading: the GLB container is split here (errors name byte offsets), the JSON is parsed and
 //! validated by the `gltf` crate, and accessors are read here with checked bounds. Primitives of
 //! mode TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN are taken (strips and fans become triangles;
@@ -19,8 +21,7 @@
 //! UVs are written as glTF wants them: `(u, 1 - v)`, origin at the top left.
 //!
 //! [`read`] holds the container, JSON and accessor reading and the weld, [`write`] the edited
-//! or fresh output; this file the entry points, the UV read-back and [`describe`]. Imports only
-//! its children, `io::common`, `io::atomic`, `crate::error` and `crate::mesh` types.
+//! or fresh output; this file the entry points, the UV read-back and [`describe`].
 
 mod read;
 mod write;

@@ -2,6 +2,8 @@
 //! (<https://paulbourke.net/dataformats/ply/>): `ascii 1.0`, `binary_little_endian 1.0` and
 //! `binary_big_endian 1.0`.
 //!
+//! Imports only its children, `io::common`, `crate::error` and `crate::mesh` types.
+//!
 //! Reading keeps `vertex` x y z (and s t / u v / texture_u texture_v as UVs when present) and the
 //! `face` list `vertex_indices` (or `vertex_index`) as polygons; every other element and property
 //! is skipped. ASCII data is read one element per line. Errors: ASCII ones carry the 1-based file
@@ -11,8 +13,7 @@
 //! has before anything is allocated. NaN / infinite coordinates and empty meshes are kept, as in
 //! the OBJ and OFF readers: validation rejects them (`NonFiniteCoordinate`, `NoFaces`).
 //!
-//! [`read`] holds the reader, [`write`] the writer; this file the UV read-back. Imports only its
-//! children, `io::common`, `crate::error` and `crate::mesh` types.
+//! [`read`] holds the reader, [`write`] the writer; this file the UV read-back.
 
 mod read;
 mod write;
