@@ -3,10 +3,8 @@
 //! splits meshes into components, runs the method on each and lays them out.
 //!
 //! Below the method files: [`options`] (every method's options), [`spec`] (the method shape) and
-//! [`iterative`] (the solver loop ARAP and SLIM share).
-//!
-//! Imports `geometry` and `mesh` only. The method files import `geometry`, `solve`, `backend`,
-//! `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
+//! [`iterative`] (the solver loop ARAP and SLIM share). Methods import `geometry`, `solve`,
+//! `backend` and `mesh`, never `gpu`, `atlas` or the CLI.
 
 pub mod abf;
 pub mod arap;

@@ -1,7 +1,7 @@
 //! The list of methods: one line each. The CLI's `--method` values, labels and help, the batch's
 //! energy column and [`crate::unwrap()`]'s dispatch all read it.
 //!
-//! Imports the method files, [`super::spec`], [`super::options`] and `error`.
+//! Imports the method files and [`super::spec`].
 
 use super::options::Method;
 use super::spec::MethodSpec;
