@@ -1,5 +1,5 @@
-//! The deprecated path `unfold::param` of [`crate::unwrap`]: every item is re-exported, and the
-//! items whose names differ keep a deprecated alias.
+//! The deprecated path `unfold::param` of [`crate::unwrap`](mod@crate::unwrap): every item is
+//! re-exported, and the items whose names differ keep a deprecated alias.
 //!
 //! Imports `unwrap`, `methods::arap` and `geometry` only; nothing in the crate imports it.
 
