@@ -1,4 +1,10 @@
-//! The `unfold` command line: `param`, `info`, `metrics`, and a demo with no arguments.
+//! The `unfold` command line: `param`, `atlas`, `info`, `metrics`, `render`, `compare`, `batch`,
+//! and a demo with no arguments. Its `--method` values, help and labels come from
+//! [`crate::methods::registry`]; its JSON outputs are the typed [`crate::report`]s.
+//!
+//! Imports every module it drives (unwrap, atlas, report, render, batch, compare and gpu with
+//! the `gpu` feature, methods, mesh, distortion, geometry, error); nothing imports it but
+//! `main.rs`.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -54,7 +60,7 @@ pub enum Command {
     /// apart they are, stage by stage (exit 1 when outside the tolerances).
     Compare {
         mesh: PathBuf,
-        /// The method to compare (ARAP only, for now).
+        /// The method to compare (ARAP, the one method with a GPU path).
         #[arg(long, default_value = "arap", value_parser = ["arap"])]
         method: String,
         #[arg(long, default_value_t = 100)]

@@ -3,7 +3,8 @@
 //! additive, and every key path of an earlier version stays.
 //!
 //! Imports `unwrap`, `atlas`, `distortion`, `mesh` (types only); nothing imports it but the CLI
-//! and the batch.
+//! and the batch. [`InfoReport`] is `unfold info --json`; the batch's own `summary.json` is
+//! `batch::BatchSummary`.
 
 use std::path::PathBuf;
 

@@ -1,5 +1,5 @@
 //! The shape of the source tree: no import cycle between files of `src/`, no file over 1200
-//! lines, and every file opening with a doc comment.
+//! lines, and every file opening with a doc comment that says what the file may import.
 //!
 //! An import is a `crate::`, `super::` or `self::` path (in a `use` or inline), or a `use` of a
 //! child module; test modules (`#[cfg(test)]` to the end of the file) and comments are not read.
@@ -551,6 +551,30 @@ fn no_source_file_over_1200_lines() {
         })
         .collect();
     assert!(long.is_empty(), "files over {MAX_LINES} lines: {long:?}");
+}
+
+/// The leading `//!` block of a file.
+fn leading_doc(text: &str) -> String {
+    text.lines()
+        .take_while(|l| l.starts_with("//!"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn every_source_file_says_what_it_may_import() {
+    let src = src_dir();
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let silent: Vec<String> = files
+        .iter()
+        .filter(|f| !leading_doc(&std::fs::read_to_string(f).expect("read")).contains("Imports"))
+        .map(|f| f.strip_prefix(&src).unwrap_or(f).display().to_string())
+        .collect();
+    assert!(
+        silent.is_empty(),
+        "files whose leading doc has no 'Imports' line: {silent:?}"
+    );
 }
 
 #[test]

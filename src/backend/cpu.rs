@@ -1,6 +1,9 @@
 //! The CPU reference backend: f64, rayon over triangles and vertices (each item computed
 //! independently, so results do not depend on the thread count), faer sparse Cholesky factored
 //! once, one back-substitution for u and v together per global step.
+//!
+//! Imports `backend::system`, `geometry`, `solve`, `distortion::closest_rotation` and `error`;
+//! never `gpu`, `atlas` or the CLI.
 
 use faer::Mat;
 use rayon::prelude::*;

@@ -1,6 +1,11 @@
 //! The GPU path: wgpu device, buffers, and one host file per WGSL kernel group in `shaders/`.
 //! Every kernel has a plain-Rust mirror of the same loop in f32 (vello's habit), and
-//! `tests/kernels.rs` compares the two on random and real inputs.
+//! `tests/kernels.rs` compares the two on random and real inputs. Built with the `gpu` cargo
+//! feature (on by default).
+//!
+//! Imports nothing itself; its files import each other, `backend` (the system and the
+//! `LocalGlobal` trait), `geometry`, `distortion` (the f32 mirrors) and `error`, never `atlas`,
+//! `unwrap` or the CLI.
 
 pub mod arap;
 pub mod buffers;
@@ -15,7 +20,7 @@ pub mod segments;
 pub mod spmv;
 pub mod triangle_metrics;
 
-/// The former name of [`triangle_metrics`].
+/// Deprecated path of [`triangle_metrics`] (the kernel's host file before it was renamed).
 pub use triangle_metrics as distortion;
 
 pub use device::{GpuContext, software_allowed};

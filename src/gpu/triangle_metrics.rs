@@ -1,6 +1,7 @@
 //! Host side of `shaders/triangle_metrics.wgsl`: per-triangle Jacobians, signed singular values,
 //! flips and ARAP energy on the GPU ([`TriangleMetrics`]), and the f32 mirror. Imports only
-//! `gpu::` siblings below `arap` and `crate::distortion`'s f32 SVD.
+//! `gpu::` siblings below `arap`, `crate::distortion`'s f32 SVD, `geometry::Frames`, `Mesh` and
+//! `error`.
 
 use super::GpuContext;
 use super::buffers;

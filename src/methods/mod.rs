@@ -1,10 +1,13 @@
 //! Parameterization methods, one file each, all of one shape ([`spec::MethodSpec`]) and listed
-//! once, by one line of the `methods!` list below ([`METHODS`], looked up by [`registry`]). Each works on one connected component; [`crate::unwrap()`] validates,
-//! splits meshes into components, runs the method on each and lays them out.
+//! once, by one line of the `methods!` list below ([`METHODS`], looked up by [`registry`]).
+//! Each works on one connected component; [`crate::unwrap()`] validates, splits meshes into
+//! components, runs the method on each and lays them out.
 //!
 //! Below the method files: [`options`] (every method's options), [`spec`] (the method shape) and
-//! [`iterative`] (the solver loop ARAP and SLIM share). Methods import `geometry`, `solve`,
-//! `backend` and `mesh`, never `gpu`, `atlas` or the CLI.
+//! [`iterative`] (the solver loop ARAP and SLIM share).
+//!
+//! Imports `geometry` only (and declares the method files); the method files import `geometry`,
+//! `solve`, `backend`, `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
 
 pub mod iterative;
 pub mod options;

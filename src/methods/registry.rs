@@ -2,7 +2,7 @@
 //! list in `methods/mod.rs`). The CLI's `--method` values, labels and help, the batch's energy
 //! column and [`crate::unwrap()`]'s dispatch all read it.
 //!
-//! Imports [`super::spec`] and [`super::options`] only.
+//! Imports [`super::spec`], [`super::options`] and `error` only.
 
 pub use super::METHODS;
 use super::options::Method;
