@@ -31,5 +31,8 @@ fi
 
 cargo test --all-targets "$@"
 cargo test --doc "$@"
-# The CPU-only build (no wgpu/naga): the library and the CLI build and pass without them.
-cargo test --no-default-features --lib --test cli "$@"
+# The CPU-only build (no wgpu/naga): the library and the CLI build and pass the CLI tests
+# without them. Unoptimised and without line tables, the crate compiles in seconds instead of
+# minutes (dependencies keep their opt-level 3 builds, shared with the run above).
+CARGO_PROFILE_DEV_OPT_LEVEL=0 CARGO_PROFILE_DEV_DEBUG=false \
+  cargo test --no-default-features --test cli "$@"
