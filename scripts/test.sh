@@ -31,8 +31,8 @@ fi
 
 cargo test --all-targets "$@"
 cargo test --doc "$@"
-# The CPU-only build (no wgpu/naga): the library and the CLI build and pass the CLI tests
-# without them. Unoptimised and without line tables, the crate compiles in seconds instead of
-# minutes (dependencies keep their opt-level 3 builds, shared with the run above).
+# The CPU-only build (no wgpu/naga): the library and the CLI build without them, `--backend
+# gpu` is a clear error and the CPU path runs. Unoptimised and without line tables, so that the
+# crate compiles in seconds; only the dependencies whose features wgpu widened are rebuilt.
 CARGO_PROFILE_DEV_OPT_LEVEL=0 CARGO_PROFILE_DEV_DEBUG=false \
-  cargo test --no-default-features --test cli "$@"
+  cargo test --no-default-features --test cli without_the_gpu_feature

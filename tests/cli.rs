@@ -327,6 +327,18 @@ fn without_the_gpu_feature_backend_gpu_is_a_clear_error() {
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("without the `gpu` feature"), "{err}");
     assert!(!out.exists());
+    // The CPU reference runs as in the full build: `auto` and `cpu` both unwrap.
+    for backend in ["auto", "cpu"] {
+        unfold()
+            .arg("param")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--backend", backend, "-q"])
+            .assert()
+            .success();
+        assert!(std::fs::read_to_string(&out).unwrap().contains("\nvt "));
+    }
     let a = unfold().arg("compare").arg(&input).assert().failure();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("without the `gpu` feature"), "{err}");
