@@ -64,7 +64,9 @@ pub enum Status {
 /// One row of the summary.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct FileResult {
+    #[serde(serialize_with = "lossy")]
     pub file: PathBuf,
+    #[serde(serialize_with = "lossy")]
     pub output: PathBuf,
     pub status: Status,
     /// The child's error message (its last `unfold: error:` line), if it failed.
@@ -78,37 +80,84 @@ pub struct FileResult {
     pub flips: Option<u64>,
 }
 
-/// The meshes of `dir` (by extension, not recursing), sorted by name.
+/// A path as JSON text, bytes that are not UTF-8 as U+FFFD (serde refuses such paths).
+fn lossy<S: serde::Serializer>(p: &impl AsRef<Path>, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(&p.as_ref().to_string_lossy())
+}
+
+/// The meshes of `dir` (by extension, not recursing), sorted by name: regular files, and
+/// symbolic links whose target is a regular file inside `dir`.
 pub fn mesh_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    Ok(scan(dir)?
+        .into_iter()
+        .filter_map(|(p, bad)| bad.is_none().then_some(p))
+        .collect())
+}
+
+/// Every mesh file of `dir` by extension, sorted, each with why it is skipped (a symbolic link
+/// leading outside `dir`, or to something other than a regular file), if it is.
+fn scan(dir: &Path) -> Result<Vec<(PathBuf, Option<String>)>> {
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let root = dir.canonicalize().map_err(|e| Error::io(dir, e))?;
     let mut out = Vec::new();
     for entry in rd {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
         let p = entry.path();
         // Mesh files the readers know, by extension (the format registry).
-        let known = Format::from_path(&p).is_some();
-        if known && p.is_file() {
-            out.push(p);
+        if Format::from_path(&p).is_none() {
+            continue;
+        }
+        let ty = entry.file_type().map_err(|e| Error::io(&p, e))?;
+        if ty.is_file() {
+            out.push((p, None));
+        } else if ty.is_symlink() {
+            let bad = match p.canonicalize() {
+                Ok(t) if !t.starts_with(&root) => {
+                    Some("a symbolic link leading outside the input folder (not followed)")
+                }
+                Ok(t) if !t.is_file() => Some("a symbolic link to something other than a file"),
+                Ok(_) => None,
+                Err(_) => Some("a broken symbolic link"),
+            };
+            out.push((p, bad.map(str::to_string)));
         }
     }
     out.sort();
     Ok(out)
 }
 
-/// Output of `input` in `out_dir`: the same file name (OFF, which has no UVs, gets `.obj`
-/// appended; [`run`] refuses two inputs that would share one).
+/// A file name as the batch writes it: control characters, path separators and bytes that
+/// are not UTF-8 become `_`, so an output can only be a plain name inside the output folder.
+fn safe_name(name: &std::ffi::OsStr) -> String {
+    let s: String = name
+        .to_string_lossy()
+        .chars()
+        .map(|c| {
+            if c.is_control() || matches!(c, '/' | '\\' | '\u{fffd}') {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    match s.as_str() {
+        "" | "." | ".." => format!("_{s}"),
+        _ => s,
+    }
+}
+
+/// Output of `input` in `out_dir`: the same file name made safe ([`safe_name`]; OFF, which has
+/// no UVs, gets `.obj` appended; [`run`] refuses two inputs that would share one). Whatever
+/// `input` is (`..`, absolute), the output is a child of `out_dir`.
 pub fn output_for(input: &Path, out_dir: &Path) -> PathBuf {
-    let name = input
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
+    let name = input.file_name().unwrap_or(input.as_os_str());
     let off = input
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("off"));
-    let mut name = name;
+    let mut name = safe_name(name);
     if off {
-        name.push(".obj");
+        name.push_str(".obj");
     }
     out_dir.join(name)
 }
@@ -138,16 +187,17 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
             )));
         }
     }
-    let files = mesh_files(&opts.input_dir)?;
+    let scanned = scan(&opts.input_dir)?;
+    let files: Vec<PathBuf> = scanned.iter().map(|(p, _)| p.clone()).collect();
     // Two inputs with one output (`a.off` and `a.off.obj`) would overwrite each other.
     let mut seen = std::collections::HashMap::new();
     for f in &files {
         if let Some(other) = seen.insert(output_for(f, &opts.output_dir), f) {
             return Err(Error::Invalid(format!(
                 "{} and {} would both be written to {}",
-                other.display(),
-                f.display(),
-                output_for(f, &opts.output_dir).display()
+                crate::error::Shown(other),
+                crate::error::Shown(f),
+                crate::error::Shown(&output_for(f, &opts.output_dir))
             )));
         }
     }
@@ -185,11 +235,14 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(f) = files.get(i) else { break };
-                    let r = run_one(opts, f);
+                    let r = match scanned.get(i).and_then(|(_, bad)| bad.as_ref()) {
+                        Some(why) => skipped(opts, f, why),
+                        None => run_one(opts, f),
+                    };
                     if r.status != Status::Ok {
                         bar.println(format!(
                             "unfold batch: {} {}: {}",
-                            f.display(),
+                            crate::error::Shown(f),
                             match r.status {
                                 Status::Timeout => "timed out",
                                 _ => "failed",
@@ -216,6 +269,20 @@ pub fn run(opts: &BatchOptions) -> Result<Vec<FileResult>> {
         .collect();
     write_summary(opts, &results)?;
     Ok(results)
+}
+
+/// The row of a file that is not run.
+fn skipped(opts: &BatchOptions, file: &Path, why: &str) -> FileResult {
+    FileResult {
+        file: file.to_path_buf(),
+        output: output_for(file, &opts.output_dir),
+        status: Status::Failed,
+        error: Some(why.to_string()),
+        faces: None,
+        seconds: 0.0,
+        energy: None,
+        flips: None,
+    }
 }
 
 /// One child process: `unfold MODE FILE -o OUT --report OUT.json -q OPTIONS`.
@@ -344,7 +411,9 @@ fn remove_temporaries(path: &Path, pid: u32) {
 pub struct BatchSummary<'a> {
     pub schema_version: u32,
     pub mode: Mode,
+    #[serde(serialize_with = "lossy")]
     pub input_dir: &'a Path,
+    #[serde(serialize_with = "lossy")]
     pub output_dir: &'a Path,
     pub options: &'a [String],
     pub files: usize,
@@ -381,12 +450,20 @@ fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
     }
 }
 
-/// A CSV field: quoted when it holds a comma, quote or line break.
+/// A CSV field (RFC 4180): quoted when it holds a comma, quote or line break. A cell that a
+/// spreadsheet would run as a formula (leading `=`, `+`, `-`, `@`, tab or carriage return)
+/// gets a leading `'` and is quoted (OWASP, "CSV Injection").
 fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
+    let formula = s.starts_with(['=', '+', '-', '@', '\t', '\r']);
+    let s = if formula {
+        format!("'{s}")
     } else {
         s.to_string()
+    };
+    if formula || s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s
     }
 }
 
@@ -441,6 +518,42 @@ mod tests {
         assert_eq!(csv_field("plain"), "plain");
         assert_eq!(csv_field("a,b"), "\"a,b\"");
         assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
+        assert_eq!(csv_field("a\nb"), "\"a\nb\"");
+    }
+
+    #[test]
+    fn csv_cells_that_a_spreadsheet_would_run_are_escaped() {
+        assert_eq!(csv_field("=HYPERLINK(\"x\")"), "\"'=HYPERLINK(\"\"x\"\")\"");
+        for lead in ["+1", "-1+2", "@SUM(A1)", "\tx", "\rx"] {
+            let f = csv_field(lead);
+            assert!(f.starts_with("\"'"), "{lead:?} -> {f:?}");
+        }
+        // Only the first character matters.
+        assert_eq!(csv_field("a=b"), "a=b");
+    }
+
+    #[test]
+    fn outputs_stay_plain_names_in_the_output_folder() {
+        let out = Path::new("/o");
+        for (input, want) in [
+            ("/i/../../etc/passwd.obj", "/o/passwd.obj"),
+            ("a\nb.obj", "/o/a_b.obj"),
+            ("/i/\u{1b}[31mred.ply", "/o/_[31mred.ply"),
+            ("..", "/o/_.."),
+            ("/", "/o/_"),
+        ] {
+            assert_eq!(
+                output_for(Path::new(input), out),
+                Path::new(want),
+                "{input:?}"
+            );
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::ffi::OsStrExt;
+            let p = Path::new(std::ffi::OsStr::from_bytes(b"/i/bad\xff\xfe.obj"));
+            assert_eq!(output_for(p, out), Path::new("/o/bad__.obj"));
+        }
     }
 
     #[test]

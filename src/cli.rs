@@ -15,13 +15,17 @@ use clap::{Parser, Subcommand, ValueEnum};
 use crate::distortion;
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
-use crate::mesh::{Format, Mesh, Topology, io, validate::validate};
+use crate::mesh::{Mesh, Topology, io, validate::validate};
 use crate::methods::DEFAULT_TOL;
 use crate::methods::registry;
 use crate::methods::tutte::TutteWeights;
 use crate::report::{
     AtlasReport, AtlasReportTimings, MeshCounts, Page, ParamReport, ParamTimings, SCHEMA_VERSION,
 };
+mod files;
+use files::write_output;
+pub use files::{InputArgs, TIMEOUT_EXIT};
+
 use crate::unwrap::{
     ArapOptions, Backend, Boundary, CutMode, Init, Method, Progress, UnwrapOptions, UnwrapResult,
     unwrap,
@@ -55,6 +59,8 @@ pub enum Command {
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        input: InputArgs,
     },
     /// Run ARAP on the CPU reference and on the GPU from one start map and report how far
     /// apart they are, stage by stage (exit 1 when outside the tolerances).
@@ -86,6 +92,8 @@ pub enum Command {
         /// With --atlas: charts nearer than this (UV units) count as too close.
         #[arg(long, default_value_t = 0.0)]
         min_distance: f64,
+        #[command(flatten)]
+        input: InputArgs,
     },
     /// Build a texture atlas: charts, cut to disks, flattened, split until valid, packed.
     Atlas(AtlasArgs),
@@ -168,6 +176,8 @@ pub struct RenderArgs {
     /// triangle's surface-to-UV Jacobian) get a colour bar with their range.
     #[arg(long, value_enum, default_value_t = ColorArg::Chart)]
     pub color: ColorArg,
+    #[command(flatten)]
+    pub input_args: InputArgs,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -229,6 +239,8 @@ pub struct AtlasArgs {
     /// No summary line.
     #[arg(short, long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub input_args: InputArgs,
 }
 
 /// `--method`'s values and their help, from the registry.
@@ -326,6 +338,8 @@ pub struct ParamArgs {
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub input_args: InputArgs,
 }
 
 fn parse_pins(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -381,6 +395,7 @@ impl ParamArgs {
                 CutArg::None => CutMode::None,
                 CutArg::Auto => CutMode::Auto,
             },
+            limits: self.input_args.limits(),
         })
     }
 }
@@ -388,22 +403,40 @@ impl ParamArgs {
 /// Runs the CLI; returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    let armed = match &cli.command {
+        Some(Command::Param(a)) => a.input_args.arm(&a.input),
+        Some(Command::Atlas(a)) => a.input_args.arm(&a.input),
+        Some(Command::Render(a)) => a.input_args.arm(&a.input),
+        Some(Command::Info { mesh, input, .. } | Command::Metrics { mesh, input, .. }) => {
+            input.arm(mesh)
+        }
+        _ => Ok(()),
+    };
+    if let Err(e) = armed {
+        eprintln!(
+            "unfold: error: {}",
+            crate::error::escape_controls(&e.to_string())
+        );
+        return 1;
+    }
     let r = match cli.command {
         None => demo(),
         Some(Command::Param(a)) => run_param(&a).map(|_| ()),
-        Some(Command::Info { mesh, json }) => info(&mesh, json),
+        Some(Command::Info { mesh, json, input }) => info(&mesh, json, &input.load_options()),
         Some(Command::Metrics {
             mesh,
             json,
             atlas: false,
+            input,
             ..
-        }) => metrics_cmd(&mesh, json),
+        }) => metrics_cmd(&mesh, json, &input.load_options()),
         Some(Command::Metrics {
             mesh,
             json,
             min_distance,
+            input,
             ..
-        }) => atlas_metrics_cmd(&mesh, min_distance, json),
+        }) => atlas_metrics_cmd(&mesh, min_distance, json, &input.load_options()),
         Some(Command::Atlas(a)) => atlas_cmd(&a),
         Some(Command::Render(a)) => render_cmd(&a),
         Some(Command::Batch(a)) => batch_cmd(&a),
@@ -432,8 +465,12 @@ pub fn main() -> i32 {
     };
     match r {
         Ok(()) => 0,
+        // One line, whatever the names in the message hold.
         Err(e) => {
-            eprintln!("unfold: error: {e}");
+            eprintln!(
+                "unfold: error: {}",
+                crate::error::escape_controls(&e.to_string())
+            );
             1
         }
     }
@@ -445,7 +482,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metri
         return Err(Error::Invalid(format!("--tol must be >= 0, got {}", a.tol)));
     }
     let t_load = Instant::now();
-    let mesh = io::load(&a.input)?;
+    let mesh = io::load_with(&a.input, &a.input_args.load_options())?;
     let load = t_load.elapsed().as_secs_f64();
     let opts = a.options()?;
     let spec = registry::spec(opts.method)?;
@@ -629,6 +666,7 @@ fn demo() -> Result<()> {
         quiet: true,
         backend: BackendArg::Auto,
         cut: CutArg::None,
+        input_args: InputArgs::default(),
     };
     let r = run_param(&args);
     let _ = std::fs::remove_dir_all(&dir);
@@ -653,13 +691,13 @@ fn demo() -> Result<()> {
     Ok(())
 }
 
-fn info(path: &Path, as_json: bool) -> Result<()> {
-    let mesh = io::load(path)?;
+fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()> {
+    let mesh = io::load_with(path, load)?;
     let topo = Topology::new(&mesh);
     let verdict = validate(&mesh, &topo);
     let loops: Vec<usize> = topo.boundary_loops.iter().map(|l| l.len()).collect();
     let gltf = match mesh.format {
-        crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe(path)?),
+        crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe_with(path, load)?),
         _ => None,
     };
     let v = crate::report::InfoReport {
@@ -754,8 +792,8 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
     Ok(())
 }
 
-fn metrics_cmd(path: &Path, as_json: bool) -> Result<()> {
-    let mesh = io::load(path)?;
+fn metrics_cmd(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()> {
+    let mesh = io::load_with(path, load)?;
     let uvm = io::load_uv_mesh(&mesh)?;
     let topo = Topology::new(&uvm.mesh);
     let frames = Frames::new(&uvm.mesh);
@@ -812,8 +850,13 @@ fn corner_uvs(mesh: &Mesh) -> Result<Vec<[[f64; 2]; 3]>> {
         .collect())
 }
 
-fn atlas_metrics_cmd(path: &Path, min_distance: f64, as_json: bool) -> Result<()> {
-    let mesh = io::load(path)?;
+fn atlas_metrics_cmd(
+    path: &Path,
+    min_distance: f64,
+    as_json: bool,
+    load: &io::LoadOptions,
+) -> Result<()> {
+    let mesh = io::load_with(path, load)?;
     let q = crate::atlas::quality::evaluate(&mesh, &corner_uvs(&mesh)?, min_distance);
     if as_json {
         println!("{}", serde_json::to_string_pretty(&q).unwrap_or_default());
@@ -870,6 +913,7 @@ impl AtlasArgs {
             max_stretch: self.max_stretch,
             stretch_share: self.stretch_share.is_finite().then_some(self.stretch_share),
             arap_iterations: self.iterations,
+            limits: self.input_args.limits(),
             min_fill: (self.min_fill > 0.0).then_some(self.min_fill),
         })
     }
@@ -879,7 +923,7 @@ impl AtlasArgs {
 pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let opts = a.options()?;
     let t_load = Instant::now();
-    let mesh = io::load(&a.input)?;
+    let mesh = io::load_with(&a.input, &a.input_args.load_options())?;
     let load = t_load.elapsed().as_secs_f64();
     // Errors that carry no place of their own (a page too small for the charts) name the file.
     let at = crate::atlas::atlas(&mesh, &opts).map_err(|e| match e {
@@ -1044,64 +1088,6 @@ fn batch_cmd(a: &BatchArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes the result; with `in_place` the output may be the input: the result goes to a
-/// hidden sibling first (itself written atomically), which then replaces the input in one
-/// rename, so a failure leaves the input as it was.
-fn write_output(
-    mesh: &Mesh,
-    uv: &[[f64; 2]],
-    corner: Option<&[u32]>,
-    out: &Path,
-    in_place: bool,
-    uv_set: u32,
-) -> Result<()> {
-    let ext = out
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    let gltf = Format::from_path(out) == Some(Format::Gltf);
-    if uv_set != 0 && !gltf {
-        return Err(Error::Invalid(format!(
-            "--uv-set {uv_set}: {} is not glTF, whose format holds one UV set",
-            out.display()
-        )));
-    }
-    let write = |path: &Path| {
-        if gltf {
-            let opts = crate::mesh::gltf::WriteOptions { uv_set };
-            crate::mesh::gltf::write_gltf_with_uv_corners_opts(mesh, uv, corner, path, &opts)
-        } else {
-            io::write_with_uv_corners(mesh, uv, corner, path)
-        }
-    };
-    let same = mesh
-        .source
-        .as_deref()
-        .is_some_and(|src| io::same_file(src, out));
-    if !(same && in_place) {
-        return write(out);
-    }
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy())
-        .unwrap_or_default();
-    // Unique per process; the input's permissions are carried over before the rename.
-    let tmp = out.with_file_name(format!(
-        ".{name}.unfold-in-place.{}.{ext}",
-        std::process::id()
-    ));
-    let r = write(&tmp).and_then(|()| {
-        if let Ok(meta) = std::fs::metadata(out) {
-            let _ = std::fs::set_permissions(&tmp, meta.permissions());
-        }
-        std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))
-    });
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r
-}
-
 /// `unfold render`.
 fn render_cmd(a: &RenderArgs) -> Result<()> {
     let opts = crate::render::RenderOptions {
@@ -1109,7 +1095,7 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
         coloring: a.color.coloring(),
         ..Default::default()
     };
-    crate::render::render_file(&a.input, &a.output, &opts)?;
+    crate::render::render_file_with(&a.input, &a.output, &opts, &a.input_args.load_options())?;
     Ok(())
 }
 

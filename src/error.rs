@@ -2,7 +2,34 @@
 //!
 //! Imports nothing from the crate; every other module imports it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// A path as messages show it: control characters escaped (`\n`, `\u{1b}`), bytes that are
+/// not UTF-8 as U+FFFD, so a hostile file name can neither break a log line nor drive a terminal.
+pub struct Shown<'a>(pub &'a Path);
+
+impl std::fmt::Display for Shown<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", escape_controls(&self.0.to_string_lossy()))
+    }
+}
+
+/// `s` with every control character escaped as Rust writes it (`\n`, `\t`, `\u{1b}`).
+pub fn escape_controls(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(char::is_control) {
+        return s.into();
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect::<String>()
+        .into()
+}
 
 /// What is wrong with a mesh, with the place it is wrong.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -82,7 +109,7 @@ impl MeshError {
 impl std::fmt::Display for MeshError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if let Some(p) = &self.path {
-            write!(f, "{}", p.display())?;
+            write!(f, "{}", Shown(p))?;
             if let Some(l) = self.line {
                 write!(f, ":{l}")?;
             }
@@ -179,7 +206,7 @@ pub enum GpuError {
 pub enum Error {
     /// A file could not be parsed. `line` is 1-based, 0 where there is no line (binary PLY: the
     /// message then starts with `byte offset N:`).
-    #[error("{}{}: {msg}", path.display(), if *line > 0 { format!(":{line}") } else { String::new() })]
+    #[error("{}{}: {msg}", Shown(path), if *line > 0 { format!(":{line}") } else { String::new() })]
     Parse {
         path: PathBuf,
         line: usize,
@@ -192,7 +219,7 @@ pub enum Error {
     #[error("solver: {0}")]
     Solver(String),
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {source}", Shown(path))]
     Io {
         path: PathBuf,
         source: std::io::Error,
@@ -206,6 +233,31 @@ pub enum Error {
     /// The caller cancelled through the progress callback.
     #[error("cancelled")]
     Cancelled,
+    /// A file the input refers to (a glTF buffer or image URI, an OBJ `mtllib`) that it may
+    /// not use: outside the input's folder (`..`, an absolute path, a `file:` URI, a symbolic
+    /// link leading out), not a regular file, or the input itself. `what` is the referring
+    /// place (`buffers[1]`, `line 3: mtllib`), `reference` the name as written.
+    #[error("{}: {what}: {reference:?} {reason}", Shown(path))]
+    Confined {
+        path: PathBuf,
+        what: String,
+        reference: String,
+        reason: String,
+    },
+    /// An input over a resource limit, refused before the work is allocated. `what` says what
+    /// was counted (`faces`, `bytes`, `planned memory (bytes)`), `option` the CLI option (and
+    /// `Limits` field) that sets the limit.
+    #[error("{}{what}: {value} is over the limit of {limit} (raise it with {option})", path.as_deref().map(|p| format!("{}: ", Shown(p))).unwrap_or_default())]
+    Limit {
+        path: Option<PathBuf>,
+        what: String,
+        value: u64,
+        limit: u64,
+        option: &'static str,
+    },
+    /// A run stopped at its deadline (`--timeout`, or a deadline in the caller's options).
+    #[error("stopped after {seconds} s (--timeout)")]
+    Timeout { seconds: f64 },
 }
 
 impl From<MeshError> for Error {

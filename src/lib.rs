@@ -1,7 +1,7 @@
 //! unfold: triangle-mesh parameterization (UV unwrapping).
 //!
 //! Declares the modules and re-exports the main types; imports nothing itself. Imports between
-//! modules go downwards only, lowest first: `error`; `mesh` and `geometry`; `solve` and
+//! modules go downwards only, lowest first: `error` and `limits`; `mesh` and `geometry`; `solve` and
 //! `distortion`; `methods`, `backend` and `gpu` (one layer: a method picks a backend, the GPU
 //! backend implements `backend`'s trait; no cycle between files); `atlas` and `render`; `unwrap`,
 //! `report` and `param`; `align`, `compare`, `batch` and `cli` at the top.
@@ -26,6 +26,7 @@ pub mod error;
 pub mod geometry;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod limits;
 pub mod mesh;
 pub mod methods;
 pub mod param;

@@ -2,13 +2,14 @@
 //! each ([`crate::methods::registry`]), lay the components out side by side. With
 //! [`CutMode::Auto`] every component is first cut to a disk ([`crate::mesh::cut`]).
 //!
-//! Imports `mesh`, `methods`, `geometry` and `error`; only the CLI, `report` and `param` import
+//! Imports `mesh`, `methods`, `geometry`, `limits` and `error`; only the CLI, `report` and `param` import
 //! it.
 
 use std::time::Instant;
 
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::geometry::Prepared;
+use crate::limits::Job;
 use crate::mesh::validate::{Validation, validate};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::iterative::Stop;
@@ -169,6 +170,7 @@ pub fn unwrap(
     opts: &UnwrapOptions,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<UnwrapResult> {
+    (opts.limits).check_job(mesh.source.as_deref(), Job::Param, mesh.num_faces() as u64)?;
     if opts.cut == CutMode::Auto {
         return unwrap_cut(mesh, opts, progress);
     }

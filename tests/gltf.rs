@@ -775,16 +775,19 @@ fn garbage_and_broken_references_are_typed_errors() {
             Box::new(|j, _| j["buffers"][0]["byteLength"] = 10_000_000u64.into()),
             vec!["buffers[0]", "byteLength"],
         ),
-        (
-            Box::new(|j, _| j["accessors"][0]["count"] = u64::MAX.into()),
-            vec![],
-        ),
     ];
     for (i, (edit, needles)) in cases.iter().enumerate() {
         let (mut j, mut b) = (j.clone(), bin.clone());
         edit(&mut j, &mut b);
         let name = format!("case{i}.glb");
         expect_parse_err(&glb(&j, &b), &name, needles);
+    }
+    // A count of 2^64 - 1 is refused by the planned memory before anything is read.
+    let mut jc = j.clone();
+    jc["accessors"][0]["count"] = u64::MAX.into();
+    match parse(&glb(&jc, &bin), Path::new("count.glb")) {
+        Err(e @ Error::Limit { .. }) => assert!(e.to_string().contains("count.glb"), "{e}"),
+        other => panic!("{other:?}"),
     }
     // Missing external buffer file.
     let dir = tempfile::tempdir().unwrap();
@@ -793,7 +796,13 @@ fn garbage_and_broken_references_are_typed_errors() {
     let p = dir.path().join("m.gltf");
     std::fs::write(&p, serde_json::to_vec(&jt).unwrap()).unwrap();
     match io::load(&p) {
-        Err(e @ Error::Parse { .. }) => assert!(e.to_string().contains("nowhere.bin")),
+        Err(e @ Error::Confined { .. }) => {
+            let s = e.to_string();
+            assert!(
+                s.contains("nowhere.bin") && s.contains("does not exist"),
+                "{s}"
+            );
+        }
         other => panic!("{other:?}"),
     }
     // No BIN chunk for a buffer without uri.

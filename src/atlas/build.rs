@@ -6,8 +6,8 @@
 //! (`super::merge`), then pack ([`super::pack`]) and emit one UV vertex per chart corner
 //! with an `xref` to the input.
 //!
-//! Imports `super::{chart, charts, merge, pack, split}`, `mesh`, `geometry`, `methods` (LSCM, ARAP)
-//! and `error`; none of the `atlas` files imports this one, and it never imports `gpu` or the CLI.
+//! Imports `super::{chart, charts, merge, pack, split}`, `mesh`, `geometry`, `methods` (LSCM, ARAP),
+//! `limits` and `error`; none of the `atlas` files imports this one, and it never imports `gpu` or the CLI.
 //!
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
 //! (smaller charts can be packed into them), and a large chart whose map fails on the
@@ -28,6 +28,7 @@ use super::merge::{SMALL_SHARE, absorb_small};
 use super::pack::{ChartUv, pack};
 use super::split::{bisect, bisect_normals, find_fault};
 use crate::error::{Error, MeshErrorKind, Result};
+use crate::limits::Job;
 use crate::mesh::cut::CutMethod;
 use crate::mesh::{Mesh, Topology};
 use crate::methods::arap::{Arap, ArapOptions};
@@ -136,6 +137,7 @@ const ATLAS_STACK: usize = 64 << 20;
 
 fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     let t0 = Instant::now();
+    (opts.limits).check_job(mesh.source.as_deref(), Job::Atlas, mesh.num_faces() as u64)?;
     if let Some(m) = opts.max_stretch
         && !(m >= 1.0)
     {

@@ -1,7 +1,7 @@
 //! One chart of an atlas and the test every chart must pass: [`ChartMethod`] and
 //! [`AtlasOptions`] (the bounds it is held to), [`Piece`] (a parameterized chart before
-//! packing) and [`valid`]. Imports `super::charts` and `super::pack` for their options and
-//! nothing else of `atlas::`: `build`, `merge` and `split` import this file, never the reverse.
+//! packing) and [`valid`]. Imports `super::charts` and `super::pack` for their options (and
+//! `crate::limits`) and nothing else of `atlas::`: `build`, `merge` and `split` import this file, never the reverse.
 //!
 //! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
 //! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
@@ -18,6 +18,7 @@ use super::pack::PackOptions;
 use crate::distortion::{
     Energy, boundary_crossings, boundary_edges, local_injectivity, triangle_distortion,
 };
+use crate::limits::Limits;
 use crate::mesh::{Mesh, Topology};
 
 /// How each chart is flattened.
@@ -48,6 +49,8 @@ pub struct AtlasOptions {
     pub min_fill: Option<f64>,
     /// ARAP iterations per chart.
     pub arap_iterations: usize,
+    /// Faces and planned memory the atlas may take, checked before it allocates.
+    pub limits: Limits,
 }
 
 impl Default for AtlasOptions {
@@ -60,6 +63,7 @@ impl Default for AtlasOptions {
             stretch_share: Some(STRETCH_SHARE),
             min_fill: Some(MIN_FILL),
             arap_iterations: 10,
+            limits: Limits::default(),
         }
     }
 }

@@ -1,8 +1,9 @@
 //! The mesh model: positions, triangles, and the input polygons they came from.
 //!
-//! Imports only `error`.
+//! Imports only `error` and `mesh::io::confine` (the [`LoadOptions`] a mesh keeps).
 
 use crate::error::{MeshError, MeshErrorKind, Result};
+use crate::mesh::io::confine::LoadOptions;
 use std::path::PathBuf;
 
 /// File format of a mesh on disk.
@@ -39,6 +40,8 @@ pub struct Mesh {
     /// Where the mesh was read from.
     pub source: Option<PathBuf>,
     pub format: Format,
+    /// How `source` was read; reading its UVs back and writing it read it again so.
+    pub load: LoadOptions,
 }
 
 impl Mesh {
@@ -61,6 +64,7 @@ impl Mesh {
             face_line: vec![0; polygons.len()],
             source: None,
             format: Format::Memory,
+            load: LoadOptions::default(),
         };
         m.face_offsets.push(0);
         for (f, poly) in polygons.iter().enumerate() {

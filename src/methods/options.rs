@@ -2,9 +2,10 @@
 //! that each method reads them without a cycle: which method ([`Method`], a key into
 //! [`super::registry`]), its start map, boundary curve, iteration limits, backend and cutting.
 //!
-//! Imports only [`super::iterative`].
+//! Imports only [`super::iterative`] and `crate::limits`.
 
 use super::iterative::DEFAULT_TOL;
+use crate::limits::Limits;
 
 /// A parameterization method: the key of a [`super::registry`] entry (its CLI name).
 ///
@@ -194,6 +195,9 @@ pub struct UnwrapOptions {
     pub backend: Backend,
     /// Whether components that are not disks are cut to disks first ([`crate::mesh::cut`]).
     pub cut: CutMode,
+    /// Faces and planned memory the run may take, checked before it allocates.
+    #[serde(skip)]
+    pub limits: Limits,
 }
 
 impl Default for UnwrapOptions {
@@ -207,6 +211,7 @@ impl Default for UnwrapOptions {
             pins: None,
             backend: Backend::Auto,
             cut: CutMode::None,
+            limits: Limits::default(),
         }
     }
 }

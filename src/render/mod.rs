@@ -570,8 +570,18 @@ pub fn write_png(img: &Image, path: &Path) -> Result<()> {
 
 /// Reads the UVs of an OBJ file (its `vt`), draws them and writes the PNG: `unfold render`.
 pub fn render_file(input: &Path, output: &Path, opts: &RenderOptions) -> Result<Image> {
+    render_file_with(input, output, opts, &io::LoadOptions::default())
+}
+
+/// [`render_file`], the input read under `load` (confinement and limits).
+pub fn render_file_with(
+    input: &Path,
+    output: &Path,
+    opts: &RenderOptions,
+    load: &io::LoadOptions,
+) -> Result<Image> {
     check_size(opts.size)?;
-    let mesh = io::load(input)?;
+    let mesh = io::load_with(input, load)?;
     let uvm = io::load_uv_mesh(&mesh)?;
     let img = render_uv(&uvm.mesh, &uvm.uv, opts)?;
     write_png(&img, output)?;

@@ -49,6 +49,7 @@ impl UvMesh {
                 .collect(),
             source: mesh.source.clone(),
             format: Format::Memory,
+            load: mesh.load,
         };
         out.face_offsets.push(0);
         for (f, w) in mesh.face_offsets.windows(2).enumerate() {

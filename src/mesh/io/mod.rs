@@ -2,15 +2,18 @@
 //! and writer, listed once), the dispatch by extension or by [`Format`] to them, and the shared
 //! output helpers.
 //!
-//! Imports its children, `crate::error` and `crate::mesh` types only.
+//! Imports its children, `crate::error`, `crate::limits` (through `confine`) and `crate::mesh`
+//! types only.
 //!
 //! One module per format: [`obj`], [`off`], [`ply`], [`gltf`]; each owns its parser, its UV
 //! read-back and its writer, and imports only `common` (the [`UvMesh`], the writers' argument
-//! checks) and `atomic` ([`atomic_write`], [`write_json`]), which import no format module. Only
-//! this file names every format.
+//! checks), `atomic` ([`atomic_write`], [`write_json`]) and `confine` ([`LoadOptions`], the
+//! confined opening of files an input names, the size-checked input read), which import no
+//! format module. Only this file names every format.
 
-mod atomic;
+pub mod atomic;
 mod common;
+pub mod confine;
 pub mod gltf;
 pub mod obj;
 pub mod off;
@@ -18,14 +21,16 @@ pub mod ply;
 
 pub use atomic::{atomic_write, same_file, write_json};
 pub use common::UvMesh;
+pub use confine::LoadOptions;
 pub use obj::{write_obj_with_uv, write_obj_with_uv_corners};
 
 use crate::error::{Error, Result};
 use crate::mesh::{Format, Mesh};
 use std::path::Path;
 
-/// A reader: the bytes of a file and its path (for messages and relative URIs).
-pub type ParseFn = fn(&[u8], &Path) -> Result<Mesh>;
+/// A reader: the bytes of a file, its path (for messages and relative URIs) and how to read
+/// what it refers to ([`LoadOptions`]: confinement and limits).
+pub type ParseFn = fn(&[u8], &Path, &LoadOptions) -> Result<Mesh>;
 /// A UV read-back: the mesh and the file it was loaded from.
 pub type ReadUvFn = fn(&Mesh, &Path) -> Result<UvMesh>;
 /// A writer with UVs, per vertex or per corner (the contract of [`write_obj_with_uv_corners`]).
@@ -68,7 +73,7 @@ pub const FORMATS: &[FormatInfo] = &[
         format: Format::Ply,
         name: "PLY",
         extensions: &["ply"],
-        parse: ply::parse_ply,
+        parse: ply::parse_ply_opts,
         read_uv: Some(ply::load_uv_mesh),
         write: Some(ply::write_ply_with_uv_corners),
     },
@@ -76,7 +81,7 @@ pub const FORMATS: &[FormatInfo] = &[
         format: Format::Gltf,
         name: "glTF",
         extensions: &["gltf", "glb"],
-        parse: gltf::parse,
+        parse: gltf::parse_with,
         read_uv: Some(gltf::load_uv_mesh),
         write: Some(gltf::write_gltf_with_uv_corners),
     },
@@ -123,8 +128,15 @@ fn name_list(keep: impl Fn(&FormatInfo) -> bool) -> String {
 /// `.ply`, `.gltf` or `.glb`, any case).
 ///
 /// The mesh gets `source`, `format`, `face_line` and `vertex_line` (1-based lines; 0 for binary
-/// PLY).
+/// PLY). Files it refers to must lie in its folder, and [`crate::limits::Limits::system`]
+/// bounds it: [`load_with`] sets both.
 pub fn load(path: &Path) -> Result<Mesh> {
+    load_with(path, &LoadOptions::default())
+}
+
+/// [`load`] under `opts`: the file size is checked before reading, the face count before the
+/// faces are allocated, and references are opened through [`confine::Folder`].
+pub fn load_with(path: &Path, opts: &LoadOptions) -> Result<Mesh> {
     let Some(format) = Format::from_path(path) else {
         return Err(Error::Invalid(format!(
             "{}: unsupported mesh file extension (supported: {})",
@@ -132,22 +144,38 @@ pub fn load(path: &Path) -> Result<Mesh> {
             extension_list(|_| true)
         )));
     };
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse_bytes(&bytes, format, path)
+    let bytes = confine::read_input(path, &opts.limits)?;
+    parse_bytes_with(&bytes, format, path, opts)
 }
 
 /// Parses the bytes of a mesh file as `load` does; `path` is for messages and `Mesh::source`
 /// (nothing is read from it). `Format::Memory` is an `Error::Invalid`.
 pub fn parse_bytes(bytes: &[u8], format: Format, path: &Path) -> Result<Mesh> {
+    parse_bytes_with(bytes, format, path, &LoadOptions::default())
+}
+
+/// [`parse_bytes`] under `opts`; the face count is checked against `opts.limits` once more
+/// after parsing (formats without a count up front).
+pub fn parse_bytes_with(
+    bytes: &[u8],
+    format: Format,
+    path: &Path,
+    opts: &LoadOptions,
+) -> Result<Mesh> {
     let Some(info) = format.info() else {
         return Err(Error::Invalid(format!(
             "{}: no file format given",
             path.display()
         )));
     };
-    let mut mesh = (info.parse)(bytes, path)?;
+    opts.limits
+        .check_file_bytes(Some(path), "file size (bytes)", bytes.len() as u64)?;
+    let mut mesh = (info.parse)(bytes, path, opts)?;
+    opts.limits
+        .check_faces(Some(path), mesh.num_faces() as u64)?;
     mesh.source = Some(path.to_path_buf());
     mesh.format = format;
+    mesh.load = *opts;
     mesh.choose_fans();
     Ok(mesh)
 }

@@ -1,9 +1,10 @@
 //! OFF (Geomview's Object File Format) reader: `OFF`, `COFF`, `NOFF`, `CNOFF` and `ST…OFF`,
 //! ASCII, one vertex or face per line. OFF holds no UVs: it is read, never written.
 //!
-//! Imports only `common` beside it, `crate::error` and `crate::mesh` types.
+//! Imports only `common` and `confine` beside it, `crate::error` and `crate::mesh` types.
 
 use super::common::{line_u32, locate, perr};
+use super::confine::LoadOptions;
 use crate::error::{MeshError, MeshErrorKind, Result};
 use crate::mesh::{Format, Mesh};
 use std::borrow::Cow;
@@ -60,7 +61,8 @@ fn tok_i64(t: &[u8]) -> Option<i64> {
 
 /// Parses OFF (also COFF, NOFF, CNOFF, ST…OFF: values after x y z are ignored; colours after a
 /// face's indices too). One vertex or face per line.
-pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
+/// The face count of the header is checked against `opts.limits` before anything is allocated.
+pub(crate) fn parse(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mesh> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let newlines = bytes.iter().filter(|&&b| b == b'\n').count();
     let total_lines = (newlines + usize::from(!bytes.ends_with(b"\n"))).max(1);
@@ -152,6 +154,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
             ),
         ));
     }
+    opts.limits.check_faces(Some(path), nf)?;
     let (nv, nf) = (nv as usize, nf as usize);
 
     let mut positions = Vec::with_capacity(nv);
@@ -192,6 +195,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
         vertex_line,
         source: Some(path.to_path_buf()),
         format: Format::Off,
+        load: *opts,
     };
     mesh.face_offsets.push(0);
     let mut poly: Vec<u32> = Vec::new();

@@ -1,7 +1,8 @@
 //! glTF 2.0 (`.gltf`, `.glb`) in and out, after the Khronos glTF 2.0 specification
 //! (registry.khronos.org/glTF/specs/2.0/glTF-2.0.html).
 //!
-//! Imports only its children, `io::common`, `io::atomic`, `crate::error` and `crate::mesh` types.
+//! Imports only its children, `io::common`, `io::confine`, `io::atomic`, `crate::error` and
+//! `crate::mesh` types.
 //!
 //! Reading: the GLB container is split here (errors name byte offsets), the JSON is parsed and
 //! validated by the `gltf` crate, and accessors are read here with checked bounds. Primitives of
@@ -23,6 +24,7 @@
 //! [`read`] holds the container, JSON and accessor reading and the weld, [`write`] the edited
 //! or fresh output; this file the entry points, the UV read-back and [`describe`].
 
+mod plan;
 mod read;
 mod write;
 
@@ -31,6 +33,7 @@ pub use write::WriteOptions;
 use crate::error::{Error, Result};
 use crate::mesh::io::atomic::atomic_write;
 use crate::mesh::io::common::{UvMesh, check_uv_args};
+use crate::mesh::io::confine::{LoadOptions, read_input};
 use crate::mesh::{Format, Mesh};
 use ::gltf::json;
 use base64::Engine as _;
@@ -45,14 +48,23 @@ use write::{edit, fresh, glb_bytes};
 
 /// Loads a `.gltf` or `.glb` file as one welded mesh (see the module doc).
 pub fn load(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse(&bytes, path)
+    let opts = LoadOptions::default();
+    parse_with(&read_input(path, &opts.limits)?, path, &opts)
 }
 
 /// Parses glTF JSON or GLB `bytes`; `path` names the file in errors and is where relative
 /// URIs are resolved (beside it). The mesh's `source` is `path`, its format [`Format::Gltf`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
-    Ok(weld(&read_asset(bytes, path)?)?.mesh)
+    parse_with(bytes, path, &LoadOptions::default())
+}
+
+/// [`parse`] under `opts`: URIs are opened through the folder of `path`
+/// ([`crate::mesh::io::confine`]), and the faces and memory the JSON plans for are checked
+/// against `opts.limits` before any buffer is read.
+pub fn parse_with(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mesh> {
+    let mut mesh = weld(&read_asset(bytes, path, opts)?)?.mesh;
+    mesh.load = *opts;
+    Ok(mesh)
 }
 
 /// The UVs of `mesh`, loaded from the glTF file `src`: each face corner takes `TEXCOORD_0` of
@@ -160,8 +172,13 @@ pub struct Description {
 
 /// Describes the glTF file at `path` (reads and validates it as [`load`] does).
 pub fn describe(path: &Path) -> Result<Description> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let asset = read_asset(&bytes, path)?;
+    describe_with(path, &LoadOptions::default())
+}
+
+/// [`describe`] under `opts` (confinement and limits, as [`parse_with`]).
+pub fn describe_with(path: &Path, opts: &LoadOptions) -> Result<Description> {
+    let bytes = read_input(path, &opts.limits)?;
+    let asset = read_asset(&bytes, path, opts)?;
     let w = weld(&asset)?;
     let r = &asset.root;
     let mut attributes = BTreeSet::new();

@@ -1,9 +1,10 @@
 //! glTF reading: the GLB container, buffers and URIs, the validated JSON, accessors read with
 //! checked bounds, and the weld into one [`Mesh`] (see the `gltf` module doc).
 //!
-//! Imports only `crate::error` and `crate::mesh` types.
+//! Imports only `io::confine`, `crate::error` and `crate::mesh` types.
 
 use crate::error::{Error, Result};
+use crate::mesh::io::confine::{Folder, LoadOptions, MISSING, read_capped, read_input, refusal};
 use crate::mesh::{Format, Mesh};
 use ::gltf::json;
 use base64::Engine as _;
@@ -55,6 +56,8 @@ pub(super) struct Asset {
     pub(super) value: Value,
     pub(super) root: json::Root,
     pub(super) buffers: Vec<Vec<u8>>,
+    /// How the file and its URIs were read; the writer reads image URIs the same way.
+    pub(super) opts: LoadOptions,
 }
 
 /// Splits a GLB container (12-byte header, JSON chunk, optional BIN chunk) into its JSON and
@@ -140,12 +143,19 @@ pub(super) fn percent_decode(uri: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
-/// The bytes a URI names: a base64 `data:` URI, or a file relative to the asset's directory.
 /// External images larger than this are left as URIs, not embedded.
 pub(super) const MAX_IMAGE: u64 = 1 << 30;
 
-/// At most `max` bytes are read from a file (a buffer's `byteLength`).
-pub(super) fn uri_bytes(uri: &str, path: &Path, what: &str, max: u64) -> Result<Vec<u8>> {
+/// The bytes a URI names: a base64 `data:` URI, or a file of the asset's folder opened through
+/// [`Folder::open`] (confined unless `opts.allow_outside_paths`), at most `max` bytes of it (a
+/// buffer's `byteLength`). Anything else is an [`Error::Confined`] naming the URI.
+pub(super) fn uri_bytes(
+    uri: &str,
+    path: &Path,
+    what: &str,
+    max: u64,
+    opts: &LoadOptions,
+) -> Result<Vec<u8>> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (head, payload) = rest
             .split_once(',')
@@ -153,44 +163,61 @@ pub(super) fn uri_bytes(uri: &str, path: &Path, what: &str, max: u64) -> Result<
         if !head.ends_with(";base64") {
             return Err(err(path, format!("{what}: data URI is not base64")));
         }
+        // The decoded size is known before decoding: 3 bytes per 4 characters.
+        let decoded = (payload.len() as u64 / 4).saturating_mul(3);
+        opts.limits
+            .check_file_bytes(Some(path), &format!("{what} data URI (bytes)"), decoded)?;
         return base64::engine::general_purpose::STANDARD
             .decode(payload)
             .map_err(|e| err(path, format!("{what}: bad base64 in data URI: {e}")));
     }
-    if uri.contains("://") {
-        return Err(err(
+    let f = open_uri(uri, path, what, opts)?;
+    read_capped(f, max, path, what, &opts.limits)
+}
+
+/// Opens the file a relative URI names (see [`uri_bytes`]).
+pub(super) fn open_uri(
+    uri: &str,
+    path: &Path,
+    what: &str,
+    opts: &LoadOptions,
+) -> Result<std::fs::File> {
+    if has_scheme(uri) {
+        return Err(refusal(
             path,
-            format!("{what}: URI {uri:?} is not a relative file (only files and data: URIs)"),
+            what,
+            uri,
+            "is not a relative file name (only files in the glTF's folder and data: URIs are read)",
         ));
     }
     let rel = percent_decode(uri)
         .ok_or_else(|| err(path, format!("{what}: bad percent-encoding in URI {uri:?}")))?;
-    // Relative to the asset only, and a regular file: an absolute path or a device such as
-    // /dev/zero in a hostile file must not be read (it could hang or exhaust memory).
-    if Path::new(&rel).has_root() || rel.starts_with('/') || rel.starts_with('\\') {
-        return Err(err(
-            path,
-            format!("{what}: URI {uri:?} is an absolute path (only relative files and data: URIs)"),
-        ));
+    Folder::of(path)?.open(&rel, what, uri, opts.allow_outside_paths)
+}
+
+/// Whether a refused image is one the writer keeps as a URI (a remote URI, or a file that is
+/// not there) rather than one that would reach outside.
+pub(super) fn is_remote_or_missing(e: &Error) -> bool {
+    match e {
+        Error::Confined {
+            reference, reason, ..
+        } => {
+            (has_scheme(reference) && !reference.to_ascii_lowercase().starts_with("file:"))
+                || reason == MISSING
+        }
+        _ => false,
     }
-    let file = match path.parent() {
-        Some(p) => p.join(&rel),
-        None => PathBuf::from(&rel),
+}
+
+/// Whether `uri` starts with an RFC 3986 scheme (`file:`, `http:`, …; a drive letter `C:` is
+/// one too, and is refused as well).
+fn has_scheme(uri: &str) -> bool {
+    let Some((scheme, _)) = uri.split_once(':') else {
+        return false;
     };
-    let cannot =
-        |e: std::io::Error| err(path, format!("{what}: cannot read {}: {e}", file.display()));
-    // The handle that is checked is the one read, and no more than `max` bytes of it.
-    let f = std::fs::File::open(&file).map_err(cannot)?;
-    let meta = f.metadata().map_err(cannot)?;
-    if !meta.is_file() {
-        return Err(err(
-            path,
-            format!("{what}: {} is not a regular file", file.display()),
-        ));
-    }
-    let mut out = Vec::with_capacity(meta.len().min(max).min(1 << 30) as usize);
-    std::io::Read::read_to_end(&mut std::io::Read::take(f, max), &mut out).map_err(cannot)?;
-    Ok(out)
+    let mut c = scheme.chars();
+    c.next().is_some_and(|c| c.is_ascii_alphabetic())
+        && c.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'))
 }
 
 /// Refuses compressed primitives (Draco, meshopt) naming the extension and primitive, and
@@ -261,8 +288,10 @@ fn check_extensions(v: &Value, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Parses and validates an asset and loads its buffers.
-pub(super) fn read_asset(bytes: &[u8], path: &Path) -> Result<Asset> {
+/// Parses and validates an asset and loads its buffers. Before any buffer is read, the faces
+/// and memory the JSON plans for ([`super::plan::plan`]) are checked against `opts.limits`, and every
+/// external image URI is opened as [`uri_bytes`] would (a refused one is an error here).
+pub(super) fn read_asset(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Asset> {
     let (jbytes, bin) = split_container(bytes, path)?;
     let glb = bytes.get(..4) == Some(b"glTF".as_slice());
     let prefix = if glb { "GLB JSON chunk: " } else { "" };
@@ -271,6 +300,14 @@ pub(super) fn read_asset(bytes: &[u8], path: &Path) -> Result<Asset> {
         line: e.line(),
         msg: format!("{prefix}{e}"),
     };
+    // Sizes first, from a compact parse, so that a refused file never becomes a JSON tree.
+    let (faces, planned) = super::plan::plan(jbytes);
+    opts.limits.check_faces(Some(path), faces)?;
+    opts.limits.check_memory(
+        Some(path),
+        "planned memory of the accessors its primitives read and write (bytes)",
+        planned,
+    )?;
     let value: Value = serde_json::from_slice(jbytes).map_err(json_err)?;
     check_extensions(&value, path)?;
     let mut root: json::Root = serde_json::from_slice(jbytes).map_err(json_err)?;
@@ -309,12 +346,25 @@ pub(super) fn read_asset(bytes: &[u8], path: &Path) -> Result<Asset> {
         }
         Err(e) => return Err(err(path, format!("invalid glTF: {e}"))),
     };
+    for (i, img) in root.images.iter().enumerate() {
+        if let Some(u) = img.uri.as_deref().filter(|u| !u.starts_with("data:")) {
+            let what = format!("images[{i}]");
+            match open_uri(u, path, &what, opts) {
+                // A remote or missing image is kept as a URI by the writer; a refused one is
+                // an error.
+                Err(e @ Error::Confined { .. }) if !is_remote_or_missing(&e) => return Err(e),
+                _ => {}
+            }
+        }
+    }
     let mut buffers = Vec::with_capacity(root.buffers.len());
     for (i, b) in root.buffers.iter().enumerate() {
         let what = format!("buffers[{i}]");
         let len = to_usize(b.byte_length.0, path, &what)?;
+        opts.limits
+            .check_file_bytes(Some(path), &format!("{what} byteLength"), len as u64)?;
         let mut data = match (&b.uri, bin) {
-            (Some(u), _) => uri_bytes(u, path, &what, len as u64)?,
+            (Some(u), _) => uri_bytes(u, path, &what, len as u64, opts)?,
             (None, Some(bin)) if i == 0 => bin.to_vec(),
             (None, _) => {
                 return Err(err(
@@ -341,6 +391,7 @@ pub(super) fn read_asset(bytes: &[u8], path: &Path) -> Result<Asset> {
         value,
         root,
         buffers,
+        opts: *opts,
     })
 }
 
@@ -608,8 +659,8 @@ pub(super) fn triangles(mode: Mode, idx: &[u32], here: &str, path: &Path) -> Res
 /// Reads `src` again and welds it; an error unless it still gives `mesh` (the UV read-back
 /// and the writer both edit the file `mesh` was loaded from).
 pub(super) fn reload(mesh: &Mesh, src: &Path) -> Result<(Asset, Welded)> {
-    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
-    let asset = read_asset(&bytes, src)?;
+    let bytes = read_input(src, &mesh.load.limits)?;
+    let asset = read_asset(&bytes, src, &mesh.load)?;
     let w = weld(&asset)?;
     if w.mesh.positions != mesh.positions || w.mesh.face_vertices != mesh.face_vertices {
         return Err(Error::Invalid(format!(

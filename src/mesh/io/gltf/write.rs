@@ -3,7 +3,9 @@
 //!
 //! Imports only `gltf::read` beside it, `crate::error` and `crate::mesh` types.
 
-use super::read::{Asset, CHUNK_BIN, CHUNK_JSON, Dense, MAX_IMAGE, Welded, err, uri_bytes};
+use super::read::{
+    Asset, CHUNK_BIN, CHUNK_JSON, Dense, MAX_IMAGE, Welded, err, is_remote_or_missing, uri_bytes,
+};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use ::gltf::json;
@@ -206,9 +208,15 @@ pub(super) fn edit(
         if uri.starts_with("data:") {
             continue;
         }
-        // An image that cannot be read (remote, missing, too large) keeps its URI.
-        let Ok(bytes) = uri_bytes(uri, path, &format!("images[{i}]"), MAX_IMAGE) else {
-            continue;
+        // An image that is remote, missing or too large keeps its URI; one that may not be
+        // read (outside the folder) is an error.
+        let what = format!("images[{i}]");
+        let max = MAX_IMAGE.min(asset.opts.limits.max_file_bytes);
+        let bytes = match uri_bytes(uri, path, &what, max.saturating_add(1), &asset.opts) {
+            Ok(b) if b.len() as u64 <= max => b,
+            Ok(_) => continue,
+            Err(e @ Error::Confined { .. }) if !is_remote_or_missing(&e) => return Err(e),
+            Err(_) => continue,
         };
         let mime = if bytes.starts_with(b"\x89PNG") {
             "image/png"

@@ -6,10 +6,11 @@
 //! so the scan does not either: lines are numbered as in the file (`\n`-separated, a trailing
 //! `\r` ignored).
 //!
-//! Imports only `io::common`, `crate::error` and `crate::mesh` types.
+//! Imports only `io::common`, `io::confine`, `crate::error` and `crate::mesh` types.
 
 use crate::error::{Error, MeshError, MeshErrorKind, Result};
 use crate::mesh::io::common::{UvMesh, face_corners, line_u32, locate, perr};
+use crate::mesh::io::confine::{LoadOptions, lexical_refusal, read_input, refusal};
 use crate::mesh::{Format, Mesh};
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -167,7 +168,9 @@ fn expect_numbers<'a>(
 
 /// The line scan: validates what `tobj` would reject (with line numbers) and records lines and
 /// global indices.
-fn scan_obj(text: &str, path: &Path) -> Result<ObjScan> {
+/// A `mtllib` is never read, but the writer copies it into the output: one that names a file
+/// outside the OBJ's folder is refused unless `opts.allow_outside_paths`.
+fn scan_obj(text: &str, path: &Path, opts: &LoadOptions) -> Result<ObjScan> {
     let mut s = ObjScan {
         offsets: vec![0],
         ..Default::default()
@@ -293,6 +296,13 @@ fn scan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 s.line.push(line_u32(ln));
                 s.is_face.push(is_face);
                 nfaces += usize::from(is_face);
+            }
+            "mtllib" => {
+                for name in words {
+                    if let Some(why) = lexical_refusal(name, opts.allow_outside_paths) {
+                        return Err(refusal(path, &format!("line {ln}: mtllib"), name, why));
+                    }
+                }
             }
             // tobj takes the name after the first space and rejects an empty one.
             "usemtl" if line.split_once(' ').map_or("", |x| x.1).trim().is_empty() => {
@@ -491,10 +501,15 @@ fn merge_tobj(
 }
 
 /// Parses OBJ text (any bytes; invalid UTF-8 is replaced, which only matters in comments/names).
-pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
+/// The `f` lines are counted against `opts.limits` before any face is stored.
+pub(crate) fn parse(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mesh> {
     let text: Cow<str> = String::from_utf8_lossy(bytes);
     let text: &str = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    let mut scan = scan_obj(text, path)?;
+    let faces = obj_lines(text)
+        .filter(|(_, l)| l.split_whitespace().next() == Some("f"))
+        .count();
+    opts.limits.check_faces(Some(path), faces as u64)?;
+    let mut scan = scan_obj(text, path, opts)?;
 
     let mut reader: &[u8] = text.as_bytes();
     // Materials are not needed for parameterization (the writer copies `mtllib`/`usemtl` lines
@@ -523,6 +538,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
         vertex_line: Vec::new(),
         source: Some(path.to_path_buf()),
         format: Format::Obj,
+        load: *opts,
     };
     mesh.face_offsets.push(0);
     let mut f = 0usize;
@@ -549,7 +565,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path) -> Result<Mesh> {
 ///
 /// Every corner must have a `vt` index; the file must still have the faces of `mesh`.
 pub(crate) fn load_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
-    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
+    let bytes = read_input(src, &mesh.load.limits)?;
     let text: Cow<str> = String::from_utf8_lossy(&bytes);
     let text: &str = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let changed = |line: usize, what: String| {

@@ -2,7 +2,7 @@
 //! (<https://paulbourke.net/dataformats/ply/>): `ascii 1.0`, `binary_little_endian 1.0` and
 //! `binary_big_endian 1.0`.
 //!
-//! Imports only its children, `io::common`, `crate::error` and `crate::mesh` types.
+//! Imports only its children, `io::common`, `io::confine`, `crate::error` and `crate::mesh` types.
 //!
 //! Reading keeps `vertex` x y z (and s t / u v / texture_u texture_v as UVs when present) and the
 //! `face` list `vertex_indices` (or `vertex_index`) as polygons; every other element and property
@@ -18,19 +18,21 @@
 mod read;
 mod write;
 
+pub(crate) use read::parse_ply_opts;
 pub use read::{PlyData, parse_ply, parse_ply_with_uv};
 pub use write::{PlyEncoding, write_ply, write_ply_with_uv_corners};
 
 use crate::error::{Error, Result};
 use crate::mesh::io::common::UvMesh;
+use crate::mesh::io::confine::read_input;
 use crate::mesh::{Format, Mesh};
 use std::path::Path;
 
 /// The UVs of a PLY file (per-vertex `s t`, `u v` or `texture_u texture_v`, as the PLY writer
 /// stores them, seam vertices already split): `mesh` with them, every vertex its own.
 pub(crate) fn load_uv_mesh(mesh: &Mesh, src: &Path) -> Result<UvMesh> {
-    let bytes = std::fs::read(src).map_err(|e| Error::io(src, e))?;
-    let d = parse_ply_with_uv(&bytes, src)?;
+    let bytes = read_input(src, &mesh.load.limits)?;
+    let d = read::parse_ply_with(&bytes, src, &mesh.load)?;
     let Some(uv) = d.uv else {
         return Err(Error::Invalid(format!(
             "{}: the PLY file has no per-vertex UVs (s t, u v or texture_u texture_v)",

@@ -1,8 +1,9 @@
 //! PLY reader: the header, then ASCII or binary element data (see the `ply` module doc).
 //!
-//! Imports only `crate::error` and `crate::mesh` types.
+//! Imports only `io::confine`, `crate::error` and `crate::mesh` types.
 
 use crate::error::{Error, MeshError, MeshErrorKind, Result};
+use crate::mesh::io::confine::LoadOptions;
 use crate::mesh::{Format, Mesh};
 use std::path::Path;
 
@@ -479,8 +480,19 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh> {
     parse_ply_with_uv(bytes, path).map(|d| d.mesh)
 }
 
+/// [`parse_ply`] under `opts` (the format registry's reader).
+pub(crate) fn parse_ply_opts(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mesh> {
+    parse_ply_with(bytes, path, opts).map(|d| d.mesh)
+}
+
 /// Parses PLY bytes, keeping per-vertex UVs when the file has them.
 pub fn parse_ply_with_uv(bytes: &[u8], path: &Path) -> Result<PlyData> {
+    parse_ply_with(bytes, path, &LoadOptions::default())
+}
+
+/// [`parse_ply_with_uv`] under `opts`: the header's face count is checked against
+/// `opts.limits` before anything is allocated.
+pub(crate) fn parse_ply_with(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<PlyData> {
     let h = parse_header(bytes, path)?;
     let ascii = h.encoding == Encoding::Ascii;
     let body_len = bytes.len().saturating_sub(h.body) as u128;
@@ -511,8 +523,11 @@ pub fn parse_ply_with_uv(bytes: &[u8], path: &Path) -> Result<PlyData> {
             "more than 2^32 - 1 vertices",
         ));
     }
+    if let Some(face) = h.elements.iter().find(|e| e.name == "face") {
+        opts.limits.check_faces(Some(path), face.count)?;
+    }
     let body = bytes.get(h.body..).unwrap_or_default();
-    match h.encoding {
+    let mut data = match h.encoding {
         Encoding::Ascii => read_body(
             &h,
             Ascii {
@@ -533,7 +548,9 @@ pub fn parse_ply_with_uv(bytes: &[u8], path: &Path) -> Result<PlyData> {
             },
             path,
         ),
-    }
+    }?;
+    data.mesh.load = *opts;
+    Ok(data)
 }
 
 fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
@@ -704,6 +721,7 @@ fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
         vertex_line,
         source: Some(path.to_path_buf()),
         format: Format::Ply,
+        load: LoadOptions::default(),
     };
     mesh.face_offsets.push(0);
     for (f, w) in offsets.windows(2).enumerate() {
