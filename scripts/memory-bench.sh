@@ -24,3 +24,19 @@ r = json.load(open(sys.argv[1])); kb = int(sys.argv[2]); faces = r["mesh"]["face
 print(f"| {sys.argv[4]} | {faces} | {sys.argv[5]} | {kb/1024:.0f} | {kb*1024/faces:.0f} | {float(sys.argv[3]):.1f} | {r['iterations']} |")
 PY
 done
+# The same for `unfold atlas` (default options) on the closed meshes: the figure behind
+# unfold::limits::ATLAS_BYTES_PER_FACE.
+echo
+echo "| atlas of | faces | peak RSS (MiB) | bytes per face | seconds |"
+echo "|---|---|---|---|---|"
+for f in "$dir/c3d_igea.obj" "$out/c3d_igea_s1.obj"; do
+  name=$(basename "$f" .obj)
+  /usr/bin/time -f "%M %e" -o "$out/$name.atlas.time" "$unfold" atlas "$f" -o "$out/$name.atlas.obj" \
+    --report "$out/$name.atlas.json" -q
+  read -r kb secs < "$out/$name.atlas.time"
+  python3 - "$out/$name.atlas.json" "$kb" "$secs" "$name" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1])); kb = int(sys.argv[2]); faces = r["mesh"]["faces"]
+print(f"| {sys.argv[4]} | {faces} | {kb/1024:.0f} | {kb*1024/faces:.0f} | {float(sys.argv[3]):.1f} |")
+PY
+done
