@@ -23,8 +23,10 @@ use crate::report::{
     AtlasReport, AtlasReportTimings, MeshCounts, Page, ParamReport, ParamTimings, SCHEMA_VERSION,
 };
 mod files;
+mod info;
 use files::write_output;
 pub use files::{InputArgs, TIMEOUT_EXIT};
+use info::info;
 
 use crate::unwrap::{
     ArapOptions, Backend, Boundary, CutMode, Init, Method, Progress, UnwrapOptions, UnwrapResult,
@@ -555,6 +557,7 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metri
             },
             xref: res.xref.clone(),
             validation: res.validation.clone(),
+            repair: res.repair.clone(),
             timings: ParamTimings {
                 load,
                 prepare: res.timings.prepare,
@@ -691,107 +694,6 @@ fn demo() -> Result<()> {
     Ok(())
 }
 
-fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()> {
-    let mesh = io::load_with(path, load)?;
-    let topo = Topology::new(&mesh);
-    let verdict = validate(&mesh, &topo);
-    let loops: Vec<usize> = topo.boundary_loops.iter().map(|l| l.len()).collect();
-    let gltf = match mesh.format {
-        crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe_with(path, load)?),
-        _ => None,
-    };
-    let v = crate::report::InfoReport {
-        schema_version: SCHEMA_VERSION,
-        file: path,
-        format: mesh.format,
-        gltf: gltf.clone(),
-        vertices: mesh.num_vertices(),
-        faces: mesh.num_faces(),
-        triangles: mesh.num_triangles(),
-        polygons_triangulated: mesh.num_polygons_triangulated(),
-        unreferenced_vertices: topo.unreferenced.len(),
-        edges: topo.num_edges,
-        euler_characteristic: topo.euler(),
-        components: &topo.components,
-        boundary_loops: loops.clone(),
-        non_manifold_edges: topo.non_manifold_edges.len(),
-        non_manifold_vertices: topo.non_manifold_vertices.len(),
-        orientation_flips: topo.orientation_flips.len(),
-        manifold: topo.is_manifold(),
-        valid: verdict.is_ok(),
-        error: verdict.as_ref().err().map(|e| e.to_string()),
-    };
-    if as_json {
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-        return Ok(());
-    }
-    println!("{}", path.display());
-    let format = serde_json::to_value(mesh.format)
-        .ok()
-        .and_then(|f| f.as_str().map(str::to_string))
-        .unwrap_or_default();
-    println!("  format {format}");
-    if let Some(d) = &gltf {
-        println!(
-            "  glTF ({}): meshes {}  primitives {} ({} with triangles, {} skipped)  nodes {}  materials {}  morph targets {}  attributes {}",
-            d.container,
-            d.meshes,
-            d.primitives,
-            d.triangle_primitives,
-            d.skipped_primitives,
-            d.nodes,
-            d.materials,
-            d.morph_targets,
-            d.attributes.join(" ")
-        );
-    }
-    println!(
-        "  vertices {}  faces {}  triangles {} ({} polygons triangulated)",
-        mesh.num_vertices(),
-        mesh.num_faces(),
-        mesh.num_triangles(),
-        mesh.num_polygons_triangulated()
-    );
-    println!(
-        "  edges {}  Euler characteristic {}  unreferenced vertices {}",
-        topo.num_edges,
-        topo.euler(),
-        topo.unreferenced.len()
-    );
-    println!("  components {}", topo.components.len());
-    for (i, c) in topo.components.iter().enumerate().take(20) {
-        println!(
-            "    #{i}: V {} E {} F {}  chi {}  boundary loops {}  genus {}",
-            c.vertices,
-            c.edges,
-            c.triangles,
-            c.euler,
-            c.boundary_loops.len(),
-            c.genus
-        );
-    }
-    if topo.components.len() > 20 {
-        println!("    ... {} more", topo.components.len() - 20);
-    }
-    println!(
-        "  boundary loops {} (lengths {:?}{})",
-        loops.len(),
-        &loops[..loops.len().min(10)],
-        if loops.len() > 10 { ", ..." } else { "" }
-    );
-    println!(
-        "  non-manifold edges {}  non-manifold vertices {}  orientation flips {}",
-        topo.non_manifold_edges.len(),
-        topo.non_manifold_vertices.len(),
-        topo.orientation_flips.len()
-    );
-    match verdict {
-        Ok(_) => println!("  valid: yes"),
-        Err(e) => println!("  valid: no: {e}"),
-    }
-    Ok(())
-}
-
 fn metrics_cmd(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()> {
     let mesh = io::load_with(path, load)?;
     let uvm = io::load_uv_mesh(&mesh)?;
@@ -925,8 +827,29 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     let t_load = Instant::now();
     let mesh = io::load_with(&a.input, &a.input_args.load_options())?;
     let load = t_load.elapsed().as_secs_f64();
+    // A bar on a terminal: the stage, and the charts flattened so far.
+    let bar = (!a.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(1);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("atlas {msg:>12} [{bar:30}] {pos}/{len}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let show = |p: &crate::atlas::AtlasProgress| {
+        if let Some(b) = &bar {
+            b.set_message(p.stage.name());
+            b.set_length(p.total as u64);
+            b.set_position(p.done as u64);
+        }
+        true
+    };
+    let at = crate::atlas::atlas_with(&mesh, &opts, &show);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
     // Errors that carry no place of their own (a page too small for the charts) name the file.
-    let at = crate::atlas::atlas(&mesh, &opts).map_err(|e| match e {
+    let at = at.map_err(|e| match e {
         Error::Invalid(m) => Error::Invalid(format!("{}: {m}", a.input.display())),
         Error::Solver(m) => Error::Solver(format!("{}: {m}", a.input.display())),
         e => e,
@@ -988,6 +911,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             variant: at.variant,
             splits: at.splits,
             absorbed: at.absorbed,
+            repair: at.repair.clone(),
             charts: at.charts.clone(),
             xref: at.xref.clone(),
             triangle_chart: at.triangle_chart.clone(),

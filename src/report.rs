@@ -56,6 +56,8 @@ pub struct ParamReport {
     /// Input vertex of every UV vertex (`vt` line order): the identity without a cut.
     pub xref: Vec<u32>,
     pub validation: Validation,
+    /// With `--cut auto`: what the repair stage changed (all zero for a manifold mesh).
+    pub repair: crate::mesh::repair::RepairReport,
     pub timings: ParamTimings,
     /// The most iterations any component ran.
     pub iterations: usize,
@@ -105,6 +107,8 @@ pub struct AtlasReport {
     pub splits: usize,
     /// Small charts joined to a neighbour after the splits.
     pub absorbed: usize,
+    /// What the repair stage changed (all zero for a manifold mesh).
+    pub repair: crate::mesh::repair::RepairReport,
     pub charts: Vec<ChartInfo>,
     /// Input vertex of every UV vertex (`vt` line order).
     pub xref: Vec<u32>,
@@ -155,6 +159,12 @@ pub struct InfoReport<'a> {
     pub non_manifold_edges: usize,
     pub non_manifold_vertices: usize,
     pub orientation_flips: usize,
+    /// Triangles on the same three vertices as an earlier one (either winding).
+    pub duplicate_triangles: usize,
+    /// Triangles of zero 3D area (a repeated index included).
+    pub zero_area_triangles: usize,
+    /// What `unfold atlas` would repair ([`crate::mesh::repair`]).
+    pub repair: crate::mesh::repair::RepairReport,
     pub manifold: bool,
     pub valid: bool,
     pub error: Option<String>,

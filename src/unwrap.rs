@@ -1,6 +1,7 @@
 //! One-shot unwrapping: validate, split into connected components, run the chosen method on
 //! each ([`crate::methods::registry`]), lay the components out side by side. With
-//! [`CutMode::Auto`] every component is first cut to a disk ([`crate::mesh::cut`]).
+//! [`CutMode::Auto`] every component is first cut to a disk ([`crate::mesh::cut`]), after a
+//! mesh with non-manifold edges is repaired ([`crate::mesh::repair`]).
 //!
 //! Imports `mesh`, `methods`, `geometry`, `limits` and `error`; only the CLI, `report` and `param` import
 //! it.
@@ -10,6 +11,7 @@ use std::time::Instant;
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::geometry::Prepared;
 use crate::limits::Job;
+use crate::mesh::repair::{RepairReport, repair};
 use crate::mesh::validate::{Validation, validate};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::iterative::Stop;
@@ -63,6 +65,8 @@ pub struct UnwrapResult {
     pub cut_mesh: Option<Mesh>,
     pub components: Vec<ComponentResult>,
     pub validation: Validation,
+    /// With [`CutMode::Auto`]: what [`crate::mesh::repair`] changed (non-manifold edges).
+    pub repair: RepairReport,
     pub timings: Timings,
     /// Name of the backend that ran.
     pub backend: String,
@@ -328,6 +332,7 @@ pub fn unwrap(
         cut_mesh: None,
         components: results.into_iter().map(|(r, _)| r).collect(),
         validation,
+        repair: RepairReport::default(),
         timings,
         backend,
         fallback,
@@ -342,6 +347,30 @@ fn unwrap_cut(
 ) -> Result<UnwrapResult> {
     let t0 = Instant::now();
     let topo = Topology::new(mesh);
+    // Non-manifold edges are repaired first: the cut and the method run on the working mesh,
+    // whose UV vertices map back to the input through both `xref`s.
+    if !topo.non_manifold_edges.is_empty() {
+        let rep = repair(mesh, &topo);
+        drop(topo);
+        let wt = Topology::new(&rep.mesh);
+        if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {
+            return Err(e.into());
+        }
+        drop(wt);
+        let back = |v: usize| rep.xref.get(v).map_or(v, |&x| x as usize);
+        let mut res = unwrap_cut(&rep.mesh, opts, progress).map_err(|e| match e {
+            Error::Mesh(mut m) => {
+                m.vertex = m.vertex.map(back);
+                Error::Mesh(m)
+            }
+            e => e,
+        })?;
+        for x in &mut res.xref {
+            *x = back(*x as usize) as u32;
+        }
+        res.repair = rep.report;
+        return Ok(res);
+    }
     // The defects a cut cannot mend are reported on the input.
     let validation = match validate(mesh, &topo) {
         Ok(v) => v,

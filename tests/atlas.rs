@@ -190,8 +190,8 @@ fn the_same_atlas_whatever_the_number_of_threads() {
 }
 
 #[test]
-fn non_manifold_edges_are_named_and_odd_inputs_are_charted() {
-    // Three triangles on one edge: a typed error naming it.
+fn non_manifold_edges_are_repaired_and_odd_inputs_are_charted() {
+    // Three triangles on one edge: repaired (two paired, one a seam), then charted.
     let m = Mesh::from_triangles(
         vec![
             [0.0, 0.0, 0.0],
@@ -203,8 +203,11 @@ fn non_manifold_edges_are_named_and_odd_inputs_are_charted() {
         vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]],
     )
     .unwrap();
-    let e = atlas(&m, &AtlasOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("non-manifold edge"), "{e}");
+    let opts = AtlasOptions::default();
+    let a = atlas(&m, &opts).unwrap();
+    check("three fins", &m, &a, &opts);
+    assert_eq!(a.repair.non_manifold_edges, 1);
+    assert_eq!(a.repair.unpaired_faces, 1);
     // Two components and a bow-tie vertex: charts, not an error.
     let m = Mesh::from_triangles(
         vec![
@@ -253,7 +256,188 @@ fn category_e_gets_an_atlas_or_a_typed_error() {
                 assert_eq!(q.overlaps, 0, "{}", row.file);
                 eprintln!("{}: {} charts", row.file, a.charts.len());
             }
-            Err(e) => eprintln!("{}: {e}", row.file),
+            // Non-manifold edges are repaired now: those files must get an atlas.
+            Err(e) => {
+                let nm = matches!(
+                    row.file.as_str(),
+                    "gc_fan3.obj" | "c3d_beetle.obj" | "igl_truck.obj"
+                );
+                assert!(!nm, "{}: {e}", row.file);
+                eprintln!("{}: {e}", row.file);
+            }
         }
+    }
+}
+
+// --- production defects, generated ------------------------------------------------------------
+
+/// An `n × n` grid of the unit square in the plane `z = 0`, bent up along `y` so it is not
+/// flat, as two triangles a cell; returns positions and triangles.
+fn sheet(n: usize, lift: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
+            p.push([x, y, lift * (3.0 * y).sin()]);
+        }
+    }
+    let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut t = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (p, t)
+}
+
+/// The cases a generator or a scanner emits (issue: production meshes), each built on a bent
+/// 12 × 12 sheet: a double-sided patch on shared vertices and on separate ones, a flipped
+/// patch, a fin standing on a row of edges (non-manifold edges), duplicate faces, and two
+/// sheets crossing along a line.
+fn defects() -> Vec<(&'static str, Mesh)> {
+    let n = 12;
+    let (p, t) = sheet(n, 0.2);
+    let patch: Vec<usize> = (0..t.len())
+        .filter(|&k| (k / 2) % n < 6 && (k / 2) / n < 6)
+        .collect();
+    let rev = |x: [u32; 3]| [x[0], x[2], x[1]];
+    let mut out = Vec::new();
+    // The patch again, reversed, on the same vertices (a double-sided sheet).
+    let mut t1 = t.clone();
+    t1.extend(patch.iter().map(|&k| rev(t[k])));
+    out.push(("double-sided, shared vertices", (p.clone(), t1)));
+    // The same on vertices of its own.
+    let (mut p2, mut t2) = (p.clone(), t.clone());
+    let base = p2.len() as u32;
+    p2.extend(p.iter().copied());
+    t2.extend(patch.iter().map(|&k| rev(t[k]).map(|v| v + base)));
+    out.push(("double-sided, separate vertices", (p2, t2)));
+    // The patch wound the other way in place.
+    let mut t3 = t.clone();
+    for &k in &patch {
+        t3[k] = rev(t3[k]);
+    }
+    out.push(("flipped patch", (p.clone(), t3)));
+    // A fin of 6 × 3 cells standing on the row y = 0.5 (non-manifold edges along it).
+    let (mut p4, mut t4) = (p.clone(), t.clone());
+    let row = n / 2;
+    let fb = p4.len() as u32;
+    for j in 1..=3 {
+        for i in 0..=6 {
+            let q = p[row * (n + 1) + i];
+            p4.push([q[0], q[1], q[2] + j as f64 / n as f64]);
+        }
+    }
+    let fin = |i: usize, j: usize| -> u32 {
+        if j == 0 {
+            (row * (n + 1) + i) as u32
+        } else {
+            fb + ((j - 1) * 7 + i) as u32
+        }
+    };
+    for j in 0..3 {
+        for i in 0..6 {
+            t4.push([fin(i, j), fin(i + 1, j), fin(i + 1, j + 1)]);
+            t4.push([fin(i, j), fin(i + 1, j + 1), fin(i, j + 1)]);
+        }
+    }
+    out.push(("fin on a row of edges", (p4, t4)));
+    // Every fifth face twice, same winding.
+    let mut t5 = t.clone();
+    t5.extend(t.iter().step_by(5).copied());
+    out.push(("duplicate faces", (p.clone(), t5)));
+    // A second sheet through the first along x = 0.5: both sides of it on the column's edges.
+    let (mut p6, mut t6) = (p.clone(), t.clone());
+    let col = n / 2;
+    let cb = p6.len() as u32;
+    for j in 0..=n {
+        let q = p[j * (n + 1) + col];
+        p6.push([q[0], q[1], q[2] + 0.3]);
+        p6.push([q[0], q[1], q[2] - 0.3]);
+    }
+    let on = |j: usize| (j * (n + 1) + col) as u32;
+    for j in 0..n {
+        let (up, dn) = (cb + 2 * j as u32, cb + 2 * j as u32 + 1);
+        t6.push([on(j), on(j + 1), up + 2]);
+        t6.push([on(j), up + 2, up]);
+        t6.push([on(j + 1), on(j), dn]);
+        t6.push([on(j + 1), dn, dn + 2]);
+    }
+    out.push(("crossing sheets", (p6, t6)));
+    out.into_iter()
+        .map(|(name, (p, t))| (name, Mesh::from_triangles(p, t).unwrap()))
+        .collect()
+}
+
+#[test]
+fn generated_production_defects_get_valid_atlases() {
+    let opts = AtlasOptions::default();
+    for (name, m) in defects() {
+        let topo = Topology::new(&m);
+        let a = atlas(&m, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+        check(name, &m, &a, &opts);
+        // The repair stage ran exactly where the mesh has a defect it repairs.
+        let defective = !topo.non_manifold_edges.is_empty() || !topo.orientation_flips.is_empty();
+        assert_eq!(a.repair.any(), defective, "{name}: {:?}", a.repair);
+        eprintln!("{name}: {:?}", a.repair);
+        // `param --cut auto` repairs the same way: a finite UV on every corner.
+        let uo = unfold::UnwrapOptions {
+            cut: unfold::unwrap::CutMode::Auto,
+            method: unfold::unwrap::Method::Lscm,
+            ..Default::default()
+        };
+        let r = unfold::unwrap(&m, &uo, &mut |_| true).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(
+            r.repair.non_manifold_edges, a.repair.non_manifold_edges,
+            "{name}"
+        );
+        let corner = r.corner_uv.as_ref().expect("a cut gives corner UVs");
+        assert_eq!(corner.len(), m.face_vertices.len());
+        for (j, &c) in corner.iter().enumerate() {
+            assert_eq!(r.xref[c as usize], m.face_vertices[j], "{name}: corner {j}");
+            assert!(r.uv[c as usize].iter().all(|x| x.is_finite()), "{name}");
+        }
+    }
+}
+
+#[test]
+fn the_progress_callback_sees_every_stage_and_can_cancel() {
+    use std::sync::Mutex;
+    use unfold::atlas::{AtlasProgress, Stage, atlas_with};
+    let (p, t) = sheet(12, 0.2);
+    let m = Mesh::from_triangles(p, t).unwrap();
+    let opts = AtlasOptions::default();
+    let seen: Mutex<Vec<AtlasProgress>> = Mutex::new(Vec::new());
+    let a = atlas_with(&m, &opts, &|p| {
+        seen.lock().unwrap().push(*p);
+        true
+    })
+    .unwrap();
+    let b = atlas(&m, &opts).unwrap();
+    assert_eq!((a.uv, a.triangles), (b.uv, b.triangles));
+    let seen = seen.into_inner().unwrap();
+    let stages: Vec<Stage> = seen.iter().map(|p| p.stage).collect();
+    let first = |s: Stage| stages.iter().position(|&x| x == s).unwrap();
+    assert!(first(Stage::Segment) < first(Stage::Parameterize));
+    assert!(first(Stage::Parameterize) < first(Stage::Absorb));
+    assert!(first(Stage::Absorb) < first(Stage::Pack));
+    assert!(
+        !stages.contains(&Stage::Repair),
+        "a clean mesh is not repaired"
+    );
+    assert!(
+        seen.iter()
+            .any(|p| p.stage == Stage::Parameterize && p.done == p.total)
+    );
+    assert_eq!(
+        seen.last().map(|p| (p.stage, p.done, p.total)),
+        Some((Stage::Pack, 1, 1))
+    );
+    // `false` at any report stops the atlas with Cancelled.
+    for stop_at in [Stage::Segment, Stage::Parameterize, Stage::Pack] {
+        let r = atlas_with(&m, &opts, &|p| p.stage != stop_at);
+        assert!(matches!(r, Err(unfold::Error::Cancelled)), "{stop_at:?}");
     }
 }

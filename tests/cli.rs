@@ -563,25 +563,27 @@ fn atlas_writes_per_corner_uvs_an_xref_and_a_report_that_metrics_agrees_with() {
     assert_eq!(mq["overlaps"], 0);
     assert_eq!(mq["close_charts"], 0);
     assert_eq!(mq["flipped"], 0);
-    // A non-manifold edge is named; nothing is written.
+    // A non-manifold edge is repaired, and the report says so.
     let bad = write(
         d.path(),
         "nm.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
     );
-    let a = unfold()
+    let rep = d.path().join("nm.json");
+    unfold()
         .arg("atlas")
         .arg(&bad)
         .arg("-o")
         .arg(d.path().join("nm-out.obj"))
+        .arg("--report")
+        .arg(&rep)
         .assert()
-        .failure();
-    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
-    assert!(
-        err.contains("non-manifold edge") && err.contains("nm.obj"),
-        "{err}"
-    );
-    assert!(!d.path().join("nm-out.obj").exists());
+        .success();
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
+    assert_eq!(r["repair"]["non_manifold_edges"], 1);
+    assert_eq!(r["repair"]["unpaired_faces"], 1);
+    assert_eq!(r["quality"]["flipped"], 0);
+    assert_eq!(r["quality"]["overlaps"], 0);
 }
 
 #[test]

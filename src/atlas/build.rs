@@ -30,6 +30,7 @@ use super::split::{bisect, bisect_normals, find_fault};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::limits::Job;
 use crate::mesh::cut::CutMethod;
+use crate::mesh::repair::{RepairReport, repair};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
@@ -92,6 +93,8 @@ pub struct Atlas {
     /// Which charts were built and kept: compact maps only, or compact and plain (see
     /// [`atlas`]) with the one kept.
     pub variant: Variant,
+    /// What [`crate::mesh::repair`] changed to make the mesh manifold (nothing when it was).
+    pub repair: RepairReport,
     pub timings: AtlasTimings,
 }
 
@@ -117,9 +120,56 @@ impl Atlas {
 
 /// Builds an atlas of `mesh`: every triangle lands in exactly one chart.
 ///
-/// Non-manifold edges are a typed error; vertices where several fans meet and separate
-/// components simply become separate charts.
+/// A mesh with non-manifold edges is repaired first ([`crate::mesh::repair`]: radial pairing,
+/// seams where sheets meet or orientation flips, duplicates apart); vertices where several fans
+/// meet and separate components simply become separate charts.
 pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
+    atlas_with(mesh, opts, &|_| true)
+}
+
+/// A stage of [`atlas_with`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// Making the mesh manifold ([`crate::mesh::repair`]); only where it is not.
+    Repair,
+    Segment,
+    /// Flattening the segmented charts (and splitting those that are not valid).
+    Parameterize,
+    /// Joining small charts to a neighbour.
+    Absorb,
+    Pack,
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Repair => "repair",
+            Stage::Segment => "segment",
+            Stage::Parameterize => "parameterize",
+            Stage::Absorb => "absorb",
+            Stage::Pack => "pack",
+        }
+    }
+}
+
+/// Where [`atlas_with`] is: `done` of `total` units of `stage` (charts while parameterizing,
+/// else 0 of 1 at the start of a stage and 1 of 1 at its end).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AtlasProgress {
+    pub stage: Stage,
+    pub done: usize,
+    pub total: usize,
+}
+
+/// [`atlas`] with a progress callback, called from the atlas's threads (hence `Sync`);
+/// returning `false` cancels: the atlas stops at the next chart and returns
+/// [`Error::Cancelled`].
+pub fn atlas_with(
+    mesh: &Mesh,
+    opts: &AtlasOptions,
+    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
+) -> Result<Atlas> {
     // Splits recurse (in parallel) once per level: threads with deep stacks, as many as the
     // caller's pool has (the result does not depend on their number).
     match rayon::ThreadPoolBuilder::new()
@@ -127,27 +177,68 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         .stack_size(ATLAS_STACK)
         .build()
     {
-        Ok(pool) => pool.install(|| atlas_in_pool(mesh, opts)),
-        Err(_) => atlas_in_pool(mesh, opts),
+        Ok(pool) => pool.install(|| atlas_in_pool(mesh, opts, progress)),
+        Err(_) => atlas_in_pool(mesh, opts, progress),
+    }
+}
+
+/// Reports `stage` at `done` of `total`; `Err(Cancelled)` once the callback said stop.
+fn tell(
+    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
+    stage: Stage,
+    done: usize,
+    total: usize,
+) -> Result<()> {
+    if progress(&AtlasProgress { stage, done, total }) {
+        Ok(())
+    } else {
+        Err(Error::Cancelled)
     }
 }
 
 /// Stack of each atlas thread: room for thousands of nested splits.
 const ATLAS_STACK: usize = 64 << 20;
 
-fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
-    let t0 = Instant::now();
+fn atlas_in_pool(
+    mesh: &Mesh,
+    opts: &AtlasOptions,
+    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
+) -> Result<Atlas> {
     (opts.limits).check_job(mesh.source.as_deref(), Job::Atlas, mesh.num_faces() as u64)?;
+    let topo = Topology::new(mesh);
+    if topo.non_manifold_edges.is_empty() && topo.orientation_flips.is_empty() {
+        return atlas_of(mesh, topo, opts, progress);
+    }
+    tell(progress, Stage::Repair, 0, 1)?;
+    let rep = repair(mesh, &topo);
+    drop(topo);
+    let wt = Topology::new(&rep.mesh);
+    if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {
+        return Err(e.into());
+    }
+    tell(progress, Stage::Repair, 1, 1)?;
+    let mut at = atlas_of(&rep.mesh, wt, opts, progress)?;
+    for x in &mut at.xref {
+        *x = rep.xref[*x as usize];
+    }
+    at.repair = rep.report;
+    Ok(at)
+}
+
+/// The atlas of a mesh without non-manifold edges, `topo` its topology.
+fn atlas_of(
+    mesh: &Mesh,
+    topo: Topology,
+    opts: &AtlasOptions,
+    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
+) -> Result<Atlas> {
+    let t0 = Instant::now();
     if let Some(m) = opts.max_stretch
         && !(m >= 1.0)
     {
         return Err(Error::Invalid(format!(
             "--max-stretch must be at least 1 (the L2 stretch of an isometry); got {m}"
         )));
-    }
-    let topo = Topology::new(mesh);
-    if let Some(e) = crate::mesh::validate::non_manifold_edge(mesh, &topo) {
-        return Err(e.into());
     }
     let nt = mesh.num_triangles();
     if nt == 0 {
@@ -164,6 +255,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
             .error_at_vertex(MeshErrorKind::NonFiniteCoordinate, v)
             .into());
     }
+    tell(progress, Stage::Segment, 0, 1)?;
     let seg = segment(mesh, &topo, &opts.charts);
     // Whole polygons: each face goes to the chart of its first triangle.
     let mut regions: Vec<Vec<u32>> = Vec::new();
@@ -181,6 +273,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     }
     let segmented = regions.len();
     let t_seg = t0.elapsed().as_secs_f64();
+    tell(progress, Stage::Segment, 1, 1)?;
 
     let t1 = Instant::now();
     let tri_area = crate::geometry::Frames::new(mesh).area;
@@ -190,7 +283,24 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         area: tri_area.iter().sum(),
         memo: Default::default(),
     };
-    let run = |r: &Vec<u32>, compact: bool| unwrap_region(&faces, r.clone(), opts, compact);
+    // Every region flattened counts once (twice where the plain variant runs too); a `false`
+    // from the callback stops the regions not yet started.
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let total = regions.len();
+    let run = |r: &Vec<u32>, compact: bool| {
+        use std::sync::atomic::Ordering::Relaxed;
+        if stop.load(Relaxed) {
+            return Err(Error::Cancelled);
+        }
+        let u = unwrap_region(&faces, r.clone(), opts, compact);
+        let d = done.fetch_add(1, Relaxed) + 1;
+        if tell(progress, Stage::Parameterize, d.min(total), total).is_err() {
+            stop.store(true, Relaxed);
+        }
+        u
+    };
+    tell(progress, Stage::Parameterize, 0, total)?;
     let first: Vec<Unwrapped> = regions
         .par_iter()
         .map(|r| run(r, true))
@@ -207,6 +317,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     if !rerun {
         faces.memo_clear();
     }
+    done.store(0, std::sync::atomic::Ordering::Relaxed);
     let plain: Vec<Option<Unwrapped>> = regions
         .par_iter()
         .zip(&first)
@@ -218,10 +329,14 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
             }
         })
         .collect::<Result<_>>()?;
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
     faces.memo_clear();
     let t_param = t1.elapsed().as_secs_f64();
 
     let t2 = Instant::now();
+    tell(progress, Stage::Absorb, 0, 1)?;
     let gather = |alt: bool| -> (Vec<&Piece>, usize) {
         let mut all = Vec::new();
         let mut splits = 0;
@@ -264,6 +379,8 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         },
     );
     let t_absorb = t2.elapsed().as_secs_f64();
+    tell(progress, Stage::Absorb, 1, 1)?;
+    tell(progress, Stage::Pack, 0, 1)?;
     let t2 = Instant::now();
     // Both atlases are packed side by side (each packing is deterministic on its own).
     let (packing, alt_packing) = rayon::join(
@@ -283,6 +400,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         }
     }
     let t_pack = t2.elapsed().as_secs_f64();
+    tell(progress, Stage::Pack, 1, 1)?;
 
     let mut uv = Vec::new();
     let mut xref = Vec::new();
@@ -318,6 +436,7 @@ fn atlas_in_pool(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
         height: packing.height,
         efficiency: packing.efficiency,
         variant,
+        repair: RepairReport::default(),
         timings: AtlasTimings {
             segment: t_seg,
             parameterize: t_param,

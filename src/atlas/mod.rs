@@ -14,4 +14,6 @@ pub mod pack;
 pub mod quality;
 mod split;
 
-pub use build::{Atlas, AtlasOptions, ChartInfo, ChartMethod, atlas};
+pub use build::{
+    Atlas, AtlasOptions, AtlasProgress, ChartInfo, ChartMethod, Stage, atlas, atlas_with,
+};

@@ -4,8 +4,8 @@
 //! Imports `distortion`, `geometry` and `mesh` only; nothing of `atlas::` or `methods`.
 //!
 //! The input is the mesh and three UVs per triangle. Charts are rebuilt from the UVs: two
-//! triangles across an input edge are in one chart when both ends of the edge have the same UV
-//! on both sides. An *overlap* is a pair of triangles whose interiors intersect (decided with
+//! triangles on an input edge (any two, at a non-manifold or inconsistently wound edge too)
+//! are in one chart when both ends of the edge have the same UV in both. An *overlap* is a pair of triangles whose interiors intersect (decided with
 //! Shewchuk's exact `orient2d`) that lie in different charts, or in one chart without sharing
 //! a UV vertex; charts *too close* are pairs of charts with triangles nearer than a given
 //! distance (the padding), so a chart inside another counts too.
@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::distortion::{Energy, jacobian, orient, signed_svd2};
 use crate::geometry::Frames;
-use crate::mesh::{Mesh, Topology};
+use crate::mesh::Mesh;
 
 /// The figures of [`evaluate`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -201,23 +201,33 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
 
 /// Chart of each present triangle (`u32::MAX` for missing ones), numbered by first triangle.
 fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
-    let topo = Topology::new(mesh);
     let nt = mesh.num_triangles();
     let mut dsu = crate::mesh::topology::Dsu::new(nt);
-    for h in 0..3 * nt {
-        let th = topo.twin[h];
-        if th == crate::mesh::topology::NONE || (th as usize) < h {
+    // Every input edge with the UVs of its ends in each present triangle on it: a non-manifold
+    // or inconsistently wound edge joins the triangles whose UVs agree as well.
+    type Ends = [[u64; 2]; 2];
+    let mut sides: std::collections::HashMap<(u32, u32), Vec<(u32, Ends)>> =
+        std::collections::HashMap::with_capacity(3 * nt / 2 + 1);
+    let bits = |p: [f64; 2]| p.map(|x| (x + 0.0).to_bits());
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        if !present[t] {
             continue;
         }
-        let (t, u) = (h / 3, th as usize / 3);
-        if !(present[t] && present[u]) {
-            continue;
-        }
-        // Edge (a → b) in t is (b → a) in u.
-        let (a, b) = (uv[t][h % 3], uv[t][(h + 1) % 3]);
-        let (b2, a2) = (uv[u][th as usize % 3], uv[u][(th as usize + 1) % 3]);
-        if a == a2 && b == b2 {
-            dsu.union(t as u32, u as u32);
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            let (ua, ub) = (bits(uv[t][k]), bits(uv[t][(k + 1) % 3]));
+            let (key, ends) = if a < b {
+                ((a, b), [ua, ub])
+            } else {
+                ((b, a), [ub, ua])
+            };
+            let list = sides.entry(key).or_default();
+            for &(u, e) in list.iter() {
+                if e == ends {
+                    dsu.union(t as u32, u);
+                }
+            }
+            list.push((t as u32, ends));
         }
     }
     let mut id = vec![u32::MAX; nt];

@@ -5,6 +5,7 @@
 
 pub mod cut;
 pub mod io;
+pub mod repair;
 pub mod topology;
 pub mod types;
 pub mod validate;

@@ -210,6 +210,19 @@ impl Mesh {
                 }
             }
         }
+        // A polygon that repeats a vertex: its later corners take the value of its first.
+        for w in self.face_offsets.windows(2) {
+            let (lo, hi) = (w[0] as usize, w[1] as usize);
+            for j in lo..hi {
+                if corner[j] == u32::MAX
+                    && let Some(i) = (lo..hi).find(|&i| {
+                        self.face_vertices[i] == self.face_vertices[j] && corner[i] != u32::MAX
+                    })
+                {
+                    corner[j] = corner[i];
+                }
+            }
+        }
         corner
     }
 

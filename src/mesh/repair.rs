@@ -1,0 +1,429 @@
+//! Repair for flattening: a working copy of a mesh in which every edge has at most two faces,
+//! traversed in opposite directions, and every vertex one fan, made by splitting vertices
+//! only. Positions, faces, face order and winding stay the input's; the working mesh's
+//! vertex `v` is input vertex `xref[v]`, so UVs computed on it belong to the input's corners.
+//!
+//! Imports `mesh::types`, `mesh::topology` and `error` only.
+//!
+//! - *Non-manifold edges* (three or more faces): the faces around the edge are sorted radially
+//!   about it, and each face traversing the edge `a → b` is paired with the next face
+//!   counter-clockwise that traverses it `b → a`, nearest pairs first. Faces at the same angle
+//!   (coincident sheets: a double-sided surface on shared vertices) are ordered as if each were
+//!   moved a little along its normal, so each side pairs with its own continuation and never
+//!   with its mirror image; a face is never paired with a face on the same three vertices.
+//!   Unpaired faces meet the edge as boundary (a seam). Pairing by angle alone could join sheets
+//!   that cross; the direction rule keeps every pairing orientable.
+//! - *Inconsistent orientation*: two faces traversing their shared edge the same way are not
+//!   joined there (a seam), so every piece is consistently oriented as written and its UV
+//!   triangles are positive as written.
+//! - *Non-manifold vertices*: corners joined through paired edges form fans; each fan gets its
+//!   own vertex.
+//!
+//! The first fan of each input vertex keeps its index, later fans are appended: a mesh with
+//! nothing to repair comes back unchanged. Whatever the pairing leaves non-manifold (a pinch
+//! that joins two fans through both ends of an edge) is detached face by face.
+
+use crate::mesh::topology::Topology;
+use crate::mesh::types::Mesh;
+
+/// What [`repair`] changed.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RepairReport {
+    /// Edges with three or more faces, resolved by radial pairing.
+    pub non_manifold_edges: usize,
+    /// Face sides at such edges left unpaired (seams).
+    pub unpaired_faces: usize,
+    /// Triangles on the same three vertices as an earlier one (duplicates, double-sided
+    /// copies).
+    pub duplicate_triangles: usize,
+    /// Edges whose two faces traverse it the same way, left as seams.
+    pub orientation_seams: usize,
+    /// Vertices added: one per extra fan.
+    pub vertices_added: usize,
+    /// Faces detached whole (given their own vertices) where pairing left a defect.
+    pub faces_detached: usize,
+}
+
+impl RepairReport {
+    /// Whether anything was repaired.
+    pub fn any(&self) -> bool {
+        *self != RepairReport::default()
+    }
+}
+
+/// A working mesh for flattening and the map back to the input.
+pub struct Repaired {
+    /// The input's faces on split vertices.
+    pub mesh: Mesh,
+    /// Input vertex of each working vertex.
+    pub xref: Vec<u32>,
+    pub report: RepairReport,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// A triangle's side of an edge: `(triangle, half-edge k, traverses it low → high)`.
+type Side = (u32, u8, bool);
+
+fn find(p: &mut [u32], mut x: u32) -> u32 {
+    while p[x as usize] != x {
+        let g = p[p[x as usize] as usize];
+        p[x as usize] = g;
+        x = g;
+    }
+    x
+}
+
+fn union(p: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(p, a), find(p, b));
+    if ra != rb {
+        // The smaller index is the root: classes are named by their first corner.
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        p[hi as usize] = lo;
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Sorted vertex triple of a triangle (its identity up to orientation).
+fn key(t: [u32; 3]) -> [u32; 3] {
+    let mut k = t;
+    k.sort_unstable();
+    k
+}
+
+/// Pairs the half-edges of one edge `(a, b)`: `sides` are `(triangle, k, forward)` with
+/// `forward` when the triangle traverses `a → b` (its half-edge `k`). Returns the pairs.
+fn pair_radially(mesh: &Mesh, a: u32, b: u32, sides: &[Side]) -> Vec<(usize, usize)> {
+    let pa = mesh.positions[a as usize];
+    let d = sub(mesh.positions[b as usize], pa);
+    let dd = dot(d, d).max(f64::MIN_POSITIVE);
+    // Each side's angle about the axis, from its third vertex, and its nudge along its normal
+    // (forward faces' normals point counter-clockwise about `d`, backward ones clockwise).
+    let mut r: Option<[f64; 3]> = None;
+    let mut ang: Vec<(f64, i8, u32, usize)> = Vec::with_capacity(sides.len());
+    for (i, &(t, k, fwd)) in sides.iter().enumerate() {
+        let c = mesh.triangles[t as usize][(k as usize + 2) % 3];
+        let w = sub(mesh.positions[c as usize], pa);
+        let s = dot(w, d) / dd;
+        let w = [w[0] - s * d[0], w[1] - s * d[1], w[2] - s * d[2]];
+        let r0 = *r.get_or_insert(w);
+        let y = dot(cross(r0, w), d) / dd.sqrt();
+        let x = dot(r0, w);
+        let theta = y.atan2(x).rem_euclid(std::f64::consts::TAU);
+        ang.push((theta, if fwd { 1 } else { -1 }, t, i));
+    }
+    // Counter-clockwise order; at one angle backward sides first (nudged clockwise), then by
+    // triangle.
+    ang.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)).then(p.2.cmp(&q.2)));
+    let mut ring: Vec<(f64, i8, u32, usize)> = ang;
+    let mut pairs = Vec::new();
+    loop {
+        let n = ring.len();
+        if n < 2 {
+            break;
+        }
+        // The nearest (forward, next backward counter-clockwise) neighbours not on the same
+        // three vertices.
+        let mut best: Option<(f64, usize)> = None;
+        for i in 0..n {
+            let (p, q) = (ring[i], ring[(i + 1) % n]);
+            if p.1 != 1 || q.1 != -1 {
+                continue;
+            }
+            let (tp, tq) = (p.2 as usize, q.2 as usize);
+            if key(mesh.triangles[tp]) == key(mesh.triangles[tq]) {
+                continue;
+            }
+            let gap = (q.0 - p.0).rem_euclid(std::f64::consts::TAU);
+            if best.is_none_or(|(g, _)| gap < g) {
+                best = Some((gap, i));
+            }
+        }
+        let Some((_, i)) = best else { break };
+        let j = (i + 1) % n;
+        pairs.push((ring[i].3, ring[j].3));
+        let (hi, lo) = if i > j { (i, j) } else { (j, i) };
+        ring.remove(hi);
+        ring.remove(lo);
+    }
+    pairs
+}
+
+/// Triangles on the same three vertices as an earlier one (either winding).
+pub fn duplicate_triangles(mesh: &Mesh) -> usize {
+    let mut seen = std::collections::HashSet::with_capacity(mesh.triangles.len());
+    mesh.triangles
+        .iter()
+        .filter(|t| !seen.insert(key(**t)))
+        .count()
+}
+
+/// The working mesh of `mesh` (see the module doc). `topo` is `mesh`'s topology.
+pub fn repair(mesh: &Mesh, topo: &Topology) -> Repaired {
+    let nt = mesh.triangles.len();
+    let nv = mesh.positions.len();
+    let mut report = RepairReport::default();
+    if topo.non_manifold_edges.is_empty()
+        && topo.non_manifold_vertices.is_empty()
+        && topo.orientation_flips.is_empty()
+    {
+        return Repaired {
+            mesh: mesh.clone(),
+            xref: (0..nv as u32).collect(),
+            report,
+        };
+    }
+    report.duplicate_triangles = duplicate_triangles(mesh);
+    // Half-edges of every undirected edge.
+    let mut edges: std::collections::HashMap<(u32, u32), Vec<Side>> =
+        std::collections::HashMap::with_capacity(nt * 3 / 2 + 1);
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            if a == b {
+                continue;
+            }
+            let (lo, hi, fwd) = if a < b { (a, b, true) } else { (b, a, false) };
+            edges
+                .entry((lo, hi))
+                .or_default()
+                .push((t as u32, k as u8, fwd));
+        }
+    }
+    let mut twin = vec![NONE; 3 * nt];
+    let mut keys: Vec<&(u32, u32)> = edges.keys().collect();
+    keys.sort_unstable();
+    for e in keys {
+        let sides = &edges[e];
+        let pairs = match sides.as_slice() {
+            [_] => Vec::new(),
+            [p, q] if p.2 != q.2 => {
+                let same = key(mesh.triangles[p.0 as usize]) == key(mesh.triangles[q.0 as usize]);
+                if same { Vec::new() } else { vec![(0, 1)] }
+            }
+            [_, _] => {
+                report.orientation_seams += 1;
+                Vec::new()
+            }
+            _ => {
+                report.non_manifold_edges += 1;
+                let p = pair_radially(mesh, e.0, e.1, sides);
+                report.unpaired_faces += sides.len() - 2 * p.len();
+                p
+            }
+        };
+        for (i, j) in pairs {
+            let (hi, hj) = (sides[i], sides[j]);
+            twin[3 * hi.0 as usize + hi.1 as usize] = 3 * hj.0 + hj.1 as u32;
+            twin[3 * hj.0 as usize + hj.1 as usize] = 3 * hi.0 + hi.1 as u32;
+        }
+    }
+    drop(edges);
+    let mut detached = vec![false; mesh.num_faces()];
+    for round in 0..4 {
+        let out = build(mesh, &twin, &detached);
+        let wt = Topology::new(&out.mesh);
+        let bad: Vec<u32> = (wt.non_manifold_edges.iter().map(|e| e.3))
+            .chain(wt.orientation_flips.iter().flat_map(|f| [f.0, f.1]))
+            .chain(wt.non_manifold_vertices.iter().filter_map(|&(v, _)| {
+                out.mesh
+                    .triangles
+                    .iter()
+                    .position(|t| t.contains(&v))
+                    .map(|t| t as u32)
+            }))
+            .collect();
+        if bad.is_empty() || round == 3 {
+            let mut report = report;
+            report.faces_detached = detached.iter().filter(|&&d| d).count();
+            report.vertices_added = out.xref.len() - nv;
+            return Repaired {
+                mesh: out.mesh,
+                xref: out.xref,
+                report,
+            };
+        }
+        for t in bad {
+            if let Some(&f) = mesh.tri_face.get(t as usize) {
+                detached[f as usize] = true;
+            }
+        }
+    }
+    unreachable!("the loop returns on its last round")
+}
+
+struct Built {
+    mesh: Mesh,
+    xref: Vec<u32>,
+}
+
+/// The working mesh for the pairing `twin`, with the faces in `detached` on vertices of their
+/// own.
+fn build(mesh: &Mesh, twin: &[u32], detached: &[bool]) -> Built {
+    let nt = mesh.triangles.len();
+    let nv = mesh.positions.len();
+    // Corners 3t + k; a polygon corner's triangles' corners are one class.
+    let mut parent: Vec<u32> = (0..3 * nt as u32).collect();
+    let mut poly_first: Vec<u32> = vec![NONE; mesh.face_vertices.len()];
+    let mut corner_of = vec![NONE; 3 * nt];
+    for t in 0..nt {
+        for k in 0..3 {
+            if let Some(j) = mesh.triangle_corner(t, k) {
+                corner_of[3 * t + k] = j as u32;
+                match poly_first[j] {
+                    NONE => poly_first[j] = (3 * t + k) as u32,
+                    c => union(&mut parent, c, (3 * t + k) as u32),
+                }
+            }
+        }
+    }
+    let face = |t: usize| mesh.tri_face[t] as usize;
+    for h in 0..3 * nt {
+        let g = twin[h] as usize;
+        if twin[h] == NONE || g < h || detached[face(h / 3)] || detached[face(g / 3)] {
+            continue;
+        }
+        // h: a → b in triangle h/3; g: b → a. Corner of a in h is h; in g it is next(g).
+        let next = |x: usize| 3 * (x / 3) + (x % 3 + 1) % 3;
+        union(&mut parent, h as u32, next(g) as u32);
+        union(&mut parent, next(h) as u32, g as u32);
+    }
+    // Each class's vertex: the first class of an input vertex keeps it, later ones are added.
+    let mut xref: Vec<u32> = (0..nv as u32).collect();
+    let mut taken = vec![false; nv];
+    let mut class_vertex: std::collections::HashMap<u32, u32> = Default::default();
+    let mut tris = mesh.triangles.clone();
+    for t in 0..nt {
+        for k in 0..3 {
+            let v = mesh.triangles[t][k];
+            let root = find(&mut parent, (3 * t + k) as u32);
+            let w = *class_vertex.entry(root).or_insert_with(|| {
+                if !taken[v as usize] {
+                    taken[v as usize] = true;
+                    v
+                } else {
+                    xref.push(v);
+                    (xref.len() - 1) as u32
+                }
+            });
+            tris[t][k] = w;
+        }
+    }
+    let mut face_vertices = mesh.face_vertices.clone();
+    for (c, &j) in corner_of.iter().enumerate() {
+        if j != NONE {
+            face_vertices[j as usize] = tris[c / 3][c % 3];
+        }
+    }
+    let mut out = mesh.clone();
+    out.positions = xref.iter().map(|&v| mesh.positions[v as usize]).collect();
+    out.vertex_line = xref
+        .iter()
+        .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+        .collect();
+    out.triangles = tris;
+    out.face_vertices = face_vertices;
+    Built { mesh: out, xref }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mesh(p: &[[f64; 3]], t: &[[u32; 3]]) -> Mesh {
+        Mesh::from_triangles(p.to_vec(), t.to_vec()).unwrap()
+    }
+
+    /// The working mesh is manifold, consistently oriented, and each corner is its input
+    /// corner's vertex.
+    fn clean(m: &Mesh, r: &Repaired) {
+        let t = Topology::new(&r.mesh);
+        assert!(
+            t.non_manifold_edges.is_empty(),
+            "{:?}",
+            t.non_manifold_edges
+        );
+        assert!(t.non_manifold_vertices.is_empty());
+        assert!(t.orientation_flips.is_empty());
+        for (w, tri) in r.mesh.triangles.iter().enumerate() {
+            assert_eq!(tri.map(|v| r.xref[v as usize]), m.triangles[w]);
+        }
+        assert_eq!(r.mesh.positions.len(), r.xref.len());
+    }
+
+    #[test]
+    fn a_clean_mesh_comes_back_unchanged() {
+        let m = mesh(
+            &[[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]],
+            &[[0, 1, 2], [1, 3, 2]],
+        );
+        let r = repair(&m, &Topology::new(&m));
+        assert!(!r.report.any(), "{:?}", r.report);
+        assert_eq!(r.mesh.triangles, m.triangles);
+        assert_eq!(r.xref, [0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn three_sheets_on_one_edge_pair_by_direction_and_angle() {
+        // Edge 0–1 along x; fins at 0°, 100° and 200° about it.
+        let fin = |deg: f64| {
+            let a = deg.to_radians();
+            [0.5, a.cos(), a.sin()]
+        };
+        let p = [[0., 0., 0.], [1., 0., 0.], fin(0.0), fin(100.0), fin(200.0)];
+        // Fin 0 traverses 0 → 1, fins 1 and 2 traverse 1 → 0.
+        let m = mesh(&p, &[[0, 1, 2], [1, 0, 3], [1, 0, 4]]);
+        let r = repair(&m, &Topology::new(&m));
+        clean(&m, &r);
+        assert_eq!(r.report.non_manifold_edges, 1);
+        assert_eq!(r.report.unpaired_faces, 1);
+        // Fin 0 (forward) pairs with the next backward fin counter-clockwise: fin 1 at 100°.
+        let t = &r.mesh.triangles;
+        let shares = |a: usize, b: usize| t[a].iter().filter(|v| t[b].contains(v)).count();
+        assert_eq!(shares(0, 1), 2);
+        assert_eq!(shares(0, 2), 0);
+        assert_eq!(r.report.vertices_added, 2);
+    }
+
+    #[test]
+    fn a_double_sided_sheet_on_shared_vertices_becomes_two_sheets() {
+        // A strip of two triangles and its mirror copy on the same vertices.
+        let p = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]];
+        let top = [[0, 1, 2], [1, 3, 2]];
+        let bottom = [[0, 2, 1], [1, 2, 3]];
+        let m = mesh(&p, &[top[0], bottom[0], top[1], bottom[1]]);
+        let r = repair(&m, &Topology::new(&m));
+        clean(&m, &r);
+        assert_eq!(r.report.duplicate_triangles, 2);
+        let t = &r.mesh.triangles;
+        let shares = |a: usize, b: usize| t[a].iter().filter(|v| t[b].contains(v)).count();
+        // Each side keeps its shared edge, and the two sides share no vertex.
+        assert_eq!(shares(0, 2), 2);
+        assert_eq!(shares(1, 3), 2);
+        assert_eq!(shares(0, 1) + shares(0, 3) + shares(2, 1) + shares(2, 3), 0);
+    }
+
+    #[test]
+    fn same_direction_edges_become_seams() {
+        let p = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]];
+        // The second triangle is wound against the first.
+        let m = mesh(&p, &[[0, 1, 2], [1, 2, 3]]);
+        let r = repair(&m, &Topology::new(&m));
+        clean(&m, &r);
+        assert_eq!(r.report.orientation_seams, 1);
+        assert_eq!(r.report.vertices_added, 2);
+    }
+}
