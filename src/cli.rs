@@ -232,6 +232,10 @@ pub struct AtlasArgs {
     /// Place charts by bounding rectangles (MaxRects): faster, looser.
     #[arg(long)]
     pub fast_pack: bool,
+    /// Hard edges: no chart crosses an edge whose faces' normals part by more than this
+    /// (degrees). Faces of different materials never share a chart in any case.
+    #[arg(long, value_name = "DEGREES")]
+    pub hard_angle: Option<f64>,
     /// Write a JSON report here (charts, xref, timings, quality).
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -792,6 +796,13 @@ impl AtlasArgs {
                 self.max_angle
             )));
         }
+        if let Some(h) = self.hard_angle
+            && !(h > 0.0 && h <= 180.0)
+        {
+            return Err(Error::Invalid(format!(
+                "--hard-angle must be in (0, 180] degrees, got {h}"
+            )));
+        }
         let d = crate::atlas::AtlasOptions::default();
         Ok(crate::atlas::AtlasOptions {
             method: match self.method {
@@ -816,6 +827,7 @@ impl AtlasArgs {
             stretch_share: self.stretch_share.is_finite().then_some(self.stretch_share),
             arap_iterations: self.iterations,
             limits: self.input_args.limits(),
+            hard_angle: self.hard_angle.map(f64::to_radians),
             min_fill: (self.min_fill > 0.0).then_some(self.min_fill),
         })
     }

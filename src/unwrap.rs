@@ -11,7 +11,7 @@ use std::time::Instant;
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::geometry::Prepared;
 use crate::limits::Job;
-use crate::mesh::repair::{RepairReport, repair};
+use crate::mesh::repair::{RepairOptions, RepairReport, repair};
 use crate::mesh::validate::{Validation, validate};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::iterative::Stop;
@@ -350,7 +350,7 @@ fn unwrap_cut(
     // Non-manifold edges are repaired first: the cut and the method run on the working mesh,
     // whose UV vertices map back to the input through both `xref`s.
     if !topo.non_manifold_edges.is_empty() {
-        let rep = repair(mesh, &topo);
+        let rep = repair(mesh, &topo, &RepairOptions::default());
         drop(topo);
         let wt = Topology::new(&rep.mesh);
         if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {

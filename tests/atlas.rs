@@ -441,3 +441,110 @@ fn the_progress_callback_sees_every_stage_and_can_cancel() {
         assert!(matches!(r, Err(unfold::Error::Cancelled)), "{stop_at:?}");
     }
 }
+
+#[test]
+fn materials_and_hard_edges_never_share_a_chart() {
+    let opts = AtlasOptions::default();
+    // A bent sheet whose left and right halves have different materials (OBJ `usemtl`).
+    let (p, t) = sheet(12, 0.2);
+    let mut obj = String::new();
+    for q in &p {
+        obj.push_str(&format!("v {} {} {}\n", q[0], q[1], q[2]));
+    }
+    let mut side = Vec::new();
+    for tri in &t {
+        let left = tri.iter().all(|&v| p[v as usize][0] <= 0.5);
+        side.push(left);
+    }
+    for (pass, want) in [(0, true), (1, false)] {
+        obj.push_str(if pass == 0 {
+            "usemtl left\n"
+        } else {
+            "usemtl right\n"
+        });
+        for (tri, &l) in t.iter().zip(&side) {
+            if l == want {
+                obj.push_str(&format!("f {} {} {}\n", tri[0] + 1, tri[1] + 1, tri[2] + 1));
+            }
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.obj");
+    std::fs::write(&path, obj).unwrap();
+    let m = io::load(&path).unwrap();
+    assert_eq!(m.face_material.len(), m.num_faces());
+    let a = atlas(&m, &opts).unwrap();
+    check("two materials", &m, &a, &opts);
+    assert!(a.repair.material_seams > 0, "{:?}", a.repair);
+    let mut chart_mat = std::collections::HashMap::new();
+    for (tri, &c) in a.triangle_chart.iter().enumerate() {
+        let mat = m.face_material[m.tri_face[tri] as usize];
+        assert_eq!(
+            *chart_mat.entry(c).or_insert(mat),
+            mat,
+            "chart {c} holds two materials"
+        );
+    }
+    // A sheet folded by 90° along x = 0.5: with a 45° hard angle no chart crosses the fold.
+    let (mut p, t) = sheet(12, 0.0);
+    for q in &mut p {
+        if q[0] > 0.5 {
+            q[2] = q[0] - 0.5;
+            q[0] = 0.5;
+        }
+    }
+    let m = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    let hard = AtlasOptions {
+        hard_angle: Some(45f64.to_radians()),
+        ..opts
+    };
+    let a = atlas(&m, &hard).unwrap();
+    check("folded, hard edges", &m, &a, &hard);
+    assert_eq!(a.repair.hard_edge_seams, 12);
+    for (tri, &c) in a.triangle_chart.iter().enumerate() {
+        let flat = t[tri].iter().all(|&v| p[v as usize][2] == 0.0);
+        for (u, &d) in a.triangle_chart.iter().enumerate() {
+            if d == c {
+                assert_eq!(t[u].iter().all(|&v| p[v as usize][2] == 0.0), flat);
+            }
+        }
+    }
+}
+
+#[path = "common/production.rs"]
+mod production;
+
+#[test]
+fn marching_tetrahedra_and_their_clustering_get_valid_atlases() {
+    let opts = AtlasOptions::default();
+    let (p, t) = production::metaballs(20, 7);
+    let mc = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    let topo = Topology::new(&mc);
+    // The extraction is watertight and oriented: closed components, floaters among them.
+    assert!(topo.non_manifold_edges.is_empty() && topo.orientation_flips.is_empty());
+    assert!(topo.boundary_loops.is_empty());
+    assert!(
+        topo.components.len() >= 3,
+        "{} components",
+        topo.components.len()
+    );
+    let a = atlas(&mc, &opts).unwrap();
+    check("marching tetrahedra", &mc, &a, &opts);
+    // Clustering at 1.5 grid cells pinches it: non-manifold edges and vertices.
+    let (pc, tc) = production::cluster(&p, &t, 1.5 * 2.0 / 20.0);
+    let cl = Mesh::from_triangles(pc, tc).unwrap();
+    let topo = Topology::new(&cl);
+    assert!(
+        !topo.non_manifold_edges.is_empty(),
+        "clustering made no non-manifold edge"
+    );
+    let a = atlas(&cl, &opts).unwrap();
+    check("clustered", &cl, &a, &opts);
+    assert!(a.repair.non_manifold_edges > 0);
+    eprintln!(
+        "marching tetrahedra: {} triangles; clustered: {} triangles, {:?}",
+        mc.num_triangles(),
+        cl.num_triangles(),
+        a.repair
+    );
+}

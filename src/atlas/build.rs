@@ -30,7 +30,7 @@ use super::split::{bisect, bisect_normals, find_fault};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::limits::Job;
 use crate::mesh::cut::CutMethod;
-use crate::mesh::repair::{RepairReport, repair};
+use crate::mesh::repair::{RepairOptions, RepairReport, needs_repair, repair};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::arap::{Arap, ArapOptions};
 use crate::methods::lscm::lscm;
@@ -206,11 +206,15 @@ fn atlas_in_pool(
 ) -> Result<Atlas> {
     (opts.limits).check_job(mesh.source.as_deref(), Job::Atlas, mesh.num_faces() as u64)?;
     let topo = Topology::new(mesh);
-    if topo.non_manifold_edges.is_empty() && topo.orientation_flips.is_empty() {
+    let ropts = RepairOptions {
+        materials: true,
+        hard_angle: opts.hard_angle,
+    };
+    if !needs_repair(mesh, &topo, &ropts) {
         return atlas_of(mesh, topo, opts, progress);
     }
     tell(progress, Stage::Repair, 0, 1)?;
-    let rep = repair(mesh, &topo);
+    let rep = repair(mesh, &topo, &ropts);
     drop(topo);
     let wt = Topology::new(&rep.mesh);
     if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {

@@ -51,6 +51,9 @@ pub struct AtlasOptions {
     pub arap_iterations: usize,
     /// Faces and planned memory the atlas may take, checked before it allocates.
     pub limits: Limits,
+    /// Edges whose faces' normals part by more than this (radians) are seams: no chart
+    /// crosses them (`None`: no hard edges).
+    pub hard_angle: Option<f64>,
 }
 
 impl Default for AtlasOptions {
@@ -64,6 +67,7 @@ impl Default for AtlasOptions {
             min_fill: Some(MIN_FILL),
             arap_iterations: 10,
             limits: Limits::default(),
+            hard_angle: None,
         }
     }
 }

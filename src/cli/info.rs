@@ -20,7 +20,11 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
         crate::mesh::Format::Gltf => Some(crate::mesh::gltf::describe_with(path, load)?),
         _ => None,
     };
-    let repair = crate::mesh::repair::repair(&mesh, &topo).report;
+    let atlas_view = crate::mesh::repair::RepairOptions {
+        materials: true,
+        hard_angle: None,
+    };
+    let repair = crate::mesh::repair::repair(&mesh, &topo, &atlas_view).report;
     let zero_area = crate::geometry::Frames::new(&mesh)
         .area
         .iter()

@@ -16,6 +16,9 @@
 //! - *Inconsistent orientation*: two faces traversing their shared edge the same way are not
 //!   joined there (a seam), so every piece is consistently oriented as written and its UV
 //!   triangles are positive as written.
+//! - *Material boundaries and hard edges*: two faces of different materials
+//!   (`Mesh::face_material`), or whose normals part by more than `RepairOptions::hard_angle`,
+//!   are never joined (a seam), so no chart holds both.
 //! - *Non-manifold vertices*: corners joined through paired edges form fans; each fan gets its
 //!   own vertex.
 //!
@@ -42,6 +45,87 @@ pub struct RepairReport {
     pub vertices_added: usize,
     /// Faces detached whole (given their own vertices) where pairing left a defect.
     pub faces_detached: usize,
+    /// Edges between faces of different materials, left as seams.
+    pub material_seams: usize,
+    /// Edges whose faces' normals part by more than the hard angle, left as seams.
+    pub hard_edge_seams: usize,
+}
+
+/// Where [`repair`] puts seams besides the defects.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RepairOptions {
+    /// Faces of different materials (`Mesh::face_material`) are kept apart (the atlas).
+    pub materials: bool,
+    /// Edges whose two faces' normals part by more than this (radians) become seams.
+    pub hard_angle: Option<f64>,
+}
+
+/// Why two triangles on one edge may not be joined there, if they may not.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Apart {
+    Material,
+    Hard,
+}
+
+/// Whether triangles `t` and `u` must stay apart (materials, hard angle).
+fn apart(
+    mesh: &Mesh,
+    materials: bool,
+    normals: Option<&[[f64; 3]]>,
+    cos_hard: f64,
+    t: u32,
+    u: u32,
+) -> Option<Apart> {
+    let mat = |t: u32| {
+        let f = mesh.tri_face.get(t as usize).copied().unwrap_or(0) as usize;
+        mesh.face_material.get(f).copied().unwrap_or(0)
+    };
+    if materials && !mesh.face_material.is_empty() && mat(t) != mat(u) {
+        return Some(Apart::Material);
+    }
+    let n = normals?;
+    let (a, b) = (n[t as usize], n[u as usize]);
+    let la = dot(a, a).sqrt();
+    let lb = dot(b, b).sqrt();
+    (la > 0.0 && lb > 0.0 && dot(a, b) < cos_hard * la * lb).then_some(Apart::Hard)
+}
+
+/// Area normals of the triangles, for the hard angle.
+fn normals(mesh: &Mesh) -> Vec<[f64; 3]> {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let p = t.map(|v| mesh.positions[v as usize]);
+            cross(sub(p[1], p[0]), sub(p[2], p[0]))
+        })
+        .collect()
+}
+
+/// Whether `mesh` needs [`repair`] for the atlas: a non-manifold edge, an inconsistently wound
+/// edge, or an edge between faces that must stay apart.
+pub fn needs_repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> bool {
+    if !topo.non_manifold_edges.is_empty() || !topo.orientation_flips.is_empty() {
+        return true;
+    }
+    if (mesh.face_material.is_empty() || !opts.materials) && opts.hard_angle.is_none() {
+        return false;
+    }
+    let n = opts.hard_angle.map(|_| normals(mesh));
+    let cos_hard = opts.hard_angle.map_or(-2.0, f64::cos);
+    (0..topo.twin.len()).any(|h| {
+        let g = topo.twin[h];
+        g != NONE
+            && (g as usize) > h
+            && apart(
+                mesh,
+                opts.materials,
+                n.as_deref(),
+                cos_hard,
+                h as u32 / 3,
+                g / 3,
+            )
+            .is_some()
+    })
 }
 
 impl RepairReport {
@@ -106,7 +190,13 @@ fn key(t: [u32; 3]) -> [u32; 3] {
 
 /// Pairs the half-edges of one edge `(a, b)`: `sides` are `(triangle, k, forward)` with
 /// `forward` when the triangle traverses `a → b` (its half-edge `k`). Returns the pairs.
-fn pair_radially(mesh: &Mesh, a: u32, b: u32, sides: &[Side]) -> Vec<(usize, usize)> {
+fn pair_radially(
+    mesh: &Mesh,
+    a: u32,
+    b: u32,
+    sides: &[Side],
+    joinable: &dyn Fn(u32, u32) -> bool,
+) -> Vec<(usize, usize)> {
     let pa = mesh.positions[a as usize];
     let d = sub(mesh.positions[b as usize], pa);
     let dd = dot(d, d).max(f64::MIN_POSITIVE);
@@ -144,7 +234,7 @@ fn pair_radially(mesh: &Mesh, a: u32, b: u32, sides: &[Side]) -> Vec<(usize, usi
                 continue;
             }
             let (tp, tq) = (p.2 as usize, q.2 as usize);
-            if key(mesh.triangles[tp]) == key(mesh.triangles[tq]) {
+            if key(mesh.triangles[tp]) == key(mesh.triangles[tq]) || !joinable(p.2, q.2) {
                 continue;
             }
             let gap = (q.0 - p.0).rem_euclid(std::f64::consts::TAU);
@@ -172,14 +262,11 @@ pub fn duplicate_triangles(mesh: &Mesh) -> usize {
 }
 
 /// The working mesh of `mesh` (see the module doc). `topo` is `mesh`'s topology.
-pub fn repair(mesh: &Mesh, topo: &Topology) -> Repaired {
+pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
     let nt = mesh.triangles.len();
     let nv = mesh.positions.len();
     let mut report = RepairReport::default();
-    if topo.non_manifold_edges.is_empty()
-        && topo.non_manifold_vertices.is_empty()
-        && topo.orientation_flips.is_empty()
-    {
+    if topo.non_manifold_vertices.is_empty() && !needs_repair(mesh, topo, opts) {
         return Repaired {
             mesh: mesh.clone(),
             xref: (0..nv as u32).collect(),
@@ -203,6 +290,9 @@ pub fn repair(mesh: &Mesh, topo: &Topology) -> Repaired {
                 .push((t as u32, k as u8, fwd));
         }
     }
+    let n = opts.hard_angle.map(|_| normals(mesh));
+    let cos_hard = opts.hard_angle.map_or(-2.0, f64::cos);
+    let why = |t: u32, u: u32| apart(mesh, opts.materials, n.as_deref(), cos_hard, t, u);
     let mut twin = vec![NONE; 3 * nt];
     let mut keys: Vec<&(u32, u32)> = edges.keys().collect();
     keys.sort_unstable();
@@ -212,7 +302,18 @@ pub fn repair(mesh: &Mesh, topo: &Topology) -> Repaired {
             [_] => Vec::new(),
             [p, q] if p.2 != q.2 => {
                 let same = key(mesh.triangles[p.0 as usize]) == key(mesh.triangles[q.0 as usize]);
-                if same { Vec::new() } else { vec![(0, 1)] }
+                match why(p.0, q.0) {
+                    _ if same => Vec::new(),
+                    Some(Apart::Material) => {
+                        report.material_seams += 1;
+                        Vec::new()
+                    }
+                    Some(Apart::Hard) => {
+                        report.hard_edge_seams += 1;
+                        Vec::new()
+                    }
+                    None => vec![(0, 1)],
+                }
             }
             [_, _] => {
                 report.orientation_seams += 1;
@@ -220,7 +321,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology) -> Repaired {
             }
             _ => {
                 report.non_manifold_edges += 1;
-                let p = pair_radially(mesh, e.0, e.1, sides);
+                let p = pair_radially(mesh, e.0, e.1, sides, &|t, u| why(t, u).is_none());
                 report.unpaired_faces += sides.len() - 2 * p.len();
                 p
             }
@@ -370,7 +471,7 @@ mod tests {
             &[[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]],
             &[[0, 1, 2], [1, 3, 2]],
         );
-        let r = repair(&m, &Topology::new(&m));
+        let r = repair(&m, &Topology::new(&m), &RepairOptions::default());
         assert!(!r.report.any(), "{:?}", r.report);
         assert_eq!(r.mesh.triangles, m.triangles);
         assert_eq!(r.xref, [0, 1, 2, 3]);
@@ -386,7 +487,7 @@ mod tests {
         let p = [[0., 0., 0.], [1., 0., 0.], fin(0.0), fin(100.0), fin(200.0)];
         // Fin 0 traverses 0 → 1, fins 1 and 2 traverse 1 → 0.
         let m = mesh(&p, &[[0, 1, 2], [1, 0, 3], [1, 0, 4]]);
-        let r = repair(&m, &Topology::new(&m));
+        let r = repair(&m, &Topology::new(&m), &RepairOptions::default());
         clean(&m, &r);
         assert_eq!(r.report.non_manifold_edges, 1);
         assert_eq!(r.report.unpaired_faces, 1);
@@ -405,7 +506,7 @@ mod tests {
         let top = [[0, 1, 2], [1, 3, 2]];
         let bottom = [[0, 2, 1], [1, 2, 3]];
         let m = mesh(&p, &[top[0], bottom[0], top[1], bottom[1]]);
-        let r = repair(&m, &Topology::new(&m));
+        let r = repair(&m, &Topology::new(&m), &RepairOptions::default());
         clean(&m, &r);
         assert_eq!(r.report.duplicate_triangles, 2);
         let t = &r.mesh.triangles;
@@ -421,7 +522,7 @@ mod tests {
         let p = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]];
         // The second triangle is wound against the first.
         let m = mesh(&p, &[[0, 1, 2], [1, 2, 3]]);
-        let r = repair(&m, &Topology::new(&m));
+        let r = repair(&m, &Topology::new(&m), &RepairOptions::default());
         clean(&m, &r);
         assert_eq!(r.report.orientation_seams, 1);
         assert_eq!(r.report.vertices_added, 2);

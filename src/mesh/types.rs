@@ -42,6 +42,10 @@ pub struct Mesh {
     pub format: Format,
     /// How `source` was read; reading its UVs back and writing it read it again so.
     pub load: LoadOptions,
+    /// Material of each input face (OBJ `usemtl` in order of first use, 1-based, 0 before
+    /// any; glTF: the primitive's material + 1); empty when the file names at most one.
+    /// Faces of different materials never share an atlas chart.
+    pub face_material: Vec<u32>,
 }
 
 impl Mesh {
@@ -65,6 +69,7 @@ impl Mesh {
             source: None,
             format: Format::Memory,
             load: LoadOptions::default(),
+            face_material: Vec::new(),
         };
         m.face_offsets.push(0);
         for (f, poly) in polygons.iter().enumerate() {

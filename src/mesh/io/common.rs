@@ -50,6 +50,7 @@ impl UvMesh {
             source: mesh.source.clone(),
             format: Format::Memory,
             load: mesh.load,
+            face_material: mesh.face_material.clone(),
         };
         out.face_offsets.push(0);
         for (f, w) in mesh.face_offsets.windows(2).enumerate() {

@@ -196,6 +196,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mes
         source: Some(path.to_path_buf()),
         format: Format::Off,
         load: *opts,
+        face_material: Vec::new(),
     };
     mesh.face_offsets.push(0);
     let mut poly: Vec<u32> = Vec::new();

@@ -783,6 +783,28 @@ pub(super) fn weld(asset: &Asset) -> Result<Welded> {
     let mut mesh = Mesh::from_triangles(positions, tris)?;
     mesh.source = Some(path.clone());
     mesh.format = Format::Gltf;
+    // Each triangle primitive's material (+ 1; 0 for none), kept where there are several.
+    let material = |p: &Prim| {
+        let prim = asset
+            .root
+            .meshes
+            .get(p.mesh)
+            .and_then(|m| m.primitives.get(p.prim));
+        prim.and_then(|q| q.material)
+            .map_or(0, |m| m.value() as u32 + 1)
+    };
+    let first = prims.first().map(material);
+    if prims.iter().any(|p| Some(material(p)) != first) {
+        mesh.face_material = vec![0; mesh.num_faces()];
+        for p in &prims {
+            let m = material(p);
+            for f in p.faces.clone() {
+                if let Some(slot) = mesh.face_material.get_mut(f) {
+                    *slot = m;
+                }
+            }
+        }
+    }
     Ok(Welded {
         mesh,
         prims,

@@ -42,6 +42,10 @@ struct ObjScan {
     line: Vec<u32>,
     /// `true` for `f` lines, `false` for the `l` elements.
     is_face: Vec<bool>,
+    /// Material of every element: 0 before any `usemtl`, else the name's rank of first use + 1.
+    material: Vec<u32>,
+    /// Distinct `usemtl` names, in order of first use.
+    materials: Vec<String>,
     /// First `v` line whose colour-ness (x y z r g b or not) differs from the first `v` line.
     colour_switch_line: Option<usize>,
 }
@@ -177,6 +181,7 @@ fn scan_obj(text: &str, path: &Path, opts: &LoadOptions) -> Result<ObjScan> {
     };
     let (mut nvt, mut nvn, mut nfaces) = (0usize, 0usize, 0usize);
     let mut first_coloured: Option<bool> = None;
+    let mut current = 0u32;
     for (ln, line) in obj_lines(text) {
         let mut words = line.split_whitespace();
         let Some(key) = words.next() else { continue };
@@ -295,6 +300,7 @@ fn scan_obj(text: &str, path: &Path, opts: &LoadOptions) -> Result<ObjScan> {
                 s.offsets.push(s.corners.len());
                 s.line.push(line_u32(ln));
                 s.is_face.push(is_face);
+                s.material.push(current);
                 nfaces += usize::from(is_face);
             }
             "mtllib" => {
@@ -307,6 +313,16 @@ fn scan_obj(text: &str, path: &Path, opts: &LoadOptions) -> Result<ObjScan> {
             // tobj takes the name after the first space and rejects an empty one.
             "usemtl" if line.split_once(' ').map_or("", |x| x.1).trim().is_empty() => {
                 return Err(perr(path, ln, "`usemtl` without a material name"));
+            }
+            "usemtl" => {
+                let name = line.split_once(' ').map_or("", |x| x.1).trim();
+                current = match s.materials.iter().position(|m| m == name) {
+                    Some(i) => i as u32 + 1,
+                    None => {
+                        s.materials.push(name.to_string());
+                        s.materials.len() as u32
+                    }
+                };
             }
             _ => {}
         }
@@ -539,6 +555,7 @@ pub(crate) fn parse(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mes
         source: Some(path.to_path_buf()),
         format: Format::Obj,
         load: *opts,
+        face_material: Vec::new(),
     };
     mesh.face_offsets.push(0);
     let mut f = 0usize;
@@ -550,6 +567,10 @@ pub(crate) fn parse(bytes: &[u8], path: &Path, opts: &LoadOptions) -> Result<Mes
         mesh.push_face(f, scan.element(s))
             .map_err(|e| locate(e, line, path))?;
         mesh.face_line.push(line_u32(line));
+        if scan.materials.len() > 1 || (scan.materials.len() == 1 && scan.material.contains(&0)) {
+            mesh.face_material
+                .push(scan.material.get(s).copied().unwrap_or(0));
+        }
         f += 1;
     }
     mesh.vertex_line = scan.vertex_line;

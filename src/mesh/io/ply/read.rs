@@ -722,6 +722,7 @@ fn read_body(h: &Header, mut src: impl Source, path: &Path) -> Result<PlyData> {
         source: Some(path.to_path_buf()),
         format: Format::Ply,
         load: LoadOptions::default(),
+        face_material: Vec::new(),
     };
     mesh.face_offsets.push(0);
     for (f, w) in offsets.windows(2).enumerate() {
