@@ -894,3 +894,23 @@ fn reading_uvs_of_a_gltf_without_texcoord_0_names_the_primitive() {
         }
     }
 }
+
+#[test]
+fn primitives_of_different_materials_never_share_an_atlas_chart() {
+    let (mut j, bin) = fixture();
+    // The cube's second primitive loses its material: the two halves now differ.
+    j["meshes"][0]["primitives"][1]
+        .as_object_mut()
+        .unwrap()
+        .remove("material");
+    let m = parse(&glb(&j, &bin), Path::new("two.glb")).unwrap();
+    assert_eq!(m.face_material.len(), m.num_faces());
+    assert!(m.face_material.contains(&0) && m.face_material.contains(&1));
+    let a = atlas(&m, &AtlasOptions::default()).unwrap();
+    let mut chart_mat = std::collections::HashMap::new();
+    for (t, &c) in a.triangle_chart.iter().enumerate() {
+        let mat = m.face_material[m.tri_face[t] as usize];
+        assert_eq!(*chart_mat.entry(c).or_insert(mat), mat, "chart {c}");
+    }
+    assert!(a.repair.material_seams > 0, "{:?}", a.repair);
+}
