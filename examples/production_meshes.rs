@@ -25,7 +25,11 @@ fn main() -> std::io::Result<()> {
     let mut args = std::env::args().skip(1);
     let out = std::path::PathBuf::from(args.next().unwrap_or_else(|| "target/production".into()));
     let grids: Vec<usize> = args.filter_map(|a| a.parse().ok()).collect();
-    let grids = if grids.is_empty() { vec![88, 175, 277] } else { grids };
+    let grids = if grids.is_empty() {
+        vec![88, 175, 277]
+    } else {
+        grids
+    };
     std::fs::create_dir_all(&out)?;
     for n in grids {
         let (p, t) = production::metaballs(n, 7);

@@ -13,11 +13,10 @@ cap=${XATLAS_CAP:-600}
 here=$(cd "$(dirname "$0")/.." && pwd)
 mkdir -p "$out"
 ls "$out"/metaballs_*.obj > /dev/null 2>&1 || cargo run --release --example production_meshes -- "$out"
-echo "| mesh | faces | tool | seconds (load / repair+segment / parameterize / absorb / pack / write) | atlas s | peak RSS (bytes/face) | charts | flipped | overlaps | efficiency |"
+echo "| mesh | faces | tool | seconds (load / repair / segment / parameterize / absorb / pack / write) | atlas s (repair excluded) | peak RSS (bytes/face) | charts | flipped | overlaps | efficiency |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
-for f in $(ls "$out"/metaballs_*.obj "$out"/clustered_*.obj | sort -t_ -k2 -n); do
+for f in $(ls "$out"/metaballs_*.obj "$out"/clustered_*.obj | grep -E '_[0-9]+\.obj$' | sort -t_ -k2 -n); do
   name=$(basename "$f" .obj)
-  case "$name" in *.unfold|*.xatlas-scaled) continue;; esac
   /usr/bin/time -f "%M" -o "$out/$name.unfold.time" "$unfold" atlas "$f" -o "$out/$name.unfold.out.obj" \
     --report "$out/$name.unfold.json" -q
   "$unfold" metrics --atlas --json --min-distance 0.001953125 "$out/$name.unfold.out.obj" > "$out/$name.unfold.q.json"
@@ -35,7 +34,7 @@ import json, os, sys
 out, name, faces = sys.argv[1], sys.argv[2], int(sys.argv[3])
 r = json.load(open(f"{out}/{name}.unfold.json")); t = r["timings"]; q = json.load(open(f"{out}/{name}.unfold.q.json"))
 kb = int(open(f"{out}/{name}.unfold.time").read().split()[-1])
-print(f"| {name} | {faces} | unfold | {t['load']:.2f} / {t['segment']:.2f} / {t['parameterize']:.2f} / {t['absorb']:.2f} / {t['pack']:.2f} / {t['write']:.2f} | {t['atlas']:.2f} | {kb*1024/faces:.0f} | {q['charts']} | {q['flipped']} | {q['overlaps']} | {q['efficiency']:.4f} |")
+print(f"| {name} | {faces} | unfold | {t['load']:.2f} / {t.get('repair', 0):.2f} / {t['segment']:.2f} / {t['parameterize']:.2f} / {t['absorb']:.2f} / {t['pack']:.2f} / {t['write']:.2f} | {t['atlas']:.2f} | {kb*1024/faces:.0f} | {q['charts']} | {q['flipped']} | {q['overlaps']} | {q['efficiency']:.4f} |")
 xj = f"{out}/{name}.xatlas.json"
 if os.path.exists(xj):
     x = json.load(open(xj))

@@ -929,6 +929,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             triangle_chart: at.triangle_chart.clone(),
             timings: AtlasReportTimings {
                 load,
+                repair: at.timings.repair,
                 segment: at.timings.segment,
                 parameterize: at.timings.parameterize,
                 absorb: at.timings.absorb,

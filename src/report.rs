@@ -71,6 +71,8 @@ pub struct ParamReport {
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub struct AtlasReportTimings {
     pub load: f64,
+    /// The repair stage (0 where the mesh needs none).
+    pub repair: f64,
     pub segment: f64,
     pub parameterize: f64,
     pub absorb: f64,

@@ -60,6 +60,8 @@ pub struct ChartInfo {
 /// Wall-clock seconds of each stage.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct AtlasTimings {
+    /// The repair stage (0 where the mesh needs none); not part of `total`.
+    pub repair: f64,
     pub segment: f64,
     pub parameterize: f64,
     /// Absorbing small charts into their neighbours.
@@ -214,6 +216,7 @@ fn atlas_in_pool(
         return atlas_of(mesh, topo, opts, progress);
     }
     tell(progress, Stage::Repair, 0, 1)?;
+    let t_repair = Instant::now();
     let rep = repair(mesh, &topo, &ropts);
     drop(topo);
     let wt = Topology::new(&rep.mesh);
@@ -226,6 +229,7 @@ fn atlas_in_pool(
         *x = rep.xref[*x as usize];
     }
     at.repair = rep.report;
+    at.timings.repair = t_repair.elapsed().as_secs_f64() - at.timings.total;
     Ok(at)
 }
 
@@ -442,6 +446,7 @@ fn atlas_of(
         variant,
         repair: RepairReport::default(),
         timings: AtlasTimings {
+            repair: 0.0,
             segment: t_seg,
             parameterize: t_param,
             absorb: t_absorb,

@@ -174,8 +174,8 @@ pub fn cluster(p: &[[f64; 3]], t: &[[u32; 3]], h: f64) -> (Vec<[f64; 3]>, Vec<[u
                 (sum.len() - 1) as u32
             });
             let s = &mut sum[id as usize];
-            for c in 0..3 {
-                s.0[c] += q[c];
+            for (acc, x) in s.0.iter_mut().zip(q) {
+                *acc += x;
             }
             s.1 += 1.0;
             id
