@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::distortion::{Energy, jacobian, orient, signed_svd2};
 use crate::geometry::Frames;
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, Topology};
 
 /// The figures of [`evaluate`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -201,33 +201,50 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
 
 /// Chart of each present triangle (`u32::MAX` for missing ones), numbered by first triangle.
 fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
+    let topo = Topology::new(mesh);
     let nt = mesh.num_triangles();
     let mut dsu = crate::mesh::topology::Dsu::new(nt);
-    // Every input edge with the UVs of its ends in each present triangle on it: a non-manifold
-    // or inconsistently wound edge joins the triangles whose UVs agree as well.
-    type Ends = [[u64; 2]; 2];
-    let mut sides: std::collections::HashMap<(u32, u32), Vec<(u32, Ends)>> =
-        std::collections::HashMap::with_capacity(3 * nt / 2 + 1);
-    let bits = |p: [f64; 2]| p.map(|x| (x + 0.0).to_bits());
-    for (t, tri) in mesh.triangles.iter().enumerate() {
+    let same = |p: [f64; 2], q: [f64; 2]| p == q;
+    // Manifold edges through their twins; every other edge (boundary, non-manifold or
+    // inconsistently wound) by its vertex pair, joining the triangles whose UVs agree.
+    type Ends = [[f64; 2]; 2];
+    let mut loose: std::collections::HashMap<(u32, u32), Vec<(u32, Ends)>> = Default::default();
+    for h in 0..3 * nt {
+        let t = h / 3;
         if !present[t] {
             continue;
         }
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            let (ua, ub) = (bits(uv[t][k]), bits(uv[t][(k + 1) % 3]));
+        let th = topo.twin[h];
+        if th == crate::mesh::topology::NONE {
+            let tri = mesh.triangles[t];
+            let (a, b) = (tri[h % 3], tri[(h + 1) % 3]);
+            let (ua, ub) = (uv[t][h % 3], uv[t][(h + 1) % 3]);
             let (key, ends) = if a < b {
                 ((a, b), [ua, ub])
             } else {
                 ((b, a), [ub, ua])
             };
-            let list = sides.entry(key).or_default();
+            let list = loose.entry(key).or_default();
             for &(u, e) in list.iter() {
-                if e == ends {
+                if same(e[0], ends[0]) && same(e[1], ends[1]) {
                     dsu.union(t as u32, u);
                 }
             }
             list.push((t as u32, ends));
+            continue;
+        }
+        if (th as usize) < h {
+            continue;
+        }
+        let u = th as usize / 3;
+        if !present[u] {
+            continue;
+        }
+        // Edge (a → b) in t is (b → a) in u.
+        let (a, b) = (uv[t][h % 3], uv[t][(h + 1) % 3]);
+        let (b2, a2) = (uv[u][th as usize % 3], uv[u][(th as usize + 1) % 3]);
+        if a == a2 && b == b2 {
+            dsu.union(t as u32, u as u32);
         }
     }
     let mut id = vec![u32::MAX; nt];

@@ -334,19 +334,29 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
     }
     drop(edges);
     let mut detached = vec![false; mesh.num_faces()];
-    for round in 0..4 {
+    let mut round = 0;
+    loop {
         let out = build(mesh, &twin, &detached);
         let wt = Topology::new(&out.mesh);
+        // A triangle at each remaining defect (for a vertex: the first triangle on it).
+        let mut first_tri = vec![NONE; out.mesh.positions.len()];
+        if !wt.non_manifold_vertices.is_empty() {
+            for (t, tri) in out.mesh.triangles.iter().enumerate().rev() {
+                for &v in tri {
+                    first_tri[v as usize] = t as u32;
+                }
+            }
+        }
         let bad: Vec<u32> = (wt.non_manifold_edges.iter().map(|e| e.3))
             .chain(wt.orientation_flips.iter().flat_map(|f| [f.0, f.1]))
-            .chain(wt.non_manifold_vertices.iter().filter_map(|&(v, _)| {
-                out.mesh
-                    .triangles
+            .chain(
+                wt.non_manifold_vertices
                     .iter()
-                    .position(|t| t.contains(&v))
-                    .map(|t| t as u32)
-            }))
+                    .map(|&(v, _)| first_tri[v as usize]),
+            )
+            .filter(|&t| t != NONE)
             .collect();
+        // Four rounds at most: each detaches whole faces, which cannot fail again.
         if bad.is_empty() || round == 3 {
             let mut report = report;
             report.faces_detached = detached.iter().filter(|&&d| d).count();
@@ -362,8 +372,8 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
                 detached[f as usize] = true;
             }
         }
+        round += 1;
     }
-    unreachable!("the loop returns on its last round")
 }
 
 struct Built {
