@@ -352,11 +352,9 @@ fn unwrap_cut(
     if !topo.non_manifold_edges.is_empty() {
         let rep = repair(mesh, &topo, &RepairOptions::default());
         drop(topo);
-        let wt = Topology::new(&rep.mesh);
-        if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {
+        if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &rep.topo) {
             return Err(e.into());
         }
-        drop(wt);
         let back = |v: usize| rep.xref.get(v).map_or(v, |&x| x as usize);
         let mut res = unwrap_cut(&rep.mesh, opts, progress).map_err(|e| match e {
             Error::Mesh(mut m) => {

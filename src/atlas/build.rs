@@ -219,16 +219,21 @@ fn atlas_in_pool(
     let t_repair = Instant::now();
     let rep = repair(mesh, &topo, &ropts);
     drop(topo);
-    let wt = Topology::new(&rep.mesh);
-    if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &wt) {
+    if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &rep.topo) {
         return Err(e.into());
     }
     tell(progress, Stage::Repair, 1, 1)?;
-    let mut at = atlas_of(&rep.mesh, wt, opts, progress)?;
+    let crate::mesh::repair::Repaired {
+        mesh: wm,
+        topo: wt,
+        xref,
+        report,
+    } = rep;
+    let mut at = atlas_of(&wm, wt, opts, progress)?;
     for x in &mut at.xref {
-        *x = rep.xref[*x as usize];
+        *x = xref[*x as usize];
     }
-    at.repair = rep.report;
+    at.repair = report;
     at.timings.repair = t_repair.elapsed().as_secs_f64() - at.timings.total;
     Ok(at)
 }

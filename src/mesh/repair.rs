@@ -139,6 +139,8 @@ impl RepairReport {
 pub struct Repaired {
     /// The input's faces on split vertices.
     pub mesh: Mesh,
+    /// The topology of `mesh`.
+    pub topo: Topology,
     /// Input vertex of each working vertex.
     pub xref: Vec<u32>,
     pub report: RepairReport,
@@ -269,6 +271,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
     if topo.non_manifold_vertices.is_empty() && !needs_repair(mesh, topo, opts) {
         return Repaired {
             mesh: mesh.clone(),
+            topo: topo.clone(),
             xref: (0..nv as u32).collect(),
             report,
         };
@@ -363,6 +366,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
             report.vertices_added = out.xref.len() - nv;
             return Repaired {
                 mesh: out.mesh,
+                topo: wt,
                 xref: out.xref,
                 report,
             };
