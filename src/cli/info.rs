@@ -24,7 +24,12 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
         materials: true,
         hard_angle: None,
     };
-    let repair = crate::mesh::repair::repair(&mesh, &topo, &atlas_view).report;
+    // What the atlas would repair (it repairs only where `needs_repair` says so).
+    let repair = if crate::mesh::repair::needs_repair(&mesh, &topo, &atlas_view) {
+        crate::mesh::repair::repair(&mesh, &topo, &atlas_view).report
+    } else {
+        Default::default()
+    };
     let zero_area = crate::geometry::Frames::new(&mesh)
         .area
         .iter()
