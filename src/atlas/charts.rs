@@ -30,25 +30,6 @@ impl Default for ChartOptions {
     }
 }
 
-/// Area-weighted normal (twice the area times the unit normal) of each triangle.
-pub(super) fn area_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
-            let (u, w) = (
-                [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-                [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
-            );
-            [
-                u[1] * w[2] - u[2] * w[1],
-                u[2] * w[0] - u[0] * w[2],
-                u[0] * w[1] - u[1] * w[0],
-            ]
-        })
-        .collect()
-}
-
 pub(super) fn unit(n: [f64; 3]) -> [f64; 3] {
     let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
     if l > 0.0 {
@@ -80,7 +61,7 @@ impl Ord for Cand {
 /// Chart id of every triangle (ids `0..count`, in order of first triangle).
 pub fn segment(mesh: &Mesh, topo: &Topology, opts: &ChartOptions) -> Vec<u32> {
     let nt = mesh.num_triangles();
-    let an = area_normals(mesh);
+    let an = mesh.area_normals();
     let un: Vec<[f64; 3]> = an.iter().map(|&n| unit(n)).collect();
     let cos_max = opts.max_angle.cos();
     let mut chart = vec![u32::MAX; nt];

@@ -204,7 +204,6 @@ fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
     let topo = Topology::new(mesh);
     let nt = mesh.num_triangles();
     let mut dsu = crate::mesh::topology::Dsu::new(nt);
-    let same = |p: [f64; 2], q: [f64; 2]| p == q;
     // Manifold edges through their twins; every other edge (boundary, non-manifold or
     // inconsistently wound) by its vertex pair, joining the triangles whose UVs agree.
     type Ends = [[f64; 2]; 2];
@@ -226,7 +225,7 @@ fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
             };
             let list = loose.entry(key).or_default();
             for &(u, e) in list.iter() {
-                if same(e[0], ends[0]) && same(e[1], ends[1]) {
+                if e == ends {
                     dsu.union(t as u32, u);
                 }
             }

@@ -111,7 +111,7 @@ pub(super) fn bisect(sub: &Mesh, topo: &Topology, hint: Option<[u32; 2]>) -> Vec
 pub(super) fn bisect_normals(sub: &Mesh, topo: &Topology) -> Vec<u32> {
     const LLOYD: usize = 2;
     let nt = sub.num_triangles();
-    let an = super::charts::area_normals(sub);
+    let an = sub.area_normals();
     let un: Vec<[f64; 3]> = an.iter().map(|&n| super::charts::unit(n)).collect();
     let dot = super::charts::dot;
     let sum = an

@@ -90,17 +90,6 @@ fn apart(
     (la > 0.0 && lb > 0.0 && dot(a, b) < cos_hard * la * lb).then_some(Apart::Hard)
 }
 
-/// Area normals of the triangles, for the hard angle.
-fn normals(mesh: &Mesh) -> Vec<[f64; 3]> {
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            let p = t.map(|v| mesh.positions[v as usize]);
-            cross(sub(p[1], p[0]), sub(p[2], p[0]))
-        })
-        .collect()
-}
-
 /// Whether `mesh` needs [`repair`] for the atlas: a non-manifold edge, an inconsistently wound
 /// edge, or an edge between faces that must stay apart.
 pub fn needs_repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> bool {
@@ -110,7 +99,7 @@ pub fn needs_repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> bool 
     if (mesh.face_material.is_empty() || !opts.materials) && opts.hard_angle.is_none() {
         return false;
     }
-    let n = opts.hard_angle.map(|_| normals(mesh));
+    let n = opts.hard_angle.map(|_| mesh.area_normals());
     let cos_hard = opts.hard_angle.map_or(-2.0, f64::cos);
     (0..topo.twin.len()).any(|h| {
         let g = topo.twin[h];
@@ -293,7 +282,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
                 .push((t as u32, k as u8, fwd));
         }
     }
-    let n = opts.hard_angle.map(|_| normals(mesh));
+    let n = opts.hard_angle.map(|_| mesh.area_normals());
     let cos_hard = opts.hard_angle.map_or(-2.0, f64::cos);
     let why = |t: u32, u: u32| apart(mesh, opts.materials, n.as_deref(), cos_hard, t, u);
     let mut twin = vec![NONE; 3 * nt];

@@ -193,6 +193,25 @@ impl Mesh {
     pub fn num_faces(&self) -> usize {
         self.face_offsets.len().saturating_sub(1)
     }
+    /// Area-weighted normal (twice the area times the unit normal) of each triangle.
+    pub fn area_normals(&self) -> Vec<[f64; 3]> {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| self.positions[v as usize]);
+                let (u, w) = (
+                    [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+                    [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
+                );
+                [
+                    u[1] * w[2] - u[2] * w[1],
+                    u[2] * w[0] - u[0] * w[2],
+                    u[0] * w[1] - u[1] * w[0],
+                ]
+            })
+            .collect()
+    }
+
     /// Index into `face_vertices` of corner `k` of triangle `t` (its polygon's corner).
     pub fn triangle_corner(&self, t: usize, k: usize) -> Option<usize> {
         let f = *self.tri_face.get(t)? as usize;
