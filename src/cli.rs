@@ -206,9 +206,14 @@ pub struct AtlasArgs {
     /// How each chart is flattened (ARAP starts from LSCM).
     #[arg(long, value_enum, default_value_t = ChartMethodArg::Arap)]
     pub method: ChartMethodArg,
-    /// Texels along the page's side.
-    #[arg(long, default_value_t = 1024)]
-    pub resolution: u32,
+    /// Texels along the page's side [default: 1024; with --texels-per-unit alone, the
+    /// smallest page that holds every chart].
+    #[arg(long)]
+    pub resolution: Option<u32>,
+    /// Texels per mesh unit, fixed, instead of the densest packing that fits the page; with
+    /// --resolution, charts that do not fit go on to further pages (page k: u in [k, k+1]).
+    #[arg(long)]
+    pub texels_per_unit: Option<f64>,
     /// Empty texels kept between charts.
     #[arg(long, default_value_t = 2)]
     pub padding: u32,
@@ -819,8 +824,13 @@ impl AtlasArgs {
                 } else {
                     crate::atlas::pack::PackMethod::Raster
                 },
-                resolution: self.resolution,
+                resolution: match (self.resolution, self.texels_per_unit) {
+                    (Some(r), _) => r,
+                    (None, Some(_)) => 0,
+                    (None, None) => d.pack.resolution,
+                },
                 padding: self.padding,
+                texels_per_unit: self.texels_per_unit,
                 ..d.pack
             },
             max_stretch: self.max_stretch,
@@ -904,7 +914,7 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             input: a.input.clone(),
             output: a.output.clone(),
             method: opts.method,
-            resolution: opts.pack.resolution,
+            resolution: at.width.max(at.height),
             padding: opts.pack.padding,
             max_stretch: opts.max_stretch,
             max_angle_degrees: a.max_angle,
@@ -919,6 +929,8 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
                 width: at.width,
                 height: at.height,
             },
+            texels_per_unit: opts.pack.texels_per_unit,
+            pages: at.pages,
             segmented_charts: at.segmented,
             variant: at.variant,
             splits: at.splits,
@@ -943,11 +955,16 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     }
     if !a.quiet {
         eprintln!(
-            "unfold: atlas of {} ({} triangles), {:?} charts on the CPU: {} charts ({} from segmentation, {} splits, {} absorbed), efficiency {:.4}, ARAP {:.6}, L2 stretch {:.4}, {} flipped, {} overlaps, {:.3} s -> {}",
+            "unfold: atlas of {} ({} triangles), {:?} charts on the CPU: {} charts{} ({} from segmentation, {} splits, {} absorbed), efficiency {:.4}, ARAP {:.6}, L2 stretch {:.4}, {} flipped, {} overlaps, {:.3} s -> {}",
             a.input.display(),
             mesh.num_triangles(),
             opts.method,
             at.charts.len(),
+            if at.pages > 1 {
+                format!(" on {} pages of {}×{}", at.pages, at.width, at.height)
+            } else {
+                String::new()
+            },
             at.segmented,
             at.splits,
             at.absorbed,

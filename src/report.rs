@@ -103,6 +103,10 @@ pub struct AtlasReport {
     pub max_angle_degrees: f64,
     pub mesh: MeshCounts,
     pub page: Page,
+    /// The fixed texel density asked for (texels per mesh unit), if any.
+    pub texels_per_unit: Option<f64>,
+    /// Pages the charts take (page k: u in [k, k + 1]).
+    pub pages: u32,
     pub segmented_charts: usize,
     /// "single", or both atlases built (compact and plain) and which was kept.
     pub variant: crate::atlas::build::Variant,

@@ -42,11 +42,17 @@ fn check(name: &str, mesh: &Mesh, a: &Atlas, opts: &AtlasOptions) {
         }
     }
     let side = a.width.max(a.height) as f64;
-    for p in &a.uv {
-        assert!(
-            (0.0..=1.0).contains(&p[0]) && (0.0..=a.height as f64 / side).contains(&p[1]),
-            "{name}: UV {p:?} off the page"
-        );
+    // Page k is u in [k, k + 1]; each chart on its own page.
+    for c in &a.charts {
+        let (lo, n) = (c.first_vertex as usize, c.vertices as usize);
+        let k = c.page as f64;
+        assert!(c.page < a.pages, "{name}");
+        for p in &a.uv[lo..lo + n] {
+            assert!(
+                (k..=k + 1.0).contains(&p[0]) && (0.0..=a.height as f64 / side).contains(&p[1]),
+                "{name}: UV {p:?} off page {k}"
+            );
+        }
     }
     // Zero flips, by the metrics module on the UV mesh.
     let positions = a.xref.iter().map(|&v| mesh.positions[v as usize]).collect();
@@ -57,7 +63,11 @@ fn check(name: &str, mesh: &Mesh, a: &Atlas, opts: &AtlasOptions) {
         &Frames::new(&uv_mesh),
         &a.uv,
     );
-    assert_eq!(m.flipped, 0, "{name}: flipped triangles");
+    // Faces reversed for flattening (a piece wound against the rest) are negative as written,
+    // every other face positive; `evaluate` below judges each against its chart.
+    let reversed = a.repair.faces_reoriented;
+    assert!(reversed == 0 || mesh.num_faces() == mesh.num_triangles());
+    assert_eq!(m.flipped, reversed, "{name}: flipped triangles");
     // Zero overlaps; charts at least the padding apart (a hair less, for rounding in the
     // last bit of the UVs).
     let pad = opts.pack.padding as f64 / side;
@@ -382,6 +392,17 @@ fn generated_production_defects_get_valid_atlases() {
         let defective = !topo.non_manifold_edges.is_empty() || !topo.orientation_flips.is_empty();
         assert_eq!(a.repair.any(), defective, "{name}: {:?}", a.repair);
         eprintln!("{name}: {:?}", a.repair);
+        if name == "flipped patch" {
+            // The patch is reversed for flattening, not cut off: no seam, no chart added.
+            assert_eq!(a.repair.faces_reoriented, 72, "{name}");
+            assert_eq!(a.repair.orientation_seams, 0, "{name}");
+            let clean = atlas(
+                &Mesh::from_triangles(m.positions.clone(), sheet(12, 0.2).1).unwrap(),
+                &opts,
+            )
+            .unwrap();
+            assert_eq!(a.charts.len(), clean.charts.len(), "{name}");
+        }
         // `param --cut auto` repairs the same way: a finite UV on every corner.
         let uo = unfold::UnwrapOptions {
             cut: unfold::unwrap::CutMode::Auto,
@@ -398,6 +419,44 @@ fn generated_production_defects_get_valid_atlases() {
         for (j, &c) in corner.iter().enumerate() {
             assert_eq!(r.xref[c as usize], m.face_vertices[j], "{name}: corner {j}");
             assert!(r.uv[c as usize].iter().all(|x| x.is_finite()), "{name}");
+        }
+    }
+}
+
+#[test]
+fn a_fixed_texel_density_holds_on_every_chart_and_spills_onto_pages() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let mesh = io::load(&dir.join("c3d_spot.obj")).unwrap();
+    let area3 = Frames::new(&mesh).area;
+    for (resolution, tpu) in [(600, 250.0), (0, 400.0)] {
+        let mut opts = AtlasOptions::default();
+        opts.pack.resolution = resolution;
+        opts.pack.texels_per_unit = Some(tpu);
+        let a = atlas(&mesh, &opts).unwrap();
+        check("spot", &mesh, &a, &opts);
+        if resolution == 0 {
+            assert_eq!(a.pages, 1, "sized to fit one page");
+        } else {
+            assert!(a.pages >= 2, "{} pages", a.pages);
+        }
+        // Texels per unit, chart by chart: its UV area in texels over its 3D area is tpu².
+        let side = a.width.max(a.height) as f64;
+        let q = tri_uv(&a);
+        let mut sum = vec![(0.0, 0.0); a.charts.len()];
+        for (t, &c) in a.triangle_chart.iter().enumerate() {
+            let [p, r, s] = q[t];
+            let uv = 0.5 * ((r[0] - p[0]) * (s[1] - p[1]) - (s[0] - p[0]) * (r[1] - p[1])).abs();
+            sum[c as usize].0 += uv * side * side;
+            sum[c as usize].1 += area3[t];
+        }
+        for (c, (texels, a3)) in sum.iter().enumerate() {
+            let density = (texels / a3).sqrt();
+            assert!(
+                (density / tpu - 1.0).abs() < 1e-6,
+                "chart {c}: {density} texels per unit"
+            );
         }
     }
 }
@@ -545,6 +604,56 @@ fn marching_tetrahedra_and_their_clustering_get_valid_atlases() {
         "marching tetrahedra: {} triangles; clustered: {} triangles, {:?}",
         mc.num_triangles(),
         cl.num_triangles(),
+        a.repair
+    );
+}
+
+#[test]
+fn gyroid_decimated_and_patched_meshes_get_valid_atlases() {
+    let opts = AtlasOptions::default();
+    // A gyroid sheet of 2 periods in a ball: closed, of high genus (χ = 2 − 2g per component).
+    let (p, t) = production::gyroid(24, 2.0, 0.3);
+    let g = Mesh::from_triangles(p, t).unwrap();
+    let topo = Topology::new(&g);
+    assert!(topo.non_manifold_edges.is_empty() && topo.boundary_loops.is_empty());
+    let chi =
+        g.num_vertices() as i64 - (3 * g.num_triangles() / 2) as i64 + g.num_triangles() as i64;
+    let genus = (2 * topo.components.len() as i64 - chi) / 2;
+    assert!(genus >= 10, "genus {genus}");
+    let a = atlas(&g, &opts).unwrap();
+    check("gyroid", &g, &a, &opts);
+    // Quadric decimation of the metaballs to a fifth: fewer faces, the same surface.
+    let (p, t) = production::metaballs(24, 7);
+    let (pd, td) = production::decimate(&p, &t, t.len() / 5);
+    assert!(
+        td.len() <= t.len() / 5 + 2 && td.len() > t.len() / 6,
+        "{} of {}",
+        td.len(),
+        t.len()
+    );
+    let d = Mesh::from_triangles(pd, td).unwrap();
+    let area = |m: &Mesh| Frames::new(m).total_area();
+    let full = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    assert!(
+        (area(&d) / area(&full) - 1.0).abs() < 0.05,
+        "area {} vs {}",
+        area(&d),
+        area(&full)
+    );
+    let a = atlas(&d, &opts).unwrap();
+    check("decimated", &d, &a, &opts);
+    // Double-sided patches on shared and on separate vertices, and flipped ones.
+    let (pp, tp) = production::with_patches(&p, &t, 6, 40);
+    let m = Mesh::from_triangles(pp, tp).unwrap();
+    let a = atlas(&m, &opts).unwrap();
+    check("patched", &m, &a, &opts);
+    assert!(a.repair.duplicate_triangles >= 80, "{:?}", a.repair);
+    assert!(a.repair.faces_reoriented >= 80, "{:?}", a.repair);
+    eprintln!(
+        "gyroid: {} triangles, genus {genus}, {} charts; decimated {}; patched {:?}",
+        g.num_triangles(),
+        a.charts.len(),
+        d.num_triangles(),
         a.repair
     );
 }

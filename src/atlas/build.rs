@@ -55,6 +55,8 @@ pub struct ChartInfo {
     pub stretch: f64,
     /// The method whose map was kept.
     pub method: ChartMethod,
+    /// Its page (0 unless packed at a fixed texel density onto several).
+    pub page: u32,
 }
 
 /// Wall-clock seconds of each stage.
@@ -90,6 +92,9 @@ pub struct Atlas {
     pub absorbed: usize,
     pub width: u32,
     pub height: u32,
+    /// Pages: page `k` holds the UVs with `u` in `[k, k + 1]` (one unless
+    /// `PackOptions::texels_per_unit` spills charts over).
+    pub pages: u32,
     /// Summed UV area over the area of the UVs' bounding box.
     pub efficiency: f64,
     /// Which charts were built and kept: compact maps only, or compact and plain (see
@@ -123,7 +128,8 @@ impl Atlas {
 /// Builds an atlas of `mesh`: every triangle lands in exactly one chart.
 ///
 /// A mesh with non-manifold edges is repaired first ([`crate::mesh::repair`]: radial pairing,
-/// seams where sheets meet or orientation flips, duplicates apart); vertices where several fans
+/// seams where sheets meet, faces wound against their piece reversed for flattening,
+/// duplicates apart); vertices where several fans
 /// meet and separate components simply become separate charts.
 pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     atlas_with(mesh, opts, &|_| true)
@@ -198,6 +204,37 @@ fn tell(
     }
 }
 
+/// Per chart, whether it is mirrored for the input's winding: where the repair reversed
+/// (`reversed`, per triangle) more of the chart's 3D area than it kept, or as much with its
+/// first triangle reversed. Its faces are then positive as written where they are the input's
+/// majority orientation, which is how [`super::quality`] judges a chart (areas summed in
+/// triangle order there and here, so both decide a near tie alike).
+fn mirrored(all: &[Piece], reversed: &[bool], area: &[f64]) -> Vec<bool> {
+    if !reversed.contains(&true) {
+        return vec![false; all.len()];
+    }
+    let mut chart = vec![u32::MAX; reversed.len()];
+    for (c, p) in all.iter().enumerate() {
+        for &t in &p.tris {
+            chart[t as usize] = c as u32;
+        }
+    }
+    // Per chart: area kept, area reversed, whether its first triangle is reversed.
+    let mut sum = vec![(0.0f64, 0.0f64, None::<bool>); all.len()];
+    for (t, &c) in chart.iter().enumerate().filter(|p| *p.1 != u32::MAX) {
+        let k = &mut sum[c as usize];
+        if reversed[t] {
+            k.1 += area[t];
+        } else {
+            k.0 += area[t];
+        }
+        k.2.get_or_insert(reversed[t]);
+    }
+    sum.iter()
+        .map(|&(kept, rev, first)| rev > kept || (rev == kept && first == Some(true)))
+        .collect()
+}
+
 /// Stack of each atlas thread: room for thousands of nested splits.
 const ATLAS_STACK: usize = 64 << 20;
 
@@ -211,9 +248,10 @@ fn atlas_in_pool(
     let ropts = RepairOptions {
         materials: true,
         hard_angle: opts.hard_angle,
+        reorient: true,
     };
     if !needs_repair(mesh, &topo, &ropts) {
-        return atlas_of(mesh, topo, opts, progress);
+        return atlas_of(mesh, topo, &[], opts, progress);
     }
     tell(progress, Stage::Repair, 0, 1)?;
     let t_repair = Instant::now();
@@ -227,21 +265,29 @@ fn atlas_in_pool(
         mesh: wm,
         topo: wt,
         xref,
+        reoriented,
         report,
     } = rep;
-    let mut at = atlas_of(&wm, wt, opts, progress)?;
+    let mut at = atlas_of(&wm, wt, &reoriented, opts, progress)?;
     for x in &mut at.xref {
         *x = xref[*x as usize];
+    }
+    // Faces reversed for flattening get the input's winding back (negative as written,
+    // positive against their chart's orientation).
+    for (tri, _) in at.triangles.iter_mut().zip(&reoriented).filter(|p| *p.1) {
+        tri.swap(1, 2);
     }
     at.repair = report;
     at.timings.repair = t_repair.elapsed().as_secs_f64() - at.timings.total;
     Ok(at)
 }
 
-/// The atlas of a mesh without non-manifold edges, `topo` its topology.
+/// The atlas of a mesh without non-manifold edges, `topo` its topology; the triangles in
+/// `reversed` (empty: none) are the input's reversed by the repair.
 fn atlas_of(
     mesh: &Mesh,
     topo: Topology,
+    reversed: &[bool],
     opts: &AtlasOptions,
     progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
 ) -> Result<Atlas> {
@@ -363,11 +409,18 @@ fn atlas_of(
         }
         (all, splits)
     };
+    // A chart in which most of the area is reversed (see `mirrored`) is packed mirrored.
     let pack_all = |all: &[Piece]| {
+        let flip = mirrored(all, reversed, &tri_area);
         let charts: Vec<ChartUv> = all
             .iter()
-            .map(|p| ChartUv {
-                uv: p.uv.clone(),
+            .zip(&flip)
+            .map(|(p, &m)| ChartUv {
+                uv: if m {
+                    p.uv.iter().map(|q| [-q[0], q[1]]).collect()
+                } else {
+                    p.uv.clone()
+                },
                 tris: p.local.clone(),
             })
             .collect();
@@ -434,6 +487,7 @@ fn atlas_of(
             vertices: p.uv.len() as u32,
             stretch: p.stretch,
             method: p.method,
+            page: packing.placements[c].page,
         });
     }
     Ok(Atlas {
@@ -447,6 +501,7 @@ fn atlas_of(
         absorbed,
         width: packing.width,
         height: packing.height,
+        pages: packing.pages,
         efficiency: packing.efficiency,
         variant,
         repair: RepairReport::default(),

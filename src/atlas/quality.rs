@@ -5,7 +5,11 @@
 //!
 //! The input is the mesh and three UVs per triangle. Charts are rebuilt from the UVs: two
 //! triangles on an input edge (any two, at a non-manifold or inconsistently wound edge too)
-//! are in one chart when both ends of the edge have the same UV in both. An *overlap* is a pair of triangles whose interiors intersect (decided with
+//! are in one chart when both ends of the edge have the same UV in both. A chart's
+//! orientation follows its faces across those edges (across an edge both traverse the same
+//! way, a face has the opposite orientation of its neighbour); the orientation class of most
+//! 3D area is the chart's, and a face of the other class is judged reversed: its UV triangle
+//! must be negative as written. In a consistently wound chart every face must be positive. An *overlap* is a pair of triangles whose interiors intersect (decided with
 //! Shewchuk's exact `orient2d`) that lie in different charts, or in one chart without sharing
 //! a UV vertex; charts *too close* are pairs of charts with triangles nearer than a given
 //! distance (the padding), so a chart inside another counts too.
@@ -23,8 +27,8 @@ pub struct Quality {
     /// Triangles without three finite UVs (a tool that dropped faces).
     pub missing: usize,
     pub charts: usize,
-    /// Triangles with non-positive signed UV area (exact) among those present, except the
-    /// degenerate ones below.
+    /// Triangles with non-positive signed UV area (exact), against their chart's orientation
+    /// (module doc), among those present, except the degenerate ones below.
     pub flipped: usize,
     /// Triangles of zero 3D area (to rounding) with zero UV area (degenerate input, not a
     /// flip).
@@ -61,7 +65,8 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
                 .is_some_and(|c| c.iter().all(|p| p[0].is_finite() && p[1].is_finite()))
         })
         .collect();
-    let chart = charts(mesh, uv, &present);
+    let frames = Frames::new(mesh);
+    let (chart, side) = charts(mesh, uv, &present, &frames.area);
     let ncharts = chart
         .iter()
         .filter(|&&c| c != u32::MAX)
@@ -87,7 +92,7 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
     };
     let (mut flipped, mut degenerate) = (0, 0);
     for t in (0..nt).filter(|&t| present[t]) {
-        let o = orient(uv[t][0], uv[t][1], uv[t][2]);
+        let o = side[t] * orient(uv[t][0], uv[t][1], uv[t][2]);
         if !(o > 0.0) && degenerate_pair(t) {
             degenerate += 1;
         } else if !(o > 0.0) {
@@ -114,19 +119,19 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
     // Energies from the signed singular values, mirrored charts read un-mirrored.
     let mut chart_area = vec![0.0f64; ncharts];
     for t in (0..nt).filter(|&t| present[t]) {
-        chart_area[chart[t] as usize] += orient_f(uv[t][0], uv[t][1], uv[t][2]);
+        chart_area[chart[t] as usize] += side[t] * orient_f(uv[t][0], uv[t][1], uv[t][2]);
     }
-    let frames = Frames::new(mesh);
     let sv: Vec<Option<[f64; 2]>> = (0..nt)
         .map(|t| {
             if !present[t] {
                 return None;
             }
-            let sign = if chart_area[chart[t] as usize] < 0.0 {
-                -1.0
-            } else {
-                1.0
-            };
+            let sign = side[t]
+                * if chart_area[chart[t] as usize] < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                };
             jacobian(&frames, t, uv[t]).map(|j| {
                 let [s1, s2] = signed_svd2(j).s;
                 [s1, sign * s2]
@@ -199,15 +204,22 @@ pub fn evaluate(mesh: &Mesh, uv: &[[[f64; 2]; 3]], min_distance: f64) -> Quality
     }
 }
 
-/// Chart of each present triangle (`u32::MAX` for missing ones), numbered by first triangle.
-fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
+/// Chart of each present triangle (`u32::MAX` for missing ones), numbered by first triangle,
+/// and its side: `1.0` where its orientation is its chart's, `-1.0` where it is reversed.
+fn charts(
+    mesh: &Mesh,
+    uv: &[[[f64; 2]; 3]],
+    present: &[bool],
+    area: &[f64],
+) -> (Vec<u32>, Vec<f64>) {
     let topo = Topology::new(mesh);
     let nt = mesh.num_triangles();
-    let mut dsu = crate::mesh::topology::Dsu::new(nt);
+    let mut dsu = ParityDsu::new(nt);
     // Manifold edges through their twins; every other edge (boundary, non-manifold or
     // inconsistently wound) by its vertex pair, joining the triangles whose UVs agree.
-    type Ends = [[f64; 2]; 2];
-    let mut loose: std::collections::HashMap<(u32, u32), Vec<(u32, Ends)>> = Default::default();
+    // Per vertex pair: the triangles on it, their UV ends and whether they run low → high.
+    type Side = (u32, [[f64; 2]; 2], bool);
+    let mut loose: std::collections::HashMap<(u32, u32), Vec<Side>> = Default::default();
     for h in 0..3 * nt {
         let t = h / 3;
         if !present[t] {
@@ -224,12 +236,13 @@ fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
                 ((b, a), [ub, ua])
             };
             let list = loose.entry(key).or_default();
-            for &(u, e) in list.iter() {
+            for &(u, e, fwd) in list.iter() {
                 if e == ends {
-                    dsu.union(t as u32, u);
+                    // Traversed the same way: opposite orientations.
+                    dsu.union(t as u32, u, fwd == (a < b));
                 }
             }
-            list.push((t as u32, ends));
+            list.push((t as u32, ends, a < b));
             continue;
         }
         if (th as usize) < h {
@@ -243,24 +256,88 @@ fn charts(mesh: &Mesh, uv: &[[[f64; 2]; 3]], present: &[bool]) -> Vec<u32> {
         let (a, b) = (uv[t][h % 3], uv[t][(h + 1) % 3]);
         let (b2, a2) = (uv[u][th as usize % 3], uv[u][(th as usize + 1) % 3]);
         if a == a2 && b == b2 {
-            dsu.union(t as u32, u as u32);
+            dsu.union(t as u32, u as u32, false);
         }
     }
     let mut id = vec![u32::MAX; nt];
     let mut chart = vec![u32::MAX; nt];
+    // Per root, the 3D area of its class (parity 0) and of the other.
+    let mut class_area = vec![[0.0f64; 2]; nt];
+    let mut parity = vec![false; nt];
     let mut next = 0;
     for t in 0..nt {
         if !present[t] {
             continue;
         }
-        let r = dsu.find(t as u32) as usize;
+        let (r, odd) = dsu.find(t as u32);
+        let r = r as usize;
         if id[r] == u32::MAX {
             id[r] = next;
             next += 1;
         }
         chart[t] = id[r];
+        parity[t] = odd;
+        class_area[r][odd as usize] += area[t];
     }
-    chart
+    let side = (0..nt)
+        .map(|t| {
+            if !present[t] {
+                return 1.0;
+            }
+            let [even, odd] = class_area[dsu.find(t as u32).0 as usize];
+            // The chart's orientation: the class of most area (the root's on a tie).
+            if parity[t] == (odd > even) { 1.0 } else { -1.0 }
+        })
+        .collect();
+    (chart, side)
+}
+
+/// Union–find whose elements carry a parity relative to their root (orientation classes).
+struct ParityDsu {
+    parent: Vec<u32>,
+    /// Parity of each element relative to its parent.
+    odd: Vec<bool>,
+}
+
+impl ParityDsu {
+    fn new(n: usize) -> Self {
+        ParityDsu {
+            parent: (0..n as u32).collect(),
+            odd: vec![false; n],
+        }
+    }
+
+    /// Root of `x` and the parity of `x` relative to it (paths compressed).
+    fn find(&mut self, x: u32) -> (u32, bool) {
+        let (mut r, mut par) = (x, false);
+        while self.parent[r as usize] != r {
+            par ^= self.odd[r as usize];
+            r = self.parent[r as usize];
+        }
+        let (mut y, mut cur) = (x, par);
+        while self.parent[y as usize] != r && y != r {
+            let (up, o) = (self.parent[y as usize], self.odd[y as usize]);
+            self.parent[y as usize] = r;
+            self.odd[y as usize] = cur;
+            cur ^= o;
+            y = up;
+        }
+        (r, par)
+    }
+
+    /// Joins `a` and `b`, `b` of parity `odd` relative to `a`; a join that contradicts the
+    /// parities already known (a non-orientable cycle) is ignored.
+    fn union(&mut self, a: u32, b: u32, odd: bool) {
+        let (ra, pa) = self.find(a);
+        let (rb, pb) = self.find(b);
+        if ra == rb {
+            return;
+        }
+        // The smaller index is the root: charts are numbered by their first triangle.
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        self.parent[hi as usize] = lo;
+        self.odd[hi as usize] = pa ^ pb ^ odd;
+    }
 }
 
 fn orient_f(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
@@ -552,5 +629,23 @@ mod tests {
             "{}",
             q.arap_best_scale
         );
+    }
+
+    #[test]
+    fn a_reversed_face_is_judged_against_its_chart() {
+        // Two triangles on edge 1–2, the second wound the same way along it (reversed).
+        let p = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]];
+        let m = Mesh::from_triangles(p.to_vec(), vec![[0, 1, 2], [1, 2, 3]]).unwrap();
+        let uv = |v: u32| [p[v as usize][0], p[v as usize][1]];
+        // Laid flat as in 3D: the reversed face is negative as written, and that is right.
+        let flat: Vec<[[f64; 2]; 3]> = m.triangles.iter().map(|t| t.map(uv)).collect();
+        let q = evaluate(&m, &flat, 0.0);
+        assert_eq!((q.charts, q.flipped, q.overlaps), (1, 0, 0));
+        assert!(q.arap_best_scale < 1e-12, "{}", q.arap_best_scale);
+        // Folded over the shared edge: the reversed face turns positive as written, a flip.
+        let mut folded = flat.clone();
+        folded[1][2] = [0.0, 0.0];
+        let q = evaluate(&m, &folded, 0.0);
+        assert_eq!((q.charts, q.flipped), (1, 1));
     }
 }

@@ -23,6 +23,7 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
     let atlas_view = crate::mesh::repair::RepairOptions {
         materials: true,
         hard_angle: None,
+        reorient: true,
     };
     // What the atlas would repair (it repairs only where `needs_repair` says so).
     let repair = if crate::mesh::repair::needs_repair(&mesh, &topo, &atlas_view) {

@@ -13,9 +13,14 @@
 //!   with its mirror image; a face is never paired with a face on the same three vertices.
 //!   Unpaired faces meet the edge as boundary (a seam). Pairing by angle alone could join sheets
 //!   that cross; the direction rule keeps every pairing orientable.
-//! - *Inconsistent orientation*: two faces traversing their shared edge the same way are not
-//!   joined there (a seam), so every piece is consistently oriented as written and its UV
-//!   triangles are positive as written.
+//! - *Inconsistent orientation* (with `RepairOptions::reorient`): two faces traversing their
+//!   shared edge the same way are joined there all the same, and each piece is oriented for
+//!   flattening by a breadth-first walk: a face across an edge traversed the same way gets the
+//!   opposite orientation. Each piece keeps the orientation of most of its area; the faces
+//!   reversed are `Repaired::reoriented` (the working mesh reverses them, the caller reverses
+//!   their UV triangles back). An edge the walk meets with the wrong orientation closes a
+//!   non-orientable cycle (a Möbius strip) and becomes a seam, so every piece ends orientable.
+//!   Without `reorient`, every such edge is a seam and the input's winding is kept throughout.
 //! - *Material boundaries and hard edges*: two faces of different materials
 //!   (`Mesh::face_material`), or whose normals part by more than `RepairOptions::hard_angle`,
 //!   are never joined (a seam), so no chart holds both.
@@ -39,8 +44,12 @@ pub struct RepairReport {
     /// Triangles on the same three vertices as an earlier one (duplicates, double-sided
     /// copies).
     pub duplicate_triangles: usize,
-    /// Edges whose two faces traverse it the same way, left as seams.
+    /// Edges left as seams for orientation: cuts that make a non-orientable piece orientable
+    /// (with `reorient`), or every edge whose two faces traverse it the same way (without).
     pub orientation_seams: usize,
+    /// Faces reversed for flattening, so that each piece is consistently oriented (their UV
+    /// triangles are reversed back: positive against the chart's orientation).
+    pub faces_reoriented: usize,
     /// Vertices added: one per extra fan.
     pub vertices_added: usize,
     /// Faces detached whole (given their own vertices) where pairing left a defect.
@@ -58,6 +67,8 @@ pub struct RepairOptions {
     pub materials: bool,
     /// Edges whose two faces' normals part by more than this (radians) become seams.
     pub hard_angle: Option<f64>,
+    /// Faces wound against their neighbours are reversed for flattening instead of cut off.
+    pub reorient: bool,
 }
 
 /// Why two triangles on one edge may not be joined there, if they may not.
@@ -132,6 +143,9 @@ pub struct Repaired {
     pub topo: Topology,
     /// Input vertex of each working vertex.
     pub xref: Vec<u32>,
+    /// Per triangle, whether the working mesh reverses it (corners 1 and 2 swapped); empty
+    /// when none is.
+    pub reoriented: Vec<bool>,
     pub report: RepairReport,
 }
 
@@ -262,6 +276,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
             mesh: mesh.clone(),
             topo: topo.clone(),
             xref: (0..nv as u32).collect(),
+            reoriented: Vec::new(),
             report,
         };
     }
@@ -292,7 +307,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
         let sides = &edges[e];
         let pairs = match sides.as_slice() {
             [_] => Vec::new(),
-            [p, q] if p.2 != q.2 => {
+            [p, q] if p.2 != q.2 || opts.reorient => {
                 let same = key(mesh.triangles[p.0 as usize]) == key(mesh.triangles[q.0 as usize]);
                 match why(p.0, q.0) {
                     _ if same => Vec::new(),
@@ -325,10 +340,23 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
         }
     }
     drop(edges);
+    let flip = if opts.reorient {
+        let (flip, cuts) = orient(mesh, &mut twin);
+        report.orientation_seams += cuts;
+        report.faces_reoriented = flip.iter().filter(|&&f| f).count();
+        flip
+    } else {
+        Vec::new()
+    };
+    let reoriented: Vec<bool> = if flip.iter().any(|&f| f) {
+        mesh.tri_face.iter().map(|&f| flip[f as usize]).collect()
+    } else {
+        Vec::new()
+    };
     let mut detached = vec![false; mesh.num_faces()];
     let mut round = 0;
     loop {
-        let out = build(mesh, &twin, &detached);
+        let out = build(mesh, &twin, &detached, &reoriented);
         let wt = Topology::new(&out.mesh);
         // A triangle at each remaining defect (for a vertex: the first triangle on it).
         let mut first_tri = vec![NONE; out.mesh.positions.len()];
@@ -357,6 +385,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
                 mesh: out.mesh,
                 topo: wt,
                 xref: out.xref,
+                reoriented,
                 report,
             };
         }
@@ -369,14 +398,84 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
     }
 }
 
+/// Whether half-edges `h` and `g` start at the same vertex (traverse their edge the same way).
+fn same_start(mesh: &Mesh, h: usize, g: usize) -> bool {
+    mesh.triangles[h / 3][h % 3] == mesh.triangles[g / 3][g % 3]
+}
+
+/// Orients every piece joined by `twin` for flattening (module doc): per face, whether it is
+/// reversed, and how many pairs were cut (removed from `twin`) to make the pieces orientable.
+fn orient(mesh: &Mesh, twin: &mut [u32]) -> (Vec<bool>, usize) {
+    let nf = mesh.num_faces();
+    // Triangles of each face (CSR; a face's triangles are consecutive).
+    let mut first = vec![0u32; nf + 1];
+    for &f in &mesh.tri_face {
+        first[f as usize + 1] += 1;
+    }
+    for f in 0..nf {
+        first[f + 1] += first[f];
+    }
+    let normals = mesh.area_normals();
+    let mut flip = vec![false; nf];
+    let mut piece = vec![u32::MAX; nf];
+    // Per piece, the area kept as written and the area reversed.
+    let mut area: Vec<[f64; 2]> = Vec::new();
+    let mut cuts = 0;
+    let mut queue = std::collections::VecDeque::new();
+    for f0 in 0..nf {
+        if piece[f0] != u32::MAX {
+            continue;
+        }
+        let id = area.len() as u32;
+        area.push([0.0; 2]);
+        piece[f0] = id;
+        queue.push_back(f0);
+        while let Some(f) = queue.pop_front() {
+            for t in first[f]..first[f + 1] {
+                let t = t as usize;
+                let n = normals[t];
+                area[id as usize][flip[f] as usize] += dot(n, n).sqrt();
+                for h in 3 * t..3 * t + 3 {
+                    let g = twin[h];
+                    if g == NONE {
+                        continue;
+                    }
+                    let fu = mesh.tri_face[g as usize / 3] as usize;
+                    if fu == f {
+                        continue;
+                    }
+                    let want = flip[f] ^ same_start(mesh, h, g as usize);
+                    if piece[fu] == u32::MAX {
+                        piece[fu] = id;
+                        flip[fu] = want;
+                        queue.push_back(fu);
+                    } else if flip[fu] != want {
+                        twin[h] = NONE;
+                        twin[g as usize] = NONE;
+                        cuts += 1;
+                    }
+                }
+            }
+        }
+    }
+    for f in 0..nf {
+        let [kept, reversed] = area[piece[f] as usize];
+        if reversed > kept {
+            flip[f] = !flip[f];
+        }
+    }
+    (flip, cuts)
+}
+
 struct Built {
     mesh: Mesh,
     xref: Vec<u32>,
 }
 
-/// The working mesh for the pairing `twin`, with the faces in `detached` on vertices of their
-/// own.
-fn build(mesh: &Mesh, twin: &[u32], detached: &[bool]) -> Built {
+/// The working mesh for the pairing `twin` (half-edges of a pair traverse their edge either
+/// way), with the faces in `detached` on vertices of their own and the triangles in
+/// `reversed` (empty: none) with corners 1 and 2 swapped.
+fn build(mesh: &Mesh, twin: &[u32], detached: &[bool], reversed: &[bool]) -> Built {
     let nt = mesh.triangles.len();
     let nv = mesh.positions.len();
     // Corners 3t + k; a polygon corner's triangles' corners are one class.
@@ -400,10 +499,16 @@ fn build(mesh: &Mesh, twin: &[u32], detached: &[bool]) -> Built {
         if twin[h] == NONE || g < h || detached[face(h / 3)] || detached[face(g / 3)] {
             continue;
         }
-        // h: a → b in triangle h/3; g: b → a. Corner of a in h is h; in g it is next(g).
+        // h: a → b in triangle h/3. Where g is b → a, the corner of a in g is next(g); where
+        // g is a → b too (joined for reorientation), it is g.
         let next = |x: usize| 3 * (x / 3) + (x % 3 + 1) % 3;
-        union(&mut parent, h as u32, next(g) as u32);
-        union(&mut parent, next(h) as u32, g as u32);
+        if same_start(mesh, h, g) {
+            union(&mut parent, h as u32, g as u32);
+            union(&mut parent, next(h) as u32, next(g) as u32);
+        } else {
+            union(&mut parent, h as u32, next(g) as u32);
+            union(&mut parent, next(h) as u32, g as u32);
+        }
     }
     // Each class's vertex: the first class of an input vertex keeps it, later ones are added.
     let mut xref: Vec<u32> = (0..nv as u32).collect();
@@ -430,6 +535,11 @@ fn build(mesh: &Mesh, twin: &[u32], detached: &[bool]) -> Built {
     for (c, &j) in corner_of.iter().enumerate() {
         if j != NONE {
             face_vertices[j as usize] = tris[c / 3][c % 3];
+        }
+    }
+    for (t, tri) in tris.iter_mut().enumerate() {
+        if reversed.get(t) == Some(&true) {
+            tri.swap(1, 2);
         }
     }
     let mut out = mesh.clone();
@@ -463,7 +573,11 @@ mod tests {
         assert!(t.non_manifold_vertices.is_empty());
         assert!(t.orientation_flips.is_empty());
         for (w, tri) in r.mesh.triangles.iter().enumerate() {
-            assert_eq!(tri.map(|v| r.xref[v as usize]), m.triangles[w]);
+            let mut tri = tri.map(|v| r.xref[v as usize]);
+            if r.reoriented.get(w) == Some(&true) {
+                tri.swap(1, 2);
+            }
+            assert_eq!(tri, m.triangles[w]);
         }
         assert_eq!(r.mesh.positions.len(), r.xref.len());
     }
@@ -529,5 +643,116 @@ mod tests {
         clean(&m, &r);
         assert_eq!(r.report.orientation_seams, 1);
         assert_eq!(r.report.vertices_added, 2);
+    }
+
+    const REORIENT: RepairOptions = RepairOptions {
+        materials: false,
+        hard_angle: None,
+        reorient: true,
+    };
+
+    #[test]
+    fn a_face_wound_against_its_neighbour_is_reversed_not_cut() {
+        let p = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.], [1., 1., 0.]];
+        let m = mesh(&p, &[[0, 1, 2], [1, 2, 3]]);
+        let r = repair(&m, &Topology::new(&m), &REORIENT);
+        clean(&m, &r);
+        assert_eq!(r.report.orientation_seams, 0);
+        assert_eq!(r.report.faces_reoriented, 1);
+        assert_eq!(r.report.vertices_added, 0);
+        // Equal areas: the first face keeps its winding.
+        assert_eq!(r.reoriented, [false, true]);
+    }
+
+    /// A `w × w` grid of unit squares in the plane, two triangles each.
+    fn grid(w: u32) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+        let p = (0..=w)
+            .flat_map(|j| (0..=w).map(move |i| [i as f64, j as f64, 0.0]))
+            .collect();
+        let v = |i: u32, j: u32| j * (w + 1) + i;
+        let t = (0..w)
+            .flat_map(|j| {
+                (0..w).flat_map(move |i| {
+                    [
+                        [v(i, j), v(i + 1, j), v(i + 1, j + 1)],
+                        [v(i, j), v(i + 1, j + 1), v(i, j + 1)],
+                    ]
+                })
+            })
+            .collect();
+        (p, t)
+    }
+
+    #[test]
+    fn a_flipped_patch_is_reversed_and_the_rest_kept() {
+        let (p, mut t) = grid(6);
+        // Flip the four squares of the middle 2 × 2 block (8 triangles).
+        let mut flipped = Vec::new();
+        for j in 2..4 {
+            for i in 2..4 {
+                for k in 0..2 {
+                    let tr = ((j * 6 + i) * 2 + k) as usize;
+                    t[tr].swap(1, 2);
+                    flipped.push(tr);
+                }
+            }
+        }
+        let m = mesh(&p, &t);
+        let r = repair(&m, &Topology::new(&m), &REORIENT);
+        clean(&m, &r);
+        assert_eq!(r.report.faces_reoriented, 8);
+        assert_eq!(r.report.orientation_seams, 0);
+        assert_eq!(r.mesh.positions.len(), p.len());
+        for (tr, &rev) in r.reoriented.iter().enumerate() {
+            assert_eq!(rev, flipped.contains(&tr), "triangle {tr}");
+        }
+        // Without reorientation the patch is cut out along its 8 boundary edges.
+        let seams = repair(&m, &Topology::new(&m), &RepairOptions::default());
+        clean(&m, &seams);
+        assert_eq!(seams.report.orientation_seams, 8);
+        assert!(seams.reoriented.is_empty());
+    }
+
+    #[test]
+    fn a_moebius_strip_is_cut_until_orientable() {
+        // n quads about a circle with a half twist: the last joins top to bottom.
+        let n = 24u32;
+        let mut p = Vec::new();
+        for i in 0..n {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let (c, d) = ([3.0 * a.cos(), 3.0 * a.sin(), 0.0], (a / 2.0).cos());
+            let z = (a / 2.0).sin();
+            for s in [1.0, -1.0] {
+                p.push([
+                    c[0] * (1.0 + s * d / 3.0),
+                    c[1] * (1.0 + s * d / 3.0),
+                    s * z,
+                ]);
+            }
+        }
+        let (top, bot) = (|i: u32| 2 * (i % n), |i: u32| 2 * (i % n) + 1);
+        let mut t = Vec::new();
+        for i in 0..n {
+            let (t0, b0) = (top(i), bot(i));
+            let (t1, b1) = if i + 1 == n {
+                (bot(0), top(0))
+            } else {
+                (top(i + 1), bot(i + 1))
+            };
+            t.push([t0, b0, b1]);
+            t.push([t0, b1, t1]);
+        }
+        let m = mesh(&p, &t);
+        let topo = Topology::new(&m);
+        assert!(
+            !topo.orientation_flips.is_empty(),
+            "the strip is not orientable"
+        );
+        let r = repair(&m, &topo, &REORIENT);
+        clean(&m, &r);
+        assert!(r.report.orientation_seams >= 1);
+        // Cut open once, it is a single strip: one component, one boundary loop.
+        let wt = Topology::new(&r.mesh);
+        assert_eq!(wt.boundary_loops.len(), 1);
     }
 }

@@ -14,6 +14,9 @@
 //! longer side; the most efficient packing is kept. The turns run two at a time, with no
 //! hashing and fixed tie-breaks: the same input gives the same bytes whatever the threads.
 //!
+//! With [`PackOptions::texels_per_unit`] the density is that instead of searched, and charts
+//! that do not fit the page go on to further pages (`pages`).
+//!
 //! This file holds the density search and the public face; the placements are in `raster`
 //! (bit masks, first fit), `rects` (MaxRects, shelves) and `hull` (convex hull, minimum-area
 //! rectangle), over what `job` describes (the charts, their transform to texels). None of
@@ -21,11 +24,13 @@
 
 mod hull;
 mod job;
+mod pages;
 mod raster;
 mod rects;
 
 pub use hull::{convex_hull, min_area_angle};
 pub use job::{ChartUv, PackMethod};
+pub use pages::MAX_PAGES;
 
 use rayon::prelude::*;
 
@@ -33,6 +38,9 @@ use crate::error::{Error, Result};
 use job::{Job, Rank, Transform};
 use raster::try_pack;
 use rects::{max_rects, shelves};
+
+/// Widest page [`PackOptions::texels_per_unit`] sizes to fit (texels).
+pub const MAX_RESOLUTION: u32 = 8192;
 
 /// Above this many charts raster and MaxRects placement (whose cost grows with the charts
 /// times the page) give way to shelves.
@@ -42,7 +50,8 @@ pub const MAX_CHARTS_SEARCHED: usize = 2000;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PackOptions {
     pub method: PackMethod,
-    /// Texels along the page's longer side.
+    /// Texels along the page's longer side; 0 with `texels_per_unit`: the smallest square
+    /// page that holds every chart.
     pub resolution: u32,
     /// Empty texels kept around every chart (so two charts are at least this far apart).
     pub padding: u32,
@@ -50,6 +59,10 @@ pub struct PackOptions {
     pub aspect: f64,
     /// Steps of the density's binary search.
     pub search_steps: u32,
+    /// A fixed density in texels per UV unit (charts come at the 3D scale: texels per mesh
+    /// unit) instead of the densest that fits one page; charts that do not fit go on to
+    /// further pages.
+    pub texels_per_unit: Option<f64>,
 }
 
 impl Default for PackOptions {
@@ -60,6 +73,7 @@ impl Default for PackOptions {
             padding: 2,
             aspect: 1.0,
             search_steps: 8,
+            texels_per_unit: None,
         }
     }
 }
@@ -71,6 +85,8 @@ pub struct Placement {
     pub angle: f64,
     /// Texel position of the chart's mask corner.
     pub texel: [u32; 2],
+    /// Page of the chart (0 unless packed at a fixed density onto several).
+    pub page: u32,
 }
 
 /// A packed atlas.
@@ -88,6 +104,8 @@ pub struct Packing {
     pub efficiency: f64,
     /// The placement that ran (shelves above [`MAX_CHARTS_SEARCHED`] charts).
     pub method: PackMethod,
+    /// Pages used; page `k` holds the UVs with `u` in `[k, k + 1]`.
+    pub pages: u32,
 }
 
 /// Packs `charts` on one page.
@@ -105,6 +123,9 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     } else {
         opts.method
     };
+    if let Some(d) = opts.texels_per_unit {
+        return pack_pages(charts, opts, &angles, order, method, d);
+    }
     let mut orders = vec![order];
     // A few large charts leave gaps that their order decides, and packing them is cheap: the
     // order by the minimum-area rectangle's longer side is tried too, and the more efficient
@@ -318,7 +339,11 @@ fn search(
                 })
                 .collect(),
         );
-        placements.push(Placement { angle, texel });
+        placements.push(Placement {
+            angle,
+            texel,
+            page: 0,
+        });
     }
     let efficiency = packing_efficiency(charts, &uv);
     Ok(Some(Packing {
@@ -329,7 +354,94 @@ fn search(
         density: d_ok,
         efficiency,
         method: job.method,
+        pages: 1,
     }))
+}
+
+/// [`pack`] at the fixed density `d` onto as many pages as it takes (`pages`).
+fn pack_pages(
+    charts: &[ChartUv],
+    opts: &PackOptions,
+    angles: &[f64],
+    order: Vec<usize>,
+    method: PackMethod,
+    d: f64,
+) -> Result<Packing> {
+    let (width, height, placed) = if opts.resolution == 0 {
+        // The smallest square page (to 4%) that holds every chart: from the charts' texel
+        // area over 0.8, and at least the largest chart's side, up.
+        let sizes: Vec<[u32; 2]> = (charts.iter().zip(angles))
+            .map(|(c, &a)| Transform::new(&c.uv, a, d, opts.padding).size)
+            .collect();
+        let area: f64 = sizes.iter().map(|s| s[0] as f64 * s[1] as f64).sum();
+        let longest = sizes.iter().map(|s| s[0].max(s[1])).max().unwrap_or(1);
+        let mut r = ((area / 0.8).sqrt().ceil() as u32).max(longest).max(1);
+        loop {
+            if r > MAX_RESOLUTION {
+                return Err(Error::Invalid(format!(
+                    "the charts need a page over {MAX_RESOLUTION} texels wide at {d} texels                      per unit: lower --texels-per-unit"
+                )));
+            }
+            let p = pages::place_pages(
+                charts,
+                angles,
+                order.clone(),
+                method,
+                (r, r, opts.padding),
+                d,
+            )?;
+            if p.iter().all(|q| q.0 == 0) {
+                break (r, r, p);
+            }
+            r = r + r / 25 + 1;
+        }
+    } else {
+        let (width, height) = page(opts);
+        let p = pages::place_pages(
+            charts,
+            angles,
+            order,
+            method,
+            (width, height, opts.padding),
+            d,
+        )?;
+        (width, height, p)
+    };
+    let side = width.max(height) as f64;
+    let mut uv = Vec::with_capacity(charts.len());
+    let mut placements = Vec::with_capacity(charts.len());
+    for (i, (c, &(page, k, texel))) in charts.iter().zip(&placed).enumerate() {
+        let t = Transform::new(&c.uv, angles[i], d, opts.padding).turned(k);
+        let u0 = page as f64;
+        uv.push(
+            c.uv.iter()
+                .map(|&p| {
+                    let q = t.apply(p);
+                    [
+                        u0 + (q[0] + texel[0] as f64) / side,
+                        (q[1] + texel[1] as f64) / side,
+                    ]
+                })
+                .collect(),
+        );
+        placements.push(Placement {
+            angle: angles[i] + k as f64 * std::f64::consts::FRAC_PI_2,
+            texel,
+            page,
+        });
+    }
+    let efficiency = packing_efficiency(charts, &uv);
+    let pages = placed.iter().map(|p| p.0 + 1).max().unwrap_or(1);
+    Ok(Packing {
+        uv,
+        placements,
+        width,
+        height,
+        density: d,
+        efficiency,
+        method,
+        pages,
+    })
 }
 
 /// Summed UV triangle area over the area of the bounding box of `uv` (all charts).
@@ -353,7 +465,15 @@ pub fn packing_efficiency(charts: &[ChartUv], uv: &[Vec<[f64; 2]>]) -> f64 {
 }
 
 fn validate(charts: &[ChartUv], opts: &PackOptions) -> Result<()> {
-    if opts.resolution == 0 || !(opts.aspect > 0.0 && opts.aspect.is_finite()) {
+    if let Some(d) = opts.texels_per_unit
+        && !(d > 0.0 && d.is_finite())
+    {
+        return Err(Error::Invalid(format!(
+            "texels per unit must be finite and > 0 (got {d})"
+        )));
+    }
+    let fit = opts.resolution == 0 && opts.texels_per_unit.is_some();
+    if (opts.resolution == 0 && !fit) || !(opts.aspect > 0.0 && opts.aspect.is_finite()) {
         return Err(Error::Invalid(format!(
             "packing needs a resolution > 0 and a finite aspect > 0 (got {} and {})",
             opts.resolution, opts.aspect
@@ -639,5 +759,97 @@ mod tests {
             tris: vec![[0, 1, 2]],
         }];
         assert!(pack(&bad, &PackOptions::default()).is_err());
+    }
+
+    /// Unit squares at 30 texels each on 100 × 100 pages, padding 2. Rectangles are 34 texels
+    /// with their margins (3 · 34 = 102 > 100): 2 × 2 a page, so 10 squares take pages of
+    /// 4, 4, 2. Raster masks share their margins (2 + 3 · 32 = 98 ≤ 100): 3 × 3 a page, 9 and 1.
+    #[test]
+    fn a_fixed_density_spills_onto_pages_and_keeps_the_scale() {
+        let charts: Vec<ChartUv> = (0..10)
+            .map(|i| square(3.0 * i as f64, 0.0, 1.0, 0.0))
+            .collect();
+        for method in [PackMethod::Raster, PackMethod::MaxRects, PackMethod::Shelf] {
+            let opts = PackOptions {
+                method,
+                resolution: 100,
+                padding: 2,
+                texels_per_unit: Some(30.0),
+                ..Default::default()
+            };
+            let p = pack(&charts, &opts).unwrap();
+            let expect: &[usize] = if method == PackMethod::Raster {
+                &[9, 1]
+            } else {
+                &[4, 4, 2]
+            };
+            assert_eq!(p.pages as usize, expect.len(), "{method:?}");
+            assert_eq!(p.density, 30.0);
+            let mut per_page = vec![0; expect.len()];
+            for (u, pl) in p.uv.iter().zip(&p.placements) {
+                per_page[pl.page as usize] += 1;
+                // Inside page k's tile, and 30 × 30 texels: area (30/100)² in page units.
+                let k = pl.page as f64;
+                assert!(
+                    u.iter()
+                        .all(|q| q[0] >= k && q[0] <= k + 1.0 && (0.0..=1.0).contains(&q[1]))
+                );
+                let a = chart_area(&ChartUv {
+                    uv: u.clone(),
+                    tris: charts[0].tris.clone(),
+                });
+                assert!((a - 0.09).abs() < 1e-12, "{a}");
+            }
+            assert_eq!(per_page, expect, "{method:?}");
+            // On each page, the boxes are apart by the padding.
+            for page in 0..p.pages {
+                let on: Vec<Vec<[f64; 2]>> = (p.uv.iter().zip(&p.placements))
+                    .filter(|(_, pl)| pl.page == page)
+                    .map(|(u, _)| u.iter().map(|q| [q[0] - page as f64, q[1]]).collect())
+                    .collect();
+                let sub = Packing {
+                    uv: on,
+                    ..p.clone()
+                };
+                boxes_apart_on_the_page(&sub, 2.0 / 100.0 * 0.99);
+            }
+        }
+    }
+
+    #[test]
+    fn a_fixed_density_alone_sizes_one_page_to_fit() {
+        let charts: Vec<ChartUv> = (0..10)
+            .map(|i| square(3.0 * i as f64, 0.0, 1.0, 0.0))
+            .collect();
+        let opts = PackOptions {
+            resolution: 0,
+            padding: 2,
+            texels_per_unit: Some(30.0),
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        assert_eq!(p.pages, 1);
+        // Ten 34 × 34 masks need at least √(10 · 34²) ≈ 108 texels a side; a 4 × 3 grid
+        // (136) certainly holds them, within the sizing's 4% steps.
+        assert!(
+            p.width >= 108 && p.width <= 136 * 104 / 100 + 1,
+            "{}",
+            p.width
+        );
+        assert_eq!(p.width, p.height);
+        let side = p.width as f64;
+        boxes_apart_on_the_page(&p, 2.0 / side * 0.99);
+        // A chart wider than the page, or a density that is not finite, is refused.
+        let big = PackOptions {
+            resolution: 20,
+            ..opts
+        };
+        let e = pack(&charts, &big).unwrap_err().to_string();
+        assert!(e.contains("more than a 20×20 page"), "{e}");
+        let nan = PackOptions {
+            texels_per_unit: Some(f64::NAN),
+            ..opts
+        };
+        assert!(pack(&charts, &nan).is_err());
     }
 }

@@ -271,13 +271,24 @@ fn rasterize(c: &ChartUv, t: &Transform) -> Mask {
     m
 }
 
+/// Per chart (input order), the quarter turns and texel corner.
+type Placed = Vec<(u32, [u32; 2])>;
+
 /// Raster placement at density `d` (see [`Job::place`]).
-pub(super) fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
+pub(super) fn try_pack(job: &Job<'_>, d: f64) -> Option<Placed> {
+    fill(job, d, false).map(|(out, _)| out)
+}
+
+/// Raster placement at density `d` of as many charts as fit: with `skip`, a chart that does
+/// not fit is passed over (returned, in order) and the smaller ones after it are still
+/// tried; without, the first that does not fit ends it (`None`).
+pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usize>)> {
     let rank = job.rank;
     let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
     let (width, height, padding) = (job.width, job.height, job.padding);
     let mut page = Page::new(width, height);
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];
+    let mut left = Vec::new();
     // Rows used so far: the first rows of the page that hold every placed mask.
     let mut top = 0u64;
     for &c in order {
@@ -333,7 +344,13 @@ pub(super) fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
             let r = attempt(k, best.as_ref().map(|b| b.0));
             best = better(best, r);
         }
-        let (key, pos) = best?;
+        let Some((key, pos)) = best else {
+            if skip {
+                left.push(c);
+                continue;
+            }
+            return None;
+        };
         let k = key.turn;
         // Only the winning turn's own texels are stamped.
         let m = base.as_ref()?.0.turned(k);
@@ -341,7 +358,7 @@ pub(super) fn try_pack(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
         page.stamp(&m, pos[0], pos[1]);
         out[c] = (k, pos);
     }
-    Some(out)
+    Some((out, left))
 }
 
 /// How a placement ranks (lower is better): the page rows used after it, its position

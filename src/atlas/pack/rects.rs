@@ -75,7 +75,7 @@ pub(super) fn max_rects(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
 }
 
 /// Shelf placement: each chart's padded bounding rectangle turned (by 0 or 90°) to its lower
-/// height, tallest first (ties by chart id), left to right on shelves as high as their first
+/// height, the job's charts tallest first (ties by chart id), left to right on shelves as high as their first
 /// rectangle. Rectangles carry the padding on every side.
 pub(super) fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
     let n = job.charts.len();
@@ -90,8 +90,9 @@ pub(super) fn shelves(job: &Job<'_>, d: f64) -> Option<Vec<(u32, [u32; 2])>> {
             if s1[1] < s0[1] { (1, s1) } else { (0, s0) }
         })
         .collect();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by_key(|&c| std::cmp::Reverse(size[c].1[1]));
+    // The job's charts, tallest first, ties by chart id.
+    let mut order = job.order.clone();
+    order.sort_unstable_by_key(|&c| (std::cmp::Reverse(size[c].1[1]), c));
     let mut out = vec![(0u32, [0u32; 2]); n];
     let (mut x, mut y, mut shelf) = (0u32, 0u32, 0u32);
     for c in order {
