@@ -901,6 +901,11 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
         let img = crate::render::render_uv(&uv_mesh, &at.uv, &Default::default())?;
         crate::render::write_png(&img, p)?;
     }
+    // The atlas judged from its UVs alone, for the report and the summary line (neither
+    // asked for with --quiet and no --report: then it is not computed).
+    if a.quiet && a.report.is_none() {
+        return Ok(());
+    }
     let tri_uv: Vec<[[f64; 2]; 3]> = at
         .triangles
         .iter()

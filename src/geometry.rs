@@ -1,6 +1,6 @@
 //! Per-triangle geometry: isometric 2D frames, areas, cotangent, mean-value and
 //! shape-preserving weights; [`Prepared`], a mesh with all of them; the exact diameter of a
-//! point set. Imports only `mesh`.
+//! point set. Imports `mesh`, and `solve` for the vertex elimination order.
 
 use crate::mesh::{Mesh, Topology};
 
@@ -309,6 +309,9 @@ pub struct Prepared {
     pub topo: Topology,
     pub frames: Frames,
     pub cot: CotanWeights,
+    /// AMD order of the vertices over the mesh's edges, made on first use
+    /// ([`Prepared::vertex_order`]).
+    order: std::sync::OnceLock<Option<Vec<usize>>>,
 }
 
 impl Prepared {
@@ -321,8 +324,24 @@ impl Prepared {
             topo,
             frames,
             cot,
+            order: Default::default(),
         }
     }
+
+    /// A fill-reducing elimination order of the vertices (AMD over the mesh's edges), made
+    /// once and shared by every solve on the mesh (LSCM's two unknowns a vertex, ARAP's one);
+    /// `None` if AMD failed (the solvers then order their own matrices).
+    pub fn vertex_order(&self) -> Option<&[usize]> {
+        self.order
+            .get_or_init(|| {
+                let edges: Vec<(u32, u32)> = (self.mesh.triangles.iter())
+                    .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+                    .collect();
+                crate::solve::cholesky::amd_order(self.mesh.num_vertices(), &edges).ok()
+            })
+            .as_deref()
+    }
+
     pub fn total_area(&self) -> f64 {
         self.frames.total_area()
     }

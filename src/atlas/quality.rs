@@ -456,6 +456,24 @@ fn pairs(
         )
     };
     let ranges: Vec<([usize; 2], [usize; 2])> = tris.iter().map(|&t| range(t)).collect();
+    // Bounding boxes: disjoint ones cannot overlap, and their gap bounds the triangles'
+    // distance from below, so the exact tests run only where they can change a figure.
+    let boxes: Vec<[f64; 4]> = (tris.iter())
+        .map(|&t| {
+            let [a, b, c] = uv[t];
+            [
+                a[0].min(b[0]).min(c[0]),
+                a[1].min(b[1]).min(c[1]),
+                a[0].max(b[0]).max(c[0]),
+                a[1].max(b[1]).max(c[1]),
+            ]
+        })
+        .collect();
+    let gap = |p: &[f64; 4], q: &[f64; 4]| {
+        let dx = (q[0] - p[2]).max(p[0] - q[2]).max(0.0);
+        let dy = (q[1] - p[3]).max(p[1] - q[3]).max(0.0);
+        (dx * dx + dy * dy).sqrt()
+    };
     // Cell lists (CSR).
     let mut count = vec![0u32; nx * ny + 1];
     for r in &ranges {
@@ -501,10 +519,19 @@ fn pairs(
                     }
                     let (t, u) = (tris[i as usize], tris[j as usize]);
                     let same = chart[t] == chart[u];
-                    if interiors_intersect(uv[t], uv[u]) && (!same || !shares_vertex(t, u)) {
+                    let (bi, bj) = (&boxes[i as usize], &boxes[j as usize]);
+                    let apart =
+                        bi[2] <= bj[0] || bj[2] <= bi[0] || bi[3] <= bj[1] || bj[3] <= bi[1];
+                    if !apart
+                        && interiors_intersect(uv[t], uv[u])
+                        && (!same || !shares_vertex(t, u))
+                    {
                         over += 1;
                     }
-                    if !same {
+                    // A box gap of at least both the padding and the nearest distance so far
+                    // can change neither.
+                    let g = gap(bi, bj);
+                    if !same && (g < pad || g < dmin) {
                         let d = triangle_distance(uv[t], uv[u]);
                         dmin = dmin.min(d);
                         if d < pad {

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use super::{LocalGlobal, SolveInfo};
 use crate::error::{Error, Result};
 use crate::methods::Prepared;
+use crate::solve::cholesky::expand_order;
 use crate::solve::{Cholesky, Layout};
 
 pub use super::system::{ArapSystem, opposite_edges};
@@ -66,7 +67,8 @@ impl CpuArap {
             free_vertex,
             total_area,
         } = ArapSystem::new(p, start, fixed)?;
-        let (chol, _eps) = Cholesky::new_regularized(&mut matrix)?;
+        let order = (p.vertex_order()).map(|o| expand_order(o, 1, |v| layout.get(v)));
+        let (chol, _eps) = Cholesky::new_regularized_with(&mut matrix, order.as_deref())?;
         Ok(CpuArap {
             rot: vec![[[1.0, 0.0], [0.0, 1.0]]; tris.len()],
             q: vec![[[0.0; 2]; 3]; tris.len()],

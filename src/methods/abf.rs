@@ -696,7 +696,7 @@ pub fn angles_to_uv(
             }
         }
     }
-    let mut uv = pins.solve(&trip, rhs, n, "angle-based LSCM")?;
+    let mut uv = pins.solve(&trip, rhs, n, "angle-based LSCM", p.vertex_order())?;
     let mut area = 0.0;
     for t in &p.mesh.triangles {
         let [p0, p1, p2] = t.map(|v| uv[v as usize]);

@@ -14,6 +14,7 @@ use super::options::UnwrapOptions;
 use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use super::{Prepared, diameter_pair};
 use crate::error::{Error, MeshErrorKind, Result};
+use crate::solve::cholesky::expand_order;
 use crate::solve::{Cholesky, Layout, Triplets};
 
 /// The LSCM result.
@@ -101,18 +102,22 @@ impl TwoPins {
         }
     }
 
-    /// Factors the assembled system (lower triangle in `trip`), solves it with two refinement
-    /// steps (least-squares maps of long, winding boundaries are ill-conditioned) and returns
-    /// the UVs of all `n` vertices, pins included.
+    /// Factors the assembled system (lower triangle in `trip`; eliminated vertex by vertex in
+    /// `vertex_order`, if given), solves it with two refinement steps (least-squares maps of
+    /// long, winding boundaries are ill-conditioned) and returns the UVs of all `n` vertices,
+    /// pins included.
     pub fn solve(
         &self,
         trip: &Triplets,
         mut rhs: Mat<f64>,
         n: usize,
         what: &str,
+        vertex_order: Option<&[usize]>,
     ) -> Result<Vec<[f64; 2]>> {
         let mut m = trip.build(self.layout.free)?;
-        let (chol, _eps) = Cholesky::new_regularized(&mut m).map_err(|e| {
+        // The vertices' AMD order, both unknowns of a vertex together.
+        let order = vertex_order.map(|o| expand_order(o, 2, |k| self.layout.get(k)));
+        let (chol, _eps) = Cholesky::new_regularized_with(&mut m, order.as_deref()).map_err(|e| {
             Error::Solver(format!(
                 "{what} system is not positive definite ({e}); is the component connected?"
             ))
@@ -174,7 +179,7 @@ pub fn lscm(p: &Prepared, pins: Option<(u32, u32)>) -> Result<Lscm> {
     let mut trip = Triplets::new(true);
     let mut rhs = Mat::<f64>::zeros(pins.layout.free, 1);
     conformal_hessian(p, |r, c, v| pins.add(r, c, v, &mut trip, &mut rhs));
-    let uv = pins.solve(&trip, rhs, p.mesh.num_vertices(), "LSCM")?;
+    let uv = pins.solve(&trip, rhs, p.mesh.num_vertices(), "LSCM", p.vertex_order())?;
     Ok(Lscm {
         uv,
         pins: (pins.a, pins.b),

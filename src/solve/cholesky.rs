@@ -11,7 +11,7 @@ use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
-use faer::sparse::{SparseColMat, SparseColMatRef};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{Error, Result};
@@ -23,13 +23,101 @@ pub struct Cholesky {
     n: usize,
 }
 
+/// AMD ordering (Amestoy, Davis and Duff 1996) of the graph on `n` nodes with edges `edges`
+/// (either direction, repeats and loops allowed): `order[k]` is the node eliminated `k`-th.
+pub fn amd_order(n: usize, edges: &[(u32, u32)]) -> Result<Vec<usize>> {
+    // Lower-triangle pattern, column by column (unsorted, with repeats: AMD accepts both).
+    let mut col_ptr = vec![0usize; n + 1];
+    for &(a, b) in edges {
+        if a != b {
+            col_ptr[a.min(b) as usize + 1] += 1;
+        }
+    }
+    for j in 0..n {
+        col_ptr[j + 1] += col_ptr[j];
+    }
+    let mut fill = col_ptr.clone();
+    let mut row_idx = vec![0usize; col_ptr[n]];
+    for &(a, b) in edges {
+        if a != b {
+            let j = a.min(b) as usize;
+            row_idx[fill[j]] = a.max(b) as usize;
+            fill[j] += 1;
+        }
+    }
+    let pattern = SymbolicSparseColMatRef::new_unsorted_checked(n, n, &col_ptr, None, &row_idx);
+    let (mut perm, mut inv) = (vec![0usize; n], vec![0usize; n]);
+    let req = faer::sparse::linalg::amd::order_maybe_unsorted_scratch::<usize>(n, row_idx.len());
+    let mut buf =
+        MemBuffer::try_new(req).map_err(|_| Error::Solver("out of memory in AMD".into()))?;
+    faer::sparse::linalg::amd::order_maybe_unsorted(
+        &mut perm,
+        &mut inv,
+        pattern,
+        Default::default(),
+        MemStack::new(&mut buf),
+    )
+    .map_err(|e| Error::Solver(format!("AMD ordering failed: {e:?}")))?;
+    Ok(perm)
+}
+
+/// The elimination order of the unknowns `per · v + o` (`o < per`) of the nodes `v` in
+/// `order`, node by node, where `free` numbers them (pinned ones are left out): an AMD order of
+/// a mesh's vertices serves a system over `per` unknowns per vertex without ordering the
+/// `per²`-times larger graph.
+pub fn expand_order(
+    order: &[usize],
+    per: usize,
+    free: impl Fn(usize) -> Option<usize>,
+) -> Vec<usize> {
+    let mut out = Vec::with_capacity(order.len() * per);
+    for &v in order {
+        out.extend((0..per).filter_map(|o| free(per * v + o)));
+    }
+    out
+}
+
 impl Cholesky {
     /// Symbolic analysis and numeric factorisation of the lower triangle of `a`.
     pub fn new(a: SparseColMatRef<'_, usize, f64>) -> Result<Cholesky> {
+        Cholesky::with_order(a, None)
+    }
+
+    /// [`Cholesky::new`] with a given elimination order (`order[k]`: the unknown eliminated
+    /// `k`-th; see [`expand_order`]) instead of AMD on `a`.
+    pub fn with_order(
+        a: SparseColMatRef<'_, usize, f64>,
+        order: Option<&[usize]>,
+    ) -> Result<Cholesky> {
+        let n = a.nrows();
+        let inv: Vec<usize> = match order {
+            Some(o) => {
+                let mut inv = vec![usize::MAX; n];
+                for (k, &i) in o.iter().enumerate() {
+                    if i >= n || inv[i] != usize::MAX {
+                        return Err(Error::Solver(
+                            "elimination order is not a permutation".into(),
+                        ));
+                    }
+                    inv[i] = k;
+                }
+                if o.len() != n {
+                    return Err(Error::Solver(
+                        "elimination order is not a permutation".into(),
+                    ));
+                }
+                inv
+            }
+            None => Vec::new(),
+        };
+        let ordering = match order {
+            Some(o) => SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(o, &inv, n)),
+            None => SymmetricOrdering::Amd,
+        };
         let symbolic = factorize_symbolic_cholesky(
             a.symbolic(),
             Side::Lower,
-            SymmetricOrdering::Amd,
+            ordering,
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| Error::Solver(format!("symbolic Cholesky failed: {e:?}")))?;
@@ -71,7 +159,15 @@ impl Cholesky {
     /// Factors `a`; if it is only semidefinite (components of degenerate triangles), retries
     /// with `ε I` added, `ε = 1e-12 max_i a_ii`, and returns the `ε` used.
     pub fn new_regularized(a: &mut SparseColMat<usize, f64>) -> Result<(Cholesky, f64)> {
-        match Cholesky::new(a.as_ref()) {
+        Cholesky::new_regularized_with(a, None)
+    }
+
+    /// [`Cholesky::new_regularized`] with a given elimination order ([`Cholesky::with_order`]).
+    pub fn new_regularized_with(
+        a: &mut SparseColMat<usize, f64>,
+        order: Option<&[usize]>,
+    ) -> Result<(Cholesky, f64)> {
+        match Cholesky::with_order(a.as_ref(), order) {
             Ok(c) => Ok((c, 0.0)),
             Err(first) => {
                 let n = a.ncols();
@@ -100,7 +196,7 @@ impl Cholesky {
                 if has_diag.iter().any(|d| !d) {
                     return Err(first);
                 }
-                Ok((Cholesky::new(a.as_ref())?, eps))
+                Ok((Cholesky::with_order(a.as_ref(), order)?, eps))
             }
         }
     }
@@ -266,5 +362,70 @@ mod tests {
         t.push(1, 1, -1.0);
         let a = t.build(2).unwrap();
         assert!(Cholesky::new(a.as_ref()).is_err());
+    }
+
+    /// A `w × w` grid's vertices with two unknowns each, coupled in 2 × 2 blocks along the
+    /// grid's edges and diagonals (the pattern of LSCM): ordered vertex by vertex from the
+    /// vertices' AMD order, the factor fills no more than with AMD on the whole matrix (the
+    /// reversed permutation would fill far more), and solves the same system.
+    #[test]
+    fn a_vertex_order_serves_two_unknowns_a_vertex() {
+        let w = 30u32;
+        let v = |i: u32, j: u32| j * w + i;
+        let mut edges = Vec::new();
+        for j in 0..w {
+            for i in 0..w {
+                if i + 1 < w {
+                    edges.push((v(i, j), v(i + 1, j)));
+                }
+                if j + 1 < w {
+                    edges.push((v(i, j), v(i, j + 1)));
+                }
+                if i + 1 < w && j + 1 < w {
+                    edges.push((v(i, j), v(i + 1, j + 1)));
+                }
+            }
+        }
+        let n = (w * w) as usize;
+        let mut t = Triplets::new(true);
+        let mut deg = vec![0.0; n];
+        for &(a, b) in &edges {
+            let (a, b) = (a as usize, b as usize);
+            deg[a] += 1.0;
+            deg[b] += 1.0;
+            for (p, q, x) in [(0, 0, -1.0), (1, 1, -1.0), (0, 1, 0.25), (1, 0, -0.25)] {
+                let (r, c) = (2 * a.max(b) + p, 2 * a.min(b) + q);
+                t.push(r, c, x);
+            }
+        }
+        for (i, d) in deg.iter().enumerate() {
+            t.push(2 * i, 2 * i, d + 1.0);
+            t.push(2 * i + 1, 2 * i + 1, d + 1.0);
+        }
+        let a = t.build(2 * n).unwrap();
+        let amd = Cholesky::new(a.as_ref()).unwrap();
+        let order = amd_order(n, &edges).unwrap();
+        let mut seen = vec![false; n];
+        for &i in &order {
+            assert!(!seen[i]);
+            seen[i] = true;
+        }
+        let by_vertex =
+            Cholesky::with_order(a.as_ref(), Some(&expand_order(&order, 2, Some))).unwrap();
+        assert!(
+            by_vertex.factor_nnz() as f64 <= 1.1 * amd.factor_nnz() as f64,
+            "{} against {}",
+            by_vertex.factor_nnz(),
+            amd.factor_nnz()
+        );
+        let mut b1 = faer::Mat::<f64>::from_fn(2 * n, 1, |i, _| (i % 7) as f64);
+        let mut b2 = b1.clone();
+        amd.solve_in_place(b1.as_mut());
+        by_vertex.solve_in_place(b2.as_mut());
+        for i in 0..2 * n {
+            assert!((b1[(i, 0)] - b2[(i, 0)]).abs() < 1e-10 * (1.0 + b1[(i, 0)].abs()));
+        }
+        // Not a permutation: refused.
+        assert!(Cholesky::with_order(a.as_ref(), Some(&[0, 0])).is_err());
     }
 }
