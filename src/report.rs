@@ -169,6 +169,10 @@ pub struct InfoReport<'a> {
     pub duplicate_triangles: usize,
     /// Triangles of zero 3D area (a repeated index included).
     pub zero_area_triangles: usize,
+    /// Faces that repeat a vertex index.
+    pub faces_with_repeated_vertex: usize,
+    /// Triangles of non-zero area with an angle under 1° or over 179° (needles and caps).
+    pub sliver_triangles: usize,
     /// What `unfold atlas` would repair ([`crate::mesh::repair`]).
     pub repair: crate::mesh::repair::RepairReport,
     pub manifold: bool,

@@ -175,7 +175,27 @@ fn info_reports_topology() {
     assert_eq!(v["boundary_loops"].as_array().unwrap().len(), 1);
     assert_eq!(v["euler_characteristic"], 1);
     assert_eq!(v["valid"], true);
+    assert_eq!(v["sliver_triangles"], 0);
     unfold().arg("info").arg(&input).assert().success();
+    // Defects counted: a triangle twice (reversed), a cap (angles of 0.03° and 179.9°), a face
+    // repeating a vertex, and the three edges those make non-manifold (1–2, 2–3, 2–4).
+    let bad = write(
+        d.path(),
+        "bad.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 2 0.001 0\nf 1 2 3\nf 1 3 2\nf 1 2 5\nf 2 2 4\nf 2 3 4\n",
+    );
+    let a = unfold()
+        .arg("info")
+        .arg(&bad)
+        .arg("--json")
+        .assert()
+        .success();
+    let v: serde_json::Value = serde_json::from_slice(&a.get_output().stdout).unwrap();
+    assert_eq!(v["duplicate_triangles"], 1, "{v}");
+    assert_eq!(v["faces_with_repeated_vertex"], 1, "{v}");
+    assert_eq!(v["zero_area_triangles"], 1, "{v}");
+    assert_eq!(v["sliver_triangles"], 1, "{v}");
+    assert_eq!(v["non_manifold_edges"], 3, "{v}");
 }
 
 #[test]

@@ -36,6 +36,26 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
         .iter()
         .filter(|&&a| !(a > 0.0))
         .count();
+    let repeated = (0..mesh.num_faces())
+        .filter(|&f| {
+            let c = mesh.face(f);
+            (1..c.len()).any(|i| c[..i].contains(&c[i]))
+        })
+        .count();
+    // An angle under 1° or over 179° (a needle or a cap): its sine, 2A over the product of its
+    // two edges, under sin 1°.
+    let sin_1deg = 1f64.to_radians().sin();
+    let slivers = (mesh.triangles.iter())
+        .filter(|t| {
+            let p = t.map(|v| glam::DVec3::from_array(mesh.positions[v as usize]));
+            let twice = (p[1] - p[0]).cross(p[2] - p[0]).length();
+            twice > 0.0
+                && (0..3).any(|k| {
+                    let (a, b) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
+                    twice / (a.length() * b.length()) < sin_1deg
+                })
+        })
+        .count();
     let v = crate::report::InfoReport {
         schema_version: SCHEMA_VERSION,
         file: path,
@@ -55,6 +75,8 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
         orientation_flips: topo.orientation_flips.len(),
         duplicate_triangles: crate::mesh::repair::duplicate_triangles(&mesh),
         zero_area_triangles: zero_area,
+        faces_with_repeated_vertex: repeated,
+        sliver_triangles: slivers,
         repair: repair.clone(),
         manifold: topo.is_manifold(),
         valid: verdict.is_ok(),
@@ -125,17 +147,21 @@ pub(super) fn info(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result
         topo.orientation_flips.len()
     );
     println!(
-        "  duplicate triangles {}  zero-area triangles {}",
-        v.duplicate_triangles, v.zero_area_triangles
+        "  duplicate triangles {}  zero-area triangles {}  faces repeating a vertex {}  slivers (an angle under 1°) {}",
+        v.duplicate_triangles, v.zero_area_triangles, repeated, slivers
     );
     if repair.any() {
         println!(
-            "  atlas repair: {} non-manifold edges paired ({} faces left as seams), {} orientation seams, {} vertices added, {} faces detached",
+            "  atlas repair: {} non-manifold edges paired ({} faces left as seams), {} faces reoriented, {} orientation seams, {} material and {} hard-edge seams, {} vertices added, {} faces detached, {} pieces added",
             repair.non_manifold_edges,
             repair.unpaired_faces,
+            repair.faces_reoriented,
             repair.orientation_seams,
+            repair.material_seams,
+            repair.hard_edge_seams,
             repair.vertices_added,
-            repair.faces_detached
+            repair.faces_detached,
+            repair.pieces_added
         );
     }
     match verdict {

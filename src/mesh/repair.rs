@@ -58,6 +58,9 @@ pub struct RepairReport {
     pub material_seams: usize,
     /// Edges whose faces' normals part by more than the hard angle, left as seams.
     pub hard_edge_seams: usize,
+    /// Connected pieces the seams cut off (the working mesh's components less the input's):
+    /// the charts the repair adds at least.
+    pub pieces_added: usize,
 }
 
 /// Where [`repair`] puts seams besides the defects.
@@ -381,6 +384,7 @@ pub fn repair(mesh: &Mesh, topo: &Topology, opts: &RepairOptions) -> Repaired {
             let mut report = report;
             report.faces_detached = detached.iter().filter(|&&d| d).count();
             report.vertices_added = out.xref.len() - nv;
+            report.pieces_added = wt.components.len().saturating_sub(topo.components.len());
             return Repaired {
                 mesh: out.mesh,
                 topo: wt,
