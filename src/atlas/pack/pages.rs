@@ -3,7 +3,7 @@
 //! page where they fit, page after page; page `k` holds UVs `[k, k + 1] × [0, h/w]` (UDIM
 //! tiles side by side along `u`).
 //!
-//! Imports `job`, `raster` and `rects` of `pack`, and `error`.
+//! Imports `job` and `raster` of `pack`, and `error`.
 
 use super::job::{ChartUv, Job, PackMethod, Rank, Transform};
 use super::raster::fill;
