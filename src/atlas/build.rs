@@ -33,6 +33,7 @@ use crate::mesh::cut::CutMethod;
 use crate::mesh::repair::{RepairOptions, RepairReport, needs_repair, repair};
 use crate::mesh::{Mesh, Topology};
 use crate::methods::arap::{Arap, ArapOptions};
+use crate::methods::bff::bff;
 use crate::methods::lscm::lscm;
 use crate::methods::{Iterative, Prepared};
 
@@ -811,29 +812,78 @@ fn flatten(
     Ok(first.unwrap_or(Outcome::Invalid(None)))
 }
 
-/// LSCM, and ARAP from it when asked, of a connected chart `p` (vertex `i` over submesh
-/// vertex `xref[i]`): the first valid map, else where the first map failed.
+/// The start map of a chart (LSCM, or BFF for a large disk), and ARAP from it when asked,
+/// of a connected chart `p` (vertex `i` over submesh vertex `xref[i]`): the first valid map,
+/// else where the first map failed.
+///
+/// A disk of at least [`BFF_START_VERTICES`] vertices starts from its boundary-first
+/// flattening, whose scalar factorisation costs about an eighth of LSCM's coupled one (the
+/// LSCM factor dominates a large chart's time). ARAP from it keeps the boundary's lengths and
+/// can bring the boundary into contact where ARAP from LSCM does not, so it is tried after
+/// 10 iterations, then after 5, then BFF itself; only if none is a valid map (flips,
+/// crossings) does LSCM's start follow.
 fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Outcome {
+    if opts.method == ChartMethod::Arap
+        && p.mesh.num_vertices() >= BFF_START_VERTICES
+        && p.topo.boundary_loops.len() == 1
+        && let Ok(b) = bff(p, None)
+    {
+        match from_start(p, xref, opts, total, b.uv, ChartMethod::Bff) {
+            (Outcome::Invalid(_), Some(Why::Map)) => {}
+            (o, _) => return o,
+        }
+    }
     let Ok(l) = lscm(p, None) else {
         return Outcome::Invalid(None);
     };
-    let mut candidates = Vec::with_capacity(2);
+    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm).0
+}
+
+/// Disks of at least this many vertices start ARAP from BFF ([`map_chart`]).
+const BFF_START_VERTICES: usize = 40_000;
+
+/// [`map_chart`] from the start map `start` (made by `method`): ARAP's maps from it when
+/// asked (after all iterations, and for a BFF start also halfway), then the start map itself;
+/// with the outcome, why the first map was refused.
+fn from_start(
+    p: &Prepared,
+    xref: &[u32],
+    opts: &AtlasOptions,
+    total: f64,
+    start: Vec<[f64; 2]>,
+    method: ChartMethod,
+) -> (Outcome, Option<Why>) {
+    let mut candidates = Vec::with_capacity(3);
     if opts.method == ChartMethod::Arap
         && let Ok(mut a) = Arap::new(
             p,
-            &l.uv,
+            &start,
             ArapOptions {
                 iterations: opts.arap_iterations,
                 tol: 1e-4,
                 fixed_vertex: None,
             },
         )
-        && a.solve(opts.arap_iterations, |_, _| true).is_ok()
-        && let Ok(uv) = a.uv()
     {
-        candidates.push((uv, ChartMethod::Arap));
+        let half = if method == ChartMethod::Bff {
+            opts.arap_iterations / 2
+        } else {
+            0
+        };
+        let mut early = None;
+        if half > 0 && a.solve(half, |_, _| true).is_ok() {
+            early = a.uv().ok();
+        }
+        if a.solve(opts.arap_iterations - half, |_, _| true).is_ok()
+            && let Ok(uv) = a.uv()
+        {
+            candidates.push((uv, ChartMethod::Arap));
+        }
+        if let Some(uv) = early {
+            candidates.push((uv, ChartMethod::Arap));
+        }
     }
-    candidates.push((l.uv, ChartMethod::Lscm));
+    candidates.push((start, method));
     let mut fault = None;
     let mut why = None;
     for (uv, method) in candidates {
@@ -858,27 +908,28 @@ fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Out
                 continue;
             }
         };
-        // Where ARAP was asked for and failed, a stretched LSCM map is not kept: the two
+        // Where ARAP was asked for and failed, a stretched start map is not kept: the two
         // halves will get ARAP maps instead.
         if opts.method == ChartMethod::Arap
-            && method == ChartMethod::Lscm
+            && method != ChartMethod::Arap
             && stretch > LSCM_FALLBACK_STRETCH
         {
-            return Outcome::Invalid(None);
+            return (Outcome::Invalid(None), why);
         }
-        return Outcome::Flat(Flat {
+        let flat = Flat {
             triangles: p.mesh.triangles.clone(),
             xref: xref.to_vec(),
             uv,
             stretch,
             method,
-        });
+        };
+        return (Outcome::Flat(flat), why);
     }
     // A map that is valid but too stretched is split where its normals part.
     if why == Some(Why::Stretch) && fault.is_none() {
-        return Outcome::Stretched;
+        return (Outcome::Stretched, why);
     }
-    Outcome::Invalid(fault)
+    (Outcome::Invalid(fault), why)
 }
 
 /// What [`flatten`] made of a region.
@@ -968,6 +1019,51 @@ mod tests {
             }
         }
         Mesh::from_triangles(pos, tris).expect("annulus")
+    }
+
+    /// A spherical cap of 40717 vertices (over [`BFF_START_VERTICES`]) maps from its BFF start
+    /// as from LSCM's: both valid ARAP maps whose stretch above 1 agrees to 0.1%.
+    #[test]
+    fn a_large_disk_starts_from_bff_as_well_as_from_lscm() {
+        let (pts, tris) = crate::methods::tests::hex_disk(116);
+        let t0 = std::f64::consts::FRAC_PI_3;
+        let pos: Vec<[f64; 3]> = pts
+            .iter()
+            .map(|q| {
+                let r = q[0].hypot(q[1]);
+                let (c, s) = if r > 0.0 {
+                    (q[0] / r, q[1] / r)
+                } else {
+                    (1.0, 0.0)
+                };
+                let th = r * t0;
+                [th.sin() * c, th.sin() * s, th.cos()]
+            })
+            .collect();
+        let p = Prepared::new(Mesh::from_triangles(pos, tris).unwrap());
+        assert!(p.mesh.num_vertices() >= BFF_START_VERTICES);
+        let opts = AtlasOptions {
+            stretch_share: None,
+            ..Default::default()
+        };
+        let total = p.total_area();
+        let xref: Vec<u32> = (0..p.mesh.num_vertices() as u32).collect();
+        let Outcome::Flat(b) = map_chart(&p, &xref, &opts, total) else {
+            panic!("no valid map from BFF");
+        };
+        let l = lscm(&p, None).unwrap();
+        let (Outcome::Flat(a), _) = from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm)
+        else {
+            panic!("no valid map from LSCM");
+        };
+        assert_eq!((a.method, b.method), (ChartMethod::Arap, ChartMethod::Arap));
+        assert!(b.stretch > 1.0 && a.stretch > 1.0);
+        assert!(
+            ((b.stretch - 1.0) / (a.stretch - 1.0) - 1.0).abs() < 1e-3,
+            "stretch from BFF {} from LSCM {}",
+            b.stretch,
+            a.stretch
+        );
     }
 
     #[test]

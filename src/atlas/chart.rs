@@ -27,8 +27,12 @@ use crate::mesh::{Mesh, Topology};
 pub enum ChartMethod {
     /// Least squares conformal maps (Lévy et al. 2002).
     Lscm,
-    /// ARAP (Liu et al. 2008) from the LSCM map; LSCM is kept where ARAP's map is not valid.
+    /// ARAP (Liu et al. 2008) from the LSCM map (from BFF on large disks); the start map is
+    /// kept where ARAP's map is not valid.
     Arap,
+    /// Boundary first flattening (Sawhney and Crane 2017): the start of ARAP on large disks,
+    /// kept where ARAP's map is not valid (never asked for itself).
+    Bff,
 }
 
 /// Options of [`super::atlas`].

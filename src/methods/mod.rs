@@ -31,6 +31,7 @@ methods! {
     pub slim => [SLIM],
     pub abf => [ABF, LINEAR_ABF],
     pub scp => [SCP],
+    pub bff => [BFF],
     #[cfg(test)]
     plane => [PLANE],
 }
@@ -44,6 +45,45 @@ pub use spec::{MethodOutput, MethodSpec, Needs};
 #[cfg(test)]
 pub(crate) mod tests {
     use crate::mesh::Mesh;
+
+    /// A disk of `rings` concentric rings, ring `k` of `6k` vertices at radius `k / rings`,
+    /// neighbouring rings joined by a strip ordered by angle; counter-clockwise.
+    pub(crate) fn hex_disk(rings: usize) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
+        let mut pts = vec![[0.0, 0.0]];
+        let mut first = vec![0usize];
+        for k in 1..=rings {
+            first.push(pts.len());
+            let m = 6 * k;
+            for j in 0..m {
+                let a = std::f64::consts::TAU * j as f64 / m as f64;
+                let r = k as f64 / rings as f64;
+                pts.push([r * a.cos(), r * a.sin()]);
+            }
+        }
+        let mut tris = Vec::new();
+        for k in 1..=rings {
+            let (inner, outer) = (if k == 1 { 1 } else { 6 * (k - 1) }, 6 * k);
+            let (fi, fo) = (first[k - 1], first[k]);
+            let (mut i, mut o) = (0usize, 0usize);
+            // Walk both rings by angle, closing the loop.
+            while i < inner || o < outer {
+                let ai = i as f64 / inner as f64;
+                let ao = o as f64 / outer as f64;
+                let vi = (fi + i % inner) as u32;
+                let vo = (fo + o % outer) as u32;
+                if o < outer && (i >= inner || ao + 0.5 / outer as f64 <= ai + 0.5 / inner as f64) {
+                    tris.push([vi, vo, (fo + (o + 1) % outer) as u32]);
+                    o += 1;
+                } else if inner > 1 {
+                    tris.push([vi, vo, (fi + (i + 1) % inner) as u32]);
+                    i += 1;
+                } else {
+                    i += 1;
+                }
+            }
+        }
+        (pts, tris)
+    }
 
     /// A closed octahedron, outward oriented (test input for the closed-mesh errors).
     pub(crate) fn octahedron() -> Mesh {
