@@ -203,7 +203,7 @@ pub struct AtlasArgs {
     /// formats hold one UV set (N = 0).
     #[arg(long, default_value_t = 0)]
     pub uv_set: u32,
-    /// How each chart is flattened (ARAP starts from LSCM).
+    /// How each chart is flattened (ARAP starts from LSCM, from BFF on disks of 40k vertices or more).
     #[arg(long, value_enum, default_value_t = ChartMethodArg::Arap)]
     pub method: ChartMethodArg,
     /// Texels along the page's side [default: 1024; with --texels-per-unit alone, the

@@ -819,32 +819,29 @@ fn flatten(
 /// A disk of at least [`BFF_START_VERTICES`] vertices starts from its boundary-first
 /// flattening, whose scalar factorisation costs about an eighth of LSCM's coupled one (the
 /// LSCM factor dominates a large chart's time). ARAP from it keeps the boundary's lengths and
-/// can bring the boundary into contact where ARAP from LSCM does not, so it is tried after
-/// 10 iterations, then after 5, then BFF itself; only if none is a valid map (flips,
-/// crossings) does LSCM's start follow.
+/// can bring the boundary into contact, so it is tried after all iterations, then halfway,
+/// then BFF itself; where none is valid the chart is split at the fault, which on large charts
+/// costs less than LSCM's start and gave the same charts where both were measured
+/// (BENCHMARKS.md).
 fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Outcome {
     if opts.method == ChartMethod::Arap
         && p.mesh.num_vertices() >= BFF_START_VERTICES
         && p.topo.boundary_loops.len() == 1
         && let Ok(b) = bff(p, None)
     {
-        match from_start(p, xref, opts, total, b.uv, ChartMethod::Bff) {
-            (Outcome::Invalid(_), Some(Why::Map)) => {}
-            (o, _) => return o,
-        }
+        return from_start(p, xref, opts, total, b.uv, ChartMethod::Bff);
     }
     let Ok(l) = lscm(p, None) else {
         return Outcome::Invalid(None);
     };
-    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm).0
+    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm)
 }
 
 /// Disks of at least this many vertices start ARAP from BFF ([`map_chart`]).
 const BFF_START_VERTICES: usize = 40_000;
 
 /// [`map_chart`] from the start map `start` (made by `method`): ARAP's maps from it when
-/// asked (after all iterations, and for a BFF start also halfway), then the start map itself;
-/// with the outcome, why the first map was refused.
+/// asked (after all iterations, and for a BFF start also halfway), then the start map itself.
 fn from_start(
     p: &Prepared,
     xref: &[u32],
@@ -852,7 +849,7 @@ fn from_start(
     total: f64,
     start: Vec<[f64; 2]>,
     method: ChartMethod,
-) -> (Outcome, Option<Why>) {
+) -> Outcome {
     let mut candidates = Vec::with_capacity(3);
     if opts.method == ChartMethod::Arap
         && let Ok(mut a) = Arap::new(
@@ -914,7 +911,7 @@ fn from_start(
             && method != ChartMethod::Arap
             && stretch > LSCM_FALLBACK_STRETCH
         {
-            return (Outcome::Invalid(None), why);
+            return Outcome::Invalid(None);
         }
         let flat = Flat {
             triangles: p.mesh.triangles.clone(),
@@ -923,13 +920,13 @@ fn from_start(
             stretch,
             method,
         };
-        return (Outcome::Flat(flat), why);
+        return Outcome::Flat(flat);
     }
     // A map that is valid but too stretched is split where its normals part.
     if why == Some(Why::Stretch) && fault.is_none() {
-        return (Outcome::Stretched, why);
+        return Outcome::Stretched;
     }
-    (Outcome::Invalid(fault), why)
+    Outcome::Invalid(fault)
 }
 
 /// What [`flatten`] made of a region.
@@ -1052,8 +1049,7 @@ mod tests {
             panic!("no valid map from BFF");
         };
         let l = lscm(&p, None).unwrap();
-        let (Outcome::Flat(a), _) = from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm)
-        else {
+        let Outcome::Flat(a) = from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm) else {
             panic!("no valid map from LSCM");
         };
         assert_eq!((a.method, b.method), (ChartMethod::Arap, ChartMethod::Arap));
