@@ -821,8 +821,7 @@ fn flatten(
 /// LSCM factor dominates a large chart's time). ARAP from it keeps the boundary's lengths and
 /// can bring the boundary into contact, so it is tried after all iterations, then halfway,
 /// then BFF itself; where none is valid the chart is split at the fault, which on large charts
-/// costs less than LSCM's start and gave the same charts where both were measured
-/// (BENCHMARKS.md).
+/// costs less than LSCM's start (measurements in BENCHMARKS.md).
 fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Outcome {
     if opts.method == ChartMethod::Arap
         && p.mesh.num_vertices() >= BFF_START_VERTICES

@@ -291,6 +291,11 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
     let mut left = Vec::new();
     // Rows used so far: the first rows of the page that hold every placed mask.
     let mut top = 0u64;
+    // Each dilated, turned mask met so far (many small charts share one) → the position
+    // before which it cannot fit (`u64::MAX`: nowhere). The page only fills, so a later scan
+    // of the same mask starts there and finds the same first fit as a scan from the start.
+    let seen =
+        std::cell::RefCell::new(std::collections::BTreeMap::<(u32, u32, Vec<u64>), u64>::new());
     for &c in order {
         // The dilated mask is tested against the charts placed so far, the chart's own texels
         // are stamped: charts end up at least `padding` texels apart (and from the page edge,
@@ -323,7 +328,26 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
                 by_rows.max(b.pos + 1)
             });
             let grown = g0.turned(k);
-            first_fit(&page, &grown, limit).map(|(x, y)| {
+            // Positions before the bound this mask met earlier are still occupied.
+            let key = (grown.width, grown.rows, grown.bits);
+            let start = seen.borrow().get(&key).copied().unwrap_or(0);
+            if start == u64::MAX || start >= limit {
+                return None;
+            }
+            let grown = Mask {
+                width: key.0,
+                rows: key.1,
+                words: (key.0 as usize).div_ceil(64),
+                bits: key.2,
+            };
+            let found = first_fit(&page, &grown, start, limit);
+            let bound = match found {
+                Some((x, y)) => y as u64 * width as u64 + x as u64,
+                None => limit,
+            };
+            let key = (grown.width, grown.rows, grown.bits);
+            seen.borrow_mut().insert(key, bound);
+            found.map(|(x, y)| {
                 let key = Key {
                     rows: match rank {
                         Rank::Rows => top.max(y as u64 + rows),
@@ -453,7 +477,8 @@ fn shifted(bits: &[u64], s: u32, w: usize) -> u64 {
     }
 }
 
-/// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`).
+/// The first `(x, y)` in scanline order where `m` fits `page`, if before `limit` (`y·W + x`),
+/// scanning from the row of position `start` (the caller knows nothing fits before it).
 /// Rows `y` where some mask row's longest run exceeds the page row's longest free run are
 /// skipped whole. Otherwise the positions of row `y` are tested 64 at a time, one word of
 /// candidates `x` after another: a run of set bits `[a, b]` of mask row `r` fits at `x` when
@@ -461,7 +486,7 @@ fn shifted(bits: &[u64], s: u32, w: usize) -> u64 {
 /// candidates are the AND over all runs, and its test stops at the first run that empties
 /// it. Runs are tried longest first, starting, for each word, from the one that emptied it
 /// on the row before.
-fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
+fn first_fit(page: &Page, m: &Mask, start: u64, limit: u64) -> Option<(u32, u32)> {
     let (pw, ph) = (page.bits.width, page.bits.rows);
     if m.width > pw || m.rows > ph {
         return None;
@@ -514,7 +539,8 @@ fn first_fit(page: &Page, m: &Mask, limit: u64) -> Option<(u32, u32)> {
     } else {
         (1u64 << (xmax % 64 + 1)) - 1
     };
-    for y in 0..=ph - m.rows {
+    let y0 = (start / pw as u64).min(u32::MAX as u64) as u32;
+    for y in y0..=ph.saturating_sub(m.rows) {
         if y as u64 * pw as u64 >= limit {
             return None;
         }
@@ -732,7 +758,7 @@ mod tests {
                 .flat_map(|y| (0..=w.saturating_sub(mw)).map(move |x| (x, y)))
                 .find(|&(x, y)| !page.collides(&m, x, y));
             let page = Page::from_mask(page);
-            assert_eq!(first_fit(&page, &m, u64::MAX), brute, "case {case}");
+            assert_eq!(first_fit(&page, &m, 0, u64::MAX), brute, "case {case}");
         }
     }
 }
