@@ -9,7 +9,7 @@ use std::time::Instant;
 use unfold::backend::ArapSystem;
 use unfold::methods::Prepared;
 use unfold::solve::Cholesky;
-use unfold::solve::multigrid::{Multigrid, MultigridOptions};
+use unfold::solve::multigrid::{Csr, Multigrid, MultigridOptions};
 use unfold::solve::pcg::{pcg, sym_lower_matvec};
 
 fn main() -> unfold::Result<()> {
@@ -57,15 +57,7 @@ fn main() -> unfold::Result<()> {
                 .zip(&want)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            let diag: Vec<f64> = (0..m)
-                .map(|j| {
-                    let rows = a.as_ref().symbolic().row_idx_of_col_raw(j);
-                    rows.iter()
-                        .zip(a.as_ref().val_of_col(j))
-                        .find(|(r, _)| **r == j)
-                        .map_or(1.0, |(_, v)| *v)
-                })
-                .collect();
+            let diag = Csr::from_lower(a.as_ref()).diagonal();
             let t = Instant::now();
             let mut xj = vec![0.0; m];
             let jac = pcg(

@@ -91,7 +91,8 @@ impl Csr {
         }
     }
 
-    fn diagonal(&self) -> Vec<f64> {
+    /// The diagonal entries (0 where none is stored).
+    pub fn diagonal(&self) -> Vec<f64> {
         (0..self.n)
             .map(|i| {
                 (self.ptr[i]..self.ptr[i + 1])
