@@ -873,6 +873,10 @@ fn from_start(
         if a.solve(opts.arap_iterations - half, |_, _| true).is_ok()
             && let Ok(uv) = a.uv()
         {
+            // Converged by halfway, the two maps are one: it is checked once.
+            if early.as_ref() == Some(&uv) {
+                early = None;
+            }
             candidates.push((uv, ChartMethod::Arap));
         }
         if let Some(uv) = early {
