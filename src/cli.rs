@@ -228,9 +228,11 @@ pub struct AtlasArgs {
     /// minimum-area bounding rectangle (higher: more charts, tighter packing; 0: never).
     #[arg(long, default_value_t = crate::atlas::build::MIN_FILL)]
     pub min_fill: f64,
-    /// Largest angle (degrees) between a face normal and its chart's mean normal.
-    #[arg(long, default_value_t = 75.0)]
-    pub max_angle: f64,
+    /// Largest angle (degrees) between a face normal and its chart's mean normal [default: 75;
+    /// meshes of up to 20k triangles whose atlas has 2 to 8 charts also try 90, kept where
+    /// it gives no more charts and packs tighter].
+    #[arg(long)]
+    pub max_angle: Option<f64>,
     /// ARAP iterations per chart (with --method arap).
     #[arg(long, default_value_t = 10)]
     pub iterations: usize,
@@ -795,10 +797,11 @@ fn print_quality(q: &crate::atlas::quality::Quality) {
 
 impl AtlasArgs {
     pub fn options(&self) -> Result<crate::atlas::AtlasOptions> {
-        if !(self.max_angle > 0.0 && self.max_angle <= 180.0) {
+        if let Some(a) = self.max_angle
+            && !(a > 0.0 && a <= 180.0)
+        {
             return Err(Error::Invalid(format!(
-                "--max-angle must be in (0, 180] degrees, got {}",
-                self.max_angle
+                "--max-angle must be in (0, 180] degrees, got {a}"
             )));
         }
         if let Some(h) = self.hard_angle
@@ -815,9 +818,11 @@ impl AtlasArgs {
                 ChartMethodArg::Arap => crate::atlas::ChartMethod::Arap,
             },
             charts: crate::atlas::charts::ChartOptions {
-                max_angle: self.max_angle.to_radians(),
+                max_angle: self.max_angle.map_or(d.charts.max_angle, f64::to_radians),
                 ..d.charts
             },
+            // A cone the user chose is the only one.
+            wide_angle: d.wide_angle.filter(|_| self.max_angle.is_none()),
             pack: crate::atlas::pack::PackOptions {
                 method: if self.fast_pack {
                     crate::atlas::pack::PackMethod::MaxRects
@@ -922,7 +927,12 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
             resolution: at.width.max(at.height),
             padding: opts.pack.padding,
             max_stretch: opts.max_stretch,
-            max_angle_degrees: a.max_angle,
+            max_angle_degrees: if at.wide {
+                crate::atlas::build::WIDE_ANGLE
+            } else {
+                a.max_angle.unwrap_or(crate::atlas::charts::MAX_ANGLE)
+            },
+            wide_segmentation: at.wide,
             mesh: MeshCounts {
                 vertices: mesh.num_vertices(),
                 faces: mesh.num_faces(),

@@ -100,7 +100,11 @@ pub struct AtlasReport {
     pub padding: u32,
     /// The L2-stretch bound of a chart, if any.
     pub max_stretch: Option<f64>,
+    /// The normal cone the charts were segmented with.
     pub max_angle_degrees: f64,
+    /// Whether that is the wider second cone (`--max-angle` not given; see
+    /// `AtlasOptions::wide_angle`).
+    pub wide_segmentation: bool,
     pub mesh: MeshCounts,
     pub page: Page,
     /// The fixed texel density asked for (texels per mesh unit), if any.

@@ -117,6 +117,44 @@ fn every_category_a_to_d_mesh_gets_a_valid_atlas() {
 }
 
 #[test]
+fn a_small_few_chart_atlas_keeps_the_wider_segmentation_where_it_packs_tighter() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    // The example: xatlas cuts bff_hemisphere into 4 charts. At 75° alone it takes
+    // 4 segments and 3 stretch splits; at 90° one segment and 3 splits.
+    let mesh = io::load(&dir.join("bff_hemisphere.obj")).unwrap();
+    let opts = AtlasOptions::default();
+    let one = AtlasOptions {
+        wide_angle: None,
+        ..Default::default()
+    };
+    let (a, b) = (atlas(&mesh, &opts).unwrap(), atlas(&mesh, &one).unwrap());
+    check("bff_hemisphere.obj", &mesh, &a, &opts);
+    eprintln!(
+        "charts {} / {}, efficiency {:.4} / {:.4}",
+        a.charts.len(),
+        b.charts.len(),
+        a.efficiency,
+        b.efficiency
+    );
+    assert!(a.wide && !b.wide);
+    assert!(a.charts.len() <= 4 && a.charts.len() < b.charts.len());
+    assert!(a.efficiency > b.efficiency);
+    // The second segmentation is the 90° one, exactly.
+    let ninety = AtlasOptions {
+        charts: unfold::atlas::charts::ChartOptions {
+            max_angle: 90f64.to_radians(),
+            ..Default::default()
+        },
+        wide_angle: None,
+        ..Default::default()
+    };
+    let c = atlas(&mesh, &ninety).unwrap();
+    assert_eq!((&a.uv, &a.triangles), (&c.uv, &c.triangles));
+}
+
+#[test]
 fn lscm_charts_and_the_stretch_bound_hold_too() {
     let Some(dir) = common::shared_meshes() else {
         return;

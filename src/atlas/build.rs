@@ -20,9 +20,12 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-pub use super::chart::{AtlasOptions, ChartMethod, MIN_FILL, STRETCH_SHARE, stretch_l2};
+pub use super::chart::{
+    AtlasOptions, ChartMethod, MIN_FILL, STRETCH_SHARE, WIDE_ANGLE, stretch_l2,
+};
 
 use super::chart::{FILL_SHARE, Piece, Why, signed_area, valid};
+use super::charts::ChartOptions;
 use super::charts::segment;
 use super::merge::{SMALL_SHARE, absorb_small};
 use super::pack::{ChartUv, pack};
@@ -70,6 +73,7 @@ pub struct AtlasTimings {
     /// Absorbing small charts into their neighbours.
     pub absorb: f64,
     pub pack: f64,
+    /// Every stage but the repair, a second segmentation's too ([`AtlasOptions::wide_angle`]).
     pub total: f64,
 }
 
@@ -101,6 +105,8 @@ pub struct Atlas {
     /// Which charts were built and kept: compact maps only, or compact and plain (see
     /// [`atlas`]) with the one kept.
     pub variant: Variant,
+    /// Whether the charts come from the second, wider segmentation ([`AtlasOptions::wide_angle`]).
+    pub wide: bool,
     /// What [`crate::mesh::repair`] changed to make the mesh manifold (nothing when it was).
     pub repair: RepairReport,
     pub timings: AtlasTimings,
@@ -239,6 +245,13 @@ fn mirrored(all: &[Piece], reversed: &[bool], area: &[f64]) -> Vec<bool> {
 /// Stack of each atlas thread: room for thousands of nested splits.
 const ATLAS_STACK: usize = 64 << 20;
 
+/// [`atlas_of`] segments again with the wider cone up to this many charts …
+const WIDE_CHARTS: usize = 8;
+
+/// … on meshes of at most this many triangles (a second unwrap of 20k triangles takes
+/// about 0.2 s here).
+const WIDE_TRIANGLES: usize = 20_000;
+
 fn atlas_in_pool(
     mesh: &Mesh,
     opts: &AtlasOptions,
@@ -285,6 +298,11 @@ fn atlas_in_pool(
 
 /// The atlas of a mesh without non-manifold edges, `topo` its topology; the triangles in
 /// `reversed` (empty: none) are the input's reversed by the repair.
+///
+/// Where a few large charts decide the packing, their shapes matter more than a second
+/// unwrap costs: a mesh of at most [`WIDE_TRIANGLES`] triangles whose atlas has 2 to
+/// [`WIDE_CHARTS`] charts is segmented again with [`AtlasOptions::wide_angle`], and that atlas
+/// kept where it has no more charts and a higher packing efficiency.
 fn atlas_of(
     mesh: &Mesh,
     topo: Topology,
@@ -292,6 +310,49 @@ fn atlas_of(
     opts: &AtlasOptions,
     progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
 ) -> Result<Atlas> {
+    let once = |o: &AtlasOptions, max: usize| atlas_once(mesh, &topo, reversed, o, progress, max);
+    let first = once(opts, usize::MAX)?
+        .ok_or_else(|| Error::Invalid("internal: an atlas without a chart bound".into()))?;
+    let Some(wide) = opts.wide_angle.filter(|&w| w > opts.charts.max_angle) else {
+        return Ok(first);
+    };
+    // One chart stays one under a wider cone.
+    let n = first.charts.len();
+    if n < 2 || n > WIDE_CHARTS || mesh.num_triangles() > WIDE_TRIANGLES {
+        return Ok(first);
+    }
+    let o = AtlasOptions {
+        charts: ChartOptions {
+            max_angle: wide,
+            ..opts.charts
+        },
+        ..*opts
+    };
+    let t = Instant::now();
+    match once(&o, first.charts.len())? {
+        Some(mut second) if second.efficiency > first.efficiency => {
+            second.wide = true;
+            second.timings.total += first.timings.total;
+            Ok(second)
+        }
+        _ => {
+            let mut first = first;
+            first.timings.total += t.elapsed().as_secs_f64();
+            Ok(first)
+        }
+    }
+}
+
+/// [`atlas_of`] with one segmentation; `None` (nothing packed) where it gives more than
+/// `max_charts` charts.
+fn atlas_once(
+    mesh: &Mesh,
+    topo: &Topology,
+    reversed: &[bool],
+    opts: &AtlasOptions,
+    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
+    max_charts: usize,
+) -> Result<Option<Atlas>> {
     let t0 = Instant::now();
     if let Some(m) = opts.max_stretch
         && !(m >= 1.0)
@@ -316,7 +377,7 @@ fn atlas_of(
             .into());
     }
     tell(progress, Stage::Segment, 0, 1)?;
-    let seg = segment(mesh, &topo, &opts.charts);
+    let seg = segment(mesh, topo, &opts.charts);
     // Whole polygons: each face goes to the chart of its first triangle.
     let mut regions: Vec<Vec<u32>> = Vec::new();
     let mut face_first = vec![0u32; mesh.num_faces() + 1];
@@ -429,7 +490,7 @@ fn atlas_of(
     };
     // Small charts join a neighbour where the union is a valid chart (super::merge).
     let absorb =
-        |all: &[&Piece]| absorb_small(all, mesh, &topo, &tri_area, opts, faces.area, SMALL_SHARE);
+        |all: &[&Piece]| absorb_small(all, mesh, topo, &tri_area, opts, faces.area, SMALL_SHARE);
     let two = plain.iter().any(Option::is_some);
     let ((all, splits, absorbed), alt) = rayon::join(
         || {
@@ -447,6 +508,10 @@ fn atlas_of(
     );
     let t_absorb = t2.elapsed().as_secs_f64();
     tell(progress, Stage::Absorb, 1, 1)?;
+    let fewest = alt.as_ref().map_or(all.len(), |a| a.0.len().min(all.len()));
+    if fewest > max_charts {
+        return Ok(None);
+    }
     tell(progress, Stage::Pack, 0, 1)?;
     let t2 = Instant::now();
     // Both atlases are packed side by side (each packing is deterministic on its own).
@@ -491,7 +556,7 @@ fn atlas_of(
             page: packing.placements[c].page,
         });
     }
-    Ok(Atlas {
+    Ok(Some(Atlas {
         uv,
         xref,
         triangles,
@@ -505,6 +570,7 @@ fn atlas_of(
         pages: packing.pages,
         efficiency: packing.efficiency,
         variant,
+        wide: false,
         repair: RepairReport::default(),
         timings: AtlasTimings {
             repair: 0.0,
@@ -514,7 +580,7 @@ fn atlas_of(
             pack: t_pack,
             total: t0.elapsed().as_secs_f64(),
         },
-    })
+    }))
 }
 
 /// The input's faces and the first triangle of each (`first[f]..first[f + 1]`).

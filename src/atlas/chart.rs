@@ -58,6 +58,10 @@ pub struct AtlasOptions {
     /// Edges whose faces' normals part by more than this (radians) are seams: no chart
     /// crosses them (`None`: no hard edges).
     pub hard_angle: Option<f64>,
+    /// Small atlases of few charts are also segmented with this normal cone (radians, wider
+    /// than [`ChartOptions::max_angle`]) and that atlas kept where it has no more charts and
+    /// packs tighter (`None`: one segmentation).
+    pub wide_angle: Option<f64>,
 }
 
 impl Default for AtlasOptions {
@@ -72,9 +76,13 @@ impl Default for AtlasOptions {
             arap_iterations: 10,
             limits: Limits::default(),
             hard_angle: None,
+            wide_angle: Some(WIDE_ANGLE.to_radians()),
         }
     }
 }
+
+/// Default of [`AtlasOptions::wide_angle`] (degrees).
+pub const WIDE_ANGLE: f64 = 90.0;
 
 /// Charts above this share of the area are held to [`AtlasOptions::min_fill`].
 pub(super) const FILL_SHARE: f64 = 0.05;

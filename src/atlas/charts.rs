@@ -21,10 +21,13 @@ pub struct ChartOptions {
     pub min_faces: usize,
 }
 
+/// Default of [`ChartOptions::max_angle`] (degrees).
+pub const MAX_ANGLE: f64 = 75.0;
+
 impl Default for ChartOptions {
     fn default() -> Self {
         ChartOptions {
-            max_angle: 75f64.to_radians(),
+            max_angle: MAX_ANGLE.to_radians(),
             min_faces: 4,
         }
     }

@@ -101,6 +101,33 @@ pub(super) struct Job<'a> {
     pub(super) method: PackMethod,
     /// How raster placement ranks a chart's turns.
     pub(super) rank: Rank,
+    /// Orientations raster placement tries per chart: 4 (quarter turns of the minimum-area
+    /// rectangle's angle) or 8 (also those turned by an eighth).
+    pub(super) turns: u32,
+}
+
+impl Job<'_> {
+    /// Chart `c`'s map at density `d` in orientation `k`: `k % 4` quarter turns of the
+    /// minimum-area angle, plus an eighth of a turn for `k ≥ 4`.
+    pub(super) fn transform(&self, c: usize, d: f64, k: u32) -> Transform {
+        let a = if k < 4 {
+            self.angles[c]
+        } else {
+            self.angles[c] + std::f64::consts::FRAC_PI_4
+        };
+        Transform::new(&self.charts[c].uv, a, d, self.padding).turned(k % 4)
+    }
+
+    /// The rotation of orientation `k` of chart `c` (radians).
+    pub(super) fn angle(&self, c: usize, k: u32) -> f64 {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+        let a = if k < 4 {
+            self.angles[c]
+        } else {
+            self.angles[c] + FRAC_PI_4
+        };
+        a + (k % 4) as f64 * FRAC_PI_2
+    }
 }
 
 /// How raster placement picks among a chart's four turns (each at its first fit).

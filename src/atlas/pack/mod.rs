@@ -110,6 +110,11 @@ pub struct Packing {
 
 /// Packs `charts` on one page.
 pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
+    pack_turned(charts, opts, true)
+}
+
+/// [`pack`], with eighth turns tried (up to [`FEW_CHARTS`] charts) or not.
+fn pack_turned(charts: &[ChartUv], opts: &PackOptions, eighths: bool) -> Result<Packing> {
     validate(charts, opts)?;
     let (width, height) = page(opts);
     let angles: Vec<f64> = charts.iter().map(|c| min_area_angle(&c.uv)).collect();
@@ -127,9 +132,12 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
         return pack_pages(charts, opts, &angles, order, method, d);
     }
     let mut orders = vec![order];
-    // A few large charts leave gaps that their order decides, and packing them is cheap: the
-    // order by the minimum-area rectangle's longer side is tried too, and the more efficient
-    // packing kept (the first on a tie).
+    let mut turns = vec![4];
+    // A few large charts leave gaps that their order and orientations decide, and packing
+    // them is cheap: the order by the minimum-area rectangle's longer side is tried too, and
+    // each order with eighth turns as well as quarter turns (an eighth turn can nest a chart
+    // in a corner, or lay a long one along the diagonal: denser but less efficient); the
+    // most efficient packing is kept (the first on a tie).
     if method == PackMethod::Raster && charts.len() <= FEW_CHARTS {
         let rect: Vec<[f64; 2]> = charts
             .iter()
@@ -142,11 +150,19 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
         if o != orders[0] {
             orders.push(o);
         }
+        if eighths {
+            turns.push(8);
+        }
     }
-    // The orders are packed side by side; the first most efficient is kept, as in sequence.
-    let packed: Vec<Packing> = orders
+    let jobs: Vec<(Vec<usize>, u32)> = turns
+        .iter()
+        .flat_map(|&t| orders.iter().map(move |o| (o.clone(), t)))
+        .collect();
+    // The candidates are packed side by side; the first most efficient is kept, as in
+    // sequence.
+    let packed: Vec<Packing> = jobs
         .into_par_iter()
-        .map(|order| -> Result<Packing> {
+        .map(|(order, turns)| -> Result<Packing> {
             let mut job = Job {
                 charts,
                 angles: angles.clone(),
@@ -156,6 +172,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
                 padding: opts.padding,
                 method,
                 rank: Rank::Rows,
+                turns,
             };
             let mut p = search(&job, total, opts, None)?.ok_or_else(|| {
                 Error::Invalid("internal: the density search found nothing".into())
@@ -182,7 +199,7 @@ pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
     best.ok_or_else(|| Error::Invalid("no packing order".into()))
 }
 
-/// Raster placement tries a second chart order up to this many charts.
+/// Raster placement tries a second chart order, and eighth turns, up to this many charts.
 const FEW_CHARTS: usize = 16;
 
 /// The density search of [`pack`] for one order of the charts and one ranking: from 3/4 of
@@ -326,8 +343,8 @@ fn search(
     let mut uv = Vec::with_capacity(charts.len());
     let mut placements = Vec::with_capacity(charts.len());
     for (i, (c, &(k, texel))) in charts.iter().zip(&placed).enumerate() {
-        let angle = job.angles[i] + k as f64 * std::f64::consts::FRAC_PI_2;
-        let t = Transform::new(&c.uv, job.angles[i], d_ok, opts.padding).turned(k);
+        let angle = job.angle(i, k);
+        let t = job.transform(i, d_ok, k);
         uv.push(
             c.uv.iter()
                 .map(|&p| {
@@ -531,10 +548,7 @@ impl Job<'_> {
         placed
             .iter()
             .enumerate()
-            .map(|(c, &(k, pos))| {
-                let t = Transform::new(&self.charts[c].uv, self.angles[c], d, self.padding);
-                pos[1] + t.turned(k).size[1]
-            })
+            .map(|(c, &(k, pos))| pos[1] + self.transform(c, d, k).size[1])
             .max()
             .unwrap_or(0)
             .max(1)
@@ -590,34 +604,10 @@ mod tests {
         !(sep(t, u) || sep(u, t))
     }
 
-    #[test]
-    fn packed_charts_are_disjoint_padded_inside_the_page_and_deterministic() {
-        let mut charts = Vec::new();
-        let mut seed = 5u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for _ in 0..25 {
-            let (s, a) = (0.2 + 2.0 * rnd(), 6.0 * rnd());
-            charts.push(square(100.0 * rnd(), -50.0 * rnd(), s, a));
-        }
-        // A thin triangle fan too.
-        charts.push(ChartUv {
-            uv: vec![[0.0, 0.0], [5.0, 0.1], [5.0, 0.3], [0.2, 0.4]],
-            tris: vec![[0, 1, 2], [0, 2, 3]],
-        });
-        let opts = PackOptions {
-            resolution: 128,
-            padding: 2,
-            ..Default::default()
-        };
-        let p = pack(&charts, &opts).unwrap();
-        assert_eq!(p, pack(&charts, &opts).unwrap(), "deterministic");
-        let side = 128.0;
-        let pad = 2.0 / side;
+    /// Every packed chart inside the unit page, its shape kept (area scaled by the density
+    /// squared, never mirrored), and no two nearer than `padding` texels of a `side` page.
+    fn assert_placed_apart(charts: &[ChartUv], p: &Packing, side: f64, padding: f64) {
+        let pad = padding / side;
         for (i, u) in p.uv.iter().enumerate() {
             for q in u {
                 assert!(
@@ -661,8 +651,87 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn packed_charts_are_disjoint_padded_inside_the_page_and_deterministic() {
+        let mut charts = Vec::new();
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..25 {
+            let (s, a) = (0.2 + 2.0 * rnd(), 6.0 * rnd());
+            charts.push(square(100.0 * rnd(), -50.0 * rnd(), s, a));
+        }
+        // A thin triangle fan too.
+        charts.push(ChartUv {
+            uv: vec![[0.0, 0.0], [5.0, 0.1], [5.0, 0.3], [0.2, 0.4]],
+            tris: vec![[0, 1, 2], [0, 2, 3]],
+        });
+        let opts = PackOptions {
+            resolution: 128,
+            padding: 2,
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        assert_eq!(p, pack(&charts, &opts).unwrap(), "deterministic");
+        assert_placed_apart(&charts, &p, 128.0, 2.0);
         eprintln!("efficiency {:.3}, density {:.3}", p.efficiency, p.density);
         assert!(p.efficiency > 0.3, "efficiency {}", p.efficiency);
+    }
+
+    #[test]
+    fn eighth_turns_pack_a_few_triangles_tighter_and_still_apart() {
+        // Twelve random triangles where an eighth turn nests some in the gaps the others leave
+        // (of seeds 1 to 8, it gains on 6 and 8; here 0.710 against 0.619).
+        let mut seed = 8u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let charts: Vec<ChartUv> = (0..12)
+            .map(|_| ChartUv {
+                uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
+                tris: vec![[0, 1, 2]],
+            })
+            .map(|mut c| {
+                if orient(c.uv[0], c.uv[1], c.uv[2]) < 0.0 {
+                    c.uv.swap(1, 2);
+                }
+                c
+            })
+            .collect();
+        let opts = PackOptions {
+            resolution: 256,
+            padding: 2,
+            ..Default::default()
+        };
+        let p = pack(&charts, &opts).unwrap();
+        let q = pack_turned(&charts, &opts, false).unwrap();
+        assert_placed_apart(&charts, &p, 256.0, 2.0);
+        // Some chart sits at an eighth turn of its minimum-area angle, and the packing kept is
+        // more efficient than the best of quarter turns alone.
+        let eighth = p.placements.iter().zip(&charts).any(|(pl, c)| {
+            let r = (pl.angle - min_area_angle(&c.uv)).rem_euclid(std::f64::consts::FRAC_PI_2);
+            (r - std::f64::consts::FRAC_PI_4).abs() < 1e-9
+        });
+        eprintln!(
+            "efficiency {:.4} against {:.4} in quarter turns",
+            p.efficiency, q.efficiency
+        );
+        assert!(eighth, "no chart at an eighth turn");
+        assert!(
+            p.efficiency > q.efficiency,
+            "{} against {}",
+            p.efficiency,
+            q.efficiency
+        );
     }
 
     /// Axis-aligned bounding boxes of the packed charts: inside the unit page and pairwise at

@@ -54,6 +54,7 @@ pub(super) fn place_pages(
             padding,
             method,
             rank: Rank::Rows,
+            turns: 4,
         };
         let (placed, left) = match method {
             PackMethod::Raster => fill(&job, d, true)

@@ -284,7 +284,7 @@ pub(super) fn try_pack(job: &Job<'_>, d: f64) -> Option<Placed> {
 /// tried; without, the first that does not fit ends it (`None`).
 pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usize>)> {
     let rank = job.rank;
-    let (charts, angles, order) = (job.charts, &job.angles[..], &job.order[..]);
+    let (charts, order) = (job.charts, &job.order[..]);
     let (width, height, padding) = (job.width, job.height, job.padding);
     let mut page = Page::new(width, height);
     let mut out = vec![(0u32, [0u32; 2]); charts.len()];
@@ -306,15 +306,22 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
         // position can beat the best so far (densities, not turns, run in parallel: a chart's
         // scans are too short to share).
         // The chart is rasterised and dilated once; its turns are those masks turned.
-        let t0 = Transform::new(&charts[c].uv, angles[c], d, padding);
+        // With eight orientations, the chart turned by an eighth is rasterised too.
         let fits = |t: &Transform| t.size[0] <= width && t.size[1] <= height;
-        let base = (fits(&t0) || fits(&t0.turned(1))).then(|| {
-            let m = rasterize(&charts[c], &t0);
-            let g = m.dilate(padding);
-            (m, g)
-        });
+        let bases: Vec<(Transform, Option<(Mask, Mask)>)> = (0..job.turns / 4)
+            .map(|e| {
+                let t0 = job.transform(c, d, 4 * e);
+                let base = (fits(&t0) || fits(&t0.turned(1))).then(|| {
+                    let m = rasterize(&charts[c], &t0);
+                    let g = m.dilate(padding);
+                    (m, g)
+                });
+                (t0, base)
+            })
+            .collect();
         let attempt = |k: u32, best: Option<Key>| -> Option<(Key, [u32; 2])> {
-            let t = t0.turned(k);
+            let (t0, base) = &bases[(k / 4) as usize];
+            let t = t0.turned(k % 4);
             let (_, g0) = base.as_ref()?;
             if t.size[0] > width || t.size[1] > height {
                 return None;
@@ -327,7 +334,7 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
                 let by_rows = (b.rows + 1).saturating_sub(rows) * width as u64;
                 by_rows.max(b.pos + 1)
             });
-            let grown = g0.turned(k);
+            let grown = g0.turned(k % 4);
             // Positions before the bound this mask met earlier are still occupied.
             let key = (grown.width, grown.rows, grown.bits);
             let start = seen.borrow().get(&key).copied().unwrap_or(0);
@@ -364,7 +371,7 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
             (a, b) => a.or(b),
         };
         let mut best = attempt(0, None);
-        for k in 1..4 {
+        for k in 1..job.turns {
             let r = attempt(k, best.as_ref().map(|b| b.0));
             best = better(best, r);
         }
@@ -377,7 +384,7 @@ pub(super) fn fill(job: &Job<'_>, d: f64, skip: bool) -> Option<(Placed, Vec<usi
         };
         let k = key.turn;
         // Only the winning turn's own texels are stamped.
-        let m = base.as_ref()?.0.turned(k);
+        let m = bases[(k / 4) as usize].1.as_ref()?.0.turned(k % 4);
         top = key.rows;
         page.stamp(&m, pos[0], pos[1]);
         out[c] = (k, pos);
@@ -602,6 +609,7 @@ mod tests {
             padding: 0,
             method: PackMethod::Raster,
             rank,
+            turns: 4,
         };
         let (rows, scan) = (
             try_pack(&job(Rank::Rows), 1.0).expect("fits"),
