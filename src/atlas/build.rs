@@ -318,7 +318,7 @@ fn atlas_of(
     };
     // One chart stays one under a wider cone.
     let n = first.charts.len();
-    if n < 2 || n > WIDE_CHARTS || mesh.num_triangles() > WIDE_TRIANGLES {
+    if !(2..=WIDE_CHARTS).contains(&n) || mesh.num_triangles() > WIDE_TRIANGLES {
         return Ok(first);
     }
     let o = AtlasOptions {
