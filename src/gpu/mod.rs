@@ -4,8 +4,8 @@
 //! feature (on by default).
 //!
 //! Imports nothing itself; its files import each other, `backend` (the system and the
-//! `LocalGlobal` trait), `geometry`, `distortion` (the f32 mirrors) and `error`, never `atlas`,
-//! `unwrap` or the CLI.
+//! `LocalGlobal` trait), `geometry`, `distortion` (the f32 mirrors), `solve` (the multigrid
+//! hierarchy) and `error`, never `atlas`, `unwrap` or the CLI.
 
 pub mod arap;
 pub mod buffers;
@@ -19,6 +19,7 @@ pub mod rhs;
 pub mod segments;
 pub mod spmv;
 pub mod triangle_metrics;
+pub mod vcycle;
 
 /// Deprecated path of [`triangle_metrics`] (the kernel's host file before it was renamed).
 pub use triangle_metrics as distortion;
@@ -34,6 +35,7 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("rhs.wgsl", rhs::SHADER),
     ("spmv.wgsl", spmv::SHADER),
     ("triangle_metrics.wgsl", triangle_metrics::SHADER),
+    ("vcycle.wgsl", vcycle::SHADER),
 ];
 
 /// The interface of every kernel as its host file binds it (checked against naga's
@@ -45,6 +47,7 @@ pub const KERNELS: &[&program::Kernel] = &[
     &rhs::KERNEL,
     &spmv::KERNEL,
     &triangle_metrics::KERNEL,
+    &vcycle::KERNEL,
 ];
 
 /// WGSL libraries: functions only, prepended to the kernels that use them.

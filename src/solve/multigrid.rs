@@ -209,6 +209,15 @@ struct Level {
     r: Csr,
 }
 
+/// One level of a [`Multigrid`] as the GPU V-cycle uploads it: the matrix, `ω / a_ii`, the
+/// prolongation from the next level and its transpose.
+pub struct LevelParts<'a> {
+    pub a: &'a Csr,
+    pub omega_inv_diag: Vec<f64>,
+    pub p: &'a Csr,
+    pub r: &'a Csr,
+}
+
 /// A smoothed-aggregation hierarchy, built once for a matrix and applied as a V-cycle.
 pub struct Multigrid {
     levels: Vec<Level>,
@@ -372,6 +381,39 @@ impl Multigrid {
         s
     }
 
+    /// Damped-Jacobi sweeps before and after the coarse correction.
+    pub fn sweeps(&self) -> usize {
+        self.sweeps
+    }
+
+    /// Each level above the coarsest, finest first, as the V-cycle reads it.
+    pub fn levels(&self) -> Vec<LevelParts<'_>> {
+        self.levels
+            .iter()
+            .map(|l| LevelParts {
+                a: &l.a,
+                omega_inv_diag: l.inv_diag.iter().map(|d| l.omega * d).collect(),
+                p: &l.p,
+                r: &l.r,
+            })
+            .collect()
+    }
+
+    /// The coarsest level's inverse, dense and row-major (`n_c × n_c`, from its factor).
+    pub fn coarse_inverse(&self) -> Vec<f64> {
+        let n = self.coarse_n;
+        let mut m = vec![0.0; n * n];
+        for j in 0..n {
+            m[j * n + j] = 1.0;
+        }
+        if let Some(c) = &self.coarse {
+            // Column-major identity solved in place: column j of A⁻¹, which is also row j
+            // (A⁻¹ is symmetric).
+            c.solve_in_place(faer::MatMut::from_column_major_slice_mut(&mut m, n, n));
+        }
+        m
+    }
+
     /// `z ≈ A⁻¹ r`: one V-cycle from `z = 0`.
     pub fn apply(&self, r: &[f64], z: &mut [f64]) {
         self.cycle(0, r, z);
@@ -418,13 +460,13 @@ impl Multigrid {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::solve::pcg::{pcg, sym_lower_matvec};
 
     /// The cotangent Laplacian of a planar hexagonal disk of `rings` rings, jittered, with
     /// vertex 0 eliminated (lower triangle).
-    fn laplacian(rings: usize) -> faer::sparse::SparseColMat<usize, f64> {
+    pub(crate) fn laplacian(rings: usize) -> faer::sparse::SparseColMat<usize, f64> {
         let (pts, tris) = crate::methods::tests::hex_disk(rings);
         let pos: Vec<[f64; 2]> = pts
             .iter()
