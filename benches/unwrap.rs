@@ -123,6 +123,7 @@ fn main() {
             iterations: 100,
             tol: 0.0,
             fixed_vertex: None,
+            ..Default::default()
         };
         // Factorisation of the ARAP Laplacian alone (assembly + symbolic + numeric).
         let (t_factor, _) = best(repeat, || {

@@ -14,6 +14,13 @@
 // floor of its evaluation, |r_c| <= eta |S_c| (S_i = sum of the magnitudes of the terms of r_i),
 // or after max_iter iterations.
 //
+// With the multigrid preconditioner (flexible CG, Polak-Ribiere beta, since an f32 V-cycle is
+// not exactly symmetric; Notay 2000), z = M^-1 r is written by vcycle.wgsl between the
+// entries `*_flexible`: one iteration is spmv, dot_pap, reduce_pap, update_xr_flexible
+// (partials of r_new.z_old, r_new.r_new), reduce_rr, the V-cycle, dot_rz, reduce_rz_flexible,
+// update_p_flexible (beta = (r_new.z_new - r_new.z_old) / r_old.z_old); the start and restarts
+// run the V-cycle on the true residual, then init_flexible and reduce_init.
+//
 // CPU mirror: gpu::pcg::mirror.
 
 struct Params {
@@ -36,6 +43,8 @@ struct Mail {
     ss: vec2<f32>,
     eta2: f32,
     _pad1: u32,
+    // Flexible CG: r_new . z_old, the Polak-Ribiere correction of beta.
+    rz_mix: vec2<f32>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -211,5 +220,89 @@ fn update_p(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let beta = safe_div(mail.rz_new, mail.rz);
+    p[i] = z[i] + beta * p[i];
+}
+
+// d = 0, p = z (the V-cycle's z of the true residual); partials of (r.z, r.r).
+@compute @workgroup_size(256)
+fn init_flexible(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                 @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        let ri = r[i];
+        let zi = z[i];
+        x[i] = vec2<f32>(0.0);
+        p[i] = zi;
+        c = vec4<f32>(ri * zi, ri * ri);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+// x += alpha p, r -= alpha Ap; partials of (r.z_old, r.r), z still the previous iteration's.
+@compute @workgroup_size(256)
+fn update_xr_flexible(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                      @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    let running = mail.done == 0u;
+    let alpha = safe_div(mail.rz, mail.pap);
+    var c = vec4<f32>(0.0);
+    if (i < params.n && running) {
+        x[i] = x[i] + alpha * p[i];
+        let ri = r[i] - alpha * ap[i];
+        r[i] = ri;
+        c = vec4<f32>(ri * z[i], ri * ri);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+@compute @workgroup_size(256)
+fn reduce_rr(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u && mail.done == 0u) {
+        mail.rz_mix = s.xy;
+        mail.rr = s.zw;
+        mail.iters = mail.iters + 1u;
+        mail.done = select(0u, 1u, converged(s.zw) || mail.iters >= params.max_iter);
+    }
+}
+
+// Partials of (r.z, 0, 0), z the V-cycle's of the new residual.
+@compute @workgroup_size(256)
+fn dot_rz(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+          @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        c = vec4<f32>(r[i] * z[i], 0.0, 0.0);
+    }
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
+@compute @workgroup_size(256)
+fn reduce_rz_flexible(@builtin(local_invocation_index) lid: u32) {
+    let s = sum_partials(lid);
+    if (lid == 0u && mail.done == 0u) {
+        mail.rz_new = s.xy;
+    }
+}
+
+// p = z + beta p, beta = (r.z_new - r.z_old) / rz_old (Polak-Ribiere).
+@compute @workgroup_size(256)
+fn update_p_flexible(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = row(gid);
+    if (i >= params.n || mail.done != 0u) {
+        return;
+    }
+    let beta = safe_div(mail.rz_new - mail.rz_mix, mail.rz);
     p[i] = z[i] + beta * p[i];
 }

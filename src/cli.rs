@@ -79,6 +79,9 @@ pub enum Command {
         /// The GPU CG's relative residual target, ‖r‖ ≤ tol ‖b‖ (default 1e-6).
         #[arg(long, default_value_t = 1e-6)]
         cg_tol: f32,
+        /// The GPU CG's preconditioner.
+        #[arg(long, value_enum, default_value_t = PreconditionerArg::Multigrid)]
+        preconditioner: PreconditionerArg,
         #[arg(long)]
         json: bool,
     },
@@ -297,6 +300,23 @@ pub enum BackendArg {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PreconditionerArg {
+    /// Diagonal scaling, fused into the CG's vector updates.
+    Jacobi,
+    /// One smoothed-aggregation V-cycle, built once on the CPU (flexible CG).
+    Multigrid,
+}
+
+impl From<PreconditionerArg> for crate::backend::Preconditioner {
+    fn from(p: PreconditionerArg) -> Self {
+        match p {
+            PreconditionerArg::Jacobi => crate::backend::Preconditioner::Jacobi,
+            PreconditionerArg::Multigrid => crate::backend::Preconditioner::Multigrid,
+        }
+    }
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BoundaryArg {
     Circle,
     Square,
@@ -339,6 +359,9 @@ pub struct ParamArgs {
     /// Where ARAP iterations run.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
+    /// The GPU CG's preconditioner (the CPU factors the system instead).
+    #[arg(long, value_enum, default_value_t = PreconditionerArg::Multigrid)]
+    pub preconditioner: PreconditionerArg,
     /// Cut components that are not disks to disks first (seams duplicate UVs only).
     #[arg(long, value_enum, default_value_t = CutArg::None)]
     pub cut: CutArg,
@@ -393,6 +416,7 @@ impl ParamArgs {
                 iterations: self.iterations,
                 tol: self.tol,
                 fixed_vertex: None,
+                preconditioner: self.preconditioner.into(),
             },
             slim: crate::methods::slim::SlimOptions {
                 iterations: self.iterations,
@@ -458,13 +482,18 @@ pub fn main() -> i32 {
             iterations,
             subdivide,
             cg_tol,
+            preconditioner,
             json,
             ..
         }) => {
             #[cfg(feature = "gpu")]
             let r = compare_cmd(
                 &mesh,
-                &crate::compare::CompareOptions { iterations, cg_tol },
+                &crate::compare::CompareOptions {
+                    iterations,
+                    cg_tol,
+                    preconditioner: preconditioner.into(),
+                },
                 subdivide,
                 json,
             );
@@ -679,6 +708,7 @@ fn demo() -> Result<()> {
         uv_set: 0,
         quiet: true,
         backend: BackendArg::Auto,
+        preconditioner: PreconditionerArg::Multigrid,
         cut: CutArg::None,
         input_args: InputArgs::default(),
     };

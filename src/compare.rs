@@ -79,11 +79,43 @@ pub struct CompareReport {
     pub cg_tol: f32,
     /// Dispatches per kernel pass (above 1 where arrays exceed the largest storage binding).
     pub gpu_splits: crate::gpu::arap::Splits,
+    /// The GPU CG's preconditioner and the dispatches of one of its iterations.
+    pub preconditioner: crate::backend::Preconditioner,
+    pub dispatches_per_cg_iteration: usize,
+    /// Bytes one CG iteration reads and writes (from the array sizes).
+    pub bytes_per_cg_iteration: u64,
+    /// The GPU run's global steps, each: CG iterations (every refinement round), iterations
+    /// recorded, dispatches, submits, status readbacks, bytes.
+    pub gpu_steps: Vec<crate::gpu::pcg::Counters>,
+    /// Their sum.
+    pub gpu_total: crate::gpu::pcg::Counters,
+    /// The CG's projected time on a device of the stated launch cost and bandwidth.
+    pub projected: Projection,
     /// GPU time per phase over the whole run, and CG iterations.
     pub gpu_phases: crate::gpu::arap::PhaseTimes,
     /// The acceptance test of a GPU against the reference: energy within 0.5% + 1e-7, flips
     /// within max(2, 1%), UV deviation below 1e-3 of the diagonal.
     pub pass: bool,
+}
+
+/// A projected CG time: `dispatches · dispatch_s + bytes / bandwidth` (launch-bound and
+/// bandwidth-bound parts added; defaults 5 µs a dispatch, 2.5 TB/s, to be replaced by
+/// measured values).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Projection {
+    pub dispatch_s: f64,
+    pub bytes_per_s: f64,
+    pub seconds: f64,
+}
+
+impl Projection {
+    pub fn of(c: &crate::gpu::pcg::Counters, dispatch_s: f64, bytes_per_s: f64) -> Projection {
+        Projection {
+            dispatch_s,
+            bytes_per_s,
+            seconds: c.dispatches as f64 * dispatch_s + c.bytes as f64 / bytes_per_s,
+        }
+    }
 }
 
 /// What to compare.
@@ -93,6 +125,8 @@ pub struct CompareOptions {
     pub iterations: usize,
     /// The GPU CG's relative residual target ([`crate::gpu::pcg::DEFAULT_TOL`] by default).
     pub cg_tol: f32,
+    /// The GPU CG's preconditioner.
+    pub preconditioner: crate::backend::Preconditioner,
 }
 
 impl Default for CompareOptions {
@@ -100,6 +134,7 @@ impl Default for CompareOptions {
         CompareOptions {
             iterations: 100,
             cg_tol: crate::gpu::pcg::DEFAULT_TOL,
+            preconditioner: crate::backend::Preconditioner::Multigrid,
         }
     }
 }
@@ -130,7 +165,8 @@ pub fn compare(
     let nt = p.mesh.num_triangles();
 
     // Stage 1: Jacobians, on the fixed-point start as the GPU path stores it.
-    let mut gpu = GpuArap::new(ctx, p, &start, fixed)?;
+    let lim = crate::gpu::segments::Limits::of(ctx);
+    let mut gpu = GpuArap::preconditioned(ctx, p, &start, fixed, &lim, opts.preconditioner)?;
     gpu.set_tolerance(opts.cg_tol);
     let fx = gpu.fixed();
     let mut jacobians = Diff::default();
@@ -218,6 +254,7 @@ pub fn compare(
         iterations,
         tol: 0.0,
         fixed_vertex: Some(fixed),
+        preconditioner: opts.preconditioner,
     };
     let t0 = Instant::now();
     let mut cpu = Arap::new(p, &start, opts)?;
@@ -228,7 +265,7 @@ pub fn compare(
     let t1 = Instant::now();
     // The GPU run drives the backend directly (the same order as `Arap::step`) to keep its
     // phase timings.
-    let mut g = GpuArap::new(ctx, p, &start, fixed)?;
+    let mut g = GpuArap::preconditioned(ctx, p, &start, fixed, &lim, opts.preconditioner)?;
     g.set_tolerance(opts_cg_tol);
     let setup_gpu_s = t1.elapsed().as_secs_f64();
     let mut energy_gpu = vec![g.local_step()?];
@@ -241,6 +278,11 @@ pub fn compare(
     g.read_uv(&mut uv_gpu)?;
     let mut gpu_phases = g.times();
     let gpu_splits = g.splits();
+    let dispatches_per_cg_iteration = g.dispatches_per_cg_iteration();
+    let bytes_per_cg_iteration = g.bytes_per_cg_iteration();
+    let gpu_steps = g.step_counters().to_vec();
+    let mut gpu_total = crate::gpu::pcg::Counters::default();
+    gpu_steps.iter().for_each(|c| gpu_total.add(c));
     gpu_phases.readback += t_read.elapsed().as_secs_f64();
     let time_gpu_s = t1.elapsed().as_secs_f64();
     // The CPU again, from the start rounded to f32 (relative to the fixed vertex): how far an
@@ -289,6 +331,12 @@ pub fn compare(
         iterations_gpu_s: time_gpu_s - setup_gpu_s,
         cg_tol: opts_cg_tol,
         gpu_splits,
+        preconditioner: opts.preconditioner,
+        dispatches_per_cg_iteration,
+        bytes_per_cg_iteration,
+        projected: Projection::of(&gpu_total, 5e-6, 2.5e12),
+        gpu_steps,
+        gpu_total,
         pass,
     })
 }

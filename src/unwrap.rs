@@ -49,6 +49,10 @@ pub struct ComponentResult {
     pub pins: Option<(u32, u32)>,
     /// Cotangent weights clamped in this component.
     pub clamped_triangles: usize,
+    /// GPU ARAP: each global step's CG iterations and counters (dispatches, submits,
+    /// readbacks, bytes); absent on the CPU.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub global_steps: Vec<crate::backend::SolveInfo>,
 }
 
 /// The result of [`unwrap()`].
@@ -278,6 +282,7 @@ pub fn unwrap(
             stop: out.stop,
             pins: None,
             clamped_triangles: p.cot.clamped,
+            global_steps: out.global_steps,
         };
         match out.detail {
             Detail::None => {}

@@ -560,6 +560,7 @@ fn arap_exactly_100(p: &Prepared, start: &[[f64; 2]]) -> Arap {
             iterations: 100,
             tol: 0.0,
             fixed_vertex: None,
+            ..Default::default()
         },
     )
     .unwrap()

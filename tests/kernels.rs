@@ -427,6 +427,7 @@ fn gpu_arap_matches_the_cpu_reference() {
     let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
     };
+    use unfold::backend::Preconditioner;
     use unfold::methods::arap::{Arap, ArapOptions};
     // CI budget on lavapipe: meshes of at most 5k faces, 20 iterations.
     for path in common::disks(&dir, 5_000) {
@@ -438,22 +439,30 @@ fn gpu_arap_matches_the_cpu_reference() {
             iterations: 20,
             tol: 0.0,
             fixed_vertex: Some(fixed),
+            ..Default::default()
         };
         let mut cpu = Arap::new(&p, &start, opts).unwrap();
         cpu.solve(20, |_, _| true).unwrap();
-        let g = GpuArap::new(ctx, &p, &start, fixed).unwrap();
-        let mut gpu = Arap::with_backend(Box::new(g), p.mesh.num_vertices(), opts).unwrap();
-        gpu.solve(20, |_, _| true).unwrap();
-        let (ec, eg) = (cpu.energy(), gpu.energy());
-        eprintln!("{name}: E cpu {ec:.8} gpu {eg:.8}");
-        assert!(
-            (eg - ec).abs() <= 0.005 * ec + 1e-7,
-            "{name}: E gpu {eg} vs cpu {ec}"
-        );
-        let (uc, ug) = (cpu.uv().unwrap(), gpu.uv().unwrap());
-        let dev = unfold::align::align(&ug, &uc, unfold::align::Fit::Rigid).max_deviation
-            / unfold::align::bbox_diagonal(&uc);
-        assert!(dev < 1e-3, "{name}: UV deviation {dev} of the diagonal");
+        // Both preconditioners meet the same figures.
+        for pre in [Preconditioner::Jacobi, Preconditioner::Multigrid] {
+            let lim = unfold::gpu::segments::Limits::of(ctx);
+            let g = GpuArap::preconditioned(ctx, &p, &start, fixed, &lim, pre).unwrap();
+            let mut gpu = Arap::with_backend(Box::new(g), p.mesh.num_vertices(), opts).unwrap();
+            gpu.solve(20, |_, _| true).unwrap();
+            let (ec, eg) = (cpu.energy(), gpu.energy());
+            eprintln!("{name} {pre:?}: E cpu {ec:.8} gpu {eg:.8}");
+            assert!(
+                (eg - ec).abs() <= 0.005 * ec + 1e-7,
+                "{name} {pre:?}: E gpu {eg} vs cpu {ec}"
+            );
+            let (uc, ug) = (cpu.uv().unwrap(), gpu.uv().unwrap());
+            let dev = unfold::align::align(&ug, &uc, unfold::align::Fit::Rigid).max_deviation
+                / unfold::align::bbox_diagonal(&uc);
+            assert!(
+                dev < 1e-3,
+                "{name} {pre:?}: UV deviation {dev} of the diagonal"
+            );
+        }
     }
 }
 
@@ -476,6 +485,7 @@ fn jacobians_and_singular_values_match_mirror_and_f64() {
                 iterations: 30,
                 tol: 0.0,
                 fixed_vertex: None,
+                ..Default::default()
             },
         )
         .unwrap();
@@ -691,4 +701,135 @@ fn the_v_cycle_matches_its_mirror_and_the_f64_v_cycle_on_disk_meshes() {
         tried += 1;
     }
     assert!(tried > 0);
+}
+
+#[test]
+fn the_multigrid_cg_solves_the_arap_system_in_fewer_iterations_and_matches_its_mirror() {
+    use unfold::gpu::pcg::{self, Preconditioner};
+    use unfold::gpu::segments::Limits;
+    use unfold::gpu::vcycle::Hierarchy;
+    use unfold::solve::multigrid::{Multigrid, MultigridOptions};
+    let Some((_g, dir, ctx)) = gpu_and_meshes() else {
+        return;
+    };
+    for path in common::disks(&dir, 10_000) {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let p = Prepared::new(unfold::mesh::io::load(&path).unwrap());
+        let (start, fixed) = shifted_lscm(&p);
+        let sys = ArapSystem::new(&p, &start, fixed).unwrap();
+        let csr = Csr::from_lower(sys.matrix.as_ref());
+        let lim = Limits::of(ctx);
+        let mut its = Vec::new();
+        for pre in [Preconditioner::Jacobi, Preconditioner::Multigrid] {
+            let mut g = GpuArap::preconditioned(ctx, &p, &start, fixed, &lim, pre).unwrap();
+            g.local_step().unwrap();
+            let info = g.global_step().unwrap();
+            let b = g.read_rhs().unwrap();
+            let x64 = g.read_solution().unwrap();
+            let fx = g.fixed();
+            // The same backward-error figure as the Jacobi CG (above): ≤ 1e-6.
+            let ax = csr.apply64(&x64);
+            for c in 0..2 {
+                let res = (0..x64.len())
+                    .map(|i| (b[i][c] as f64 - ax[i][c]).abs())
+                    .fold(0.0, f64::max);
+                let xn = x64.iter().map(|v| v[c].abs()).fold(0.0, f64::max);
+                let bn = b.iter().map(|v| (v[c] as f64).abs()).fold(0.0, f64::max);
+                let be = res / (csr.inf_norm() * xn + bn);
+                assert!(be <= 1e-6, "{name} {pre:?} column {c}: backward error {be}");
+            }
+            its.push(info.iterations);
+            if pre == Preconditioner::Multigrid {
+                // The mirror of the flexible CG reaches the same solution.
+                let h = Hierarchy::of(
+                    &Multigrid::new(sys.matrix.as_ref(), MultigridOptions::default()).unwrap(),
+                );
+                let mut xm: Vec<[i64; 2]> = sys
+                    .free_vertex
+                    .iter()
+                    .map(|&v| {
+                        [
+                            fx.encode(start[v as usize][0]),
+                            fx.encode(start[v as usize][1]),
+                        ]
+                    })
+                    .collect();
+                let mi = pcg::mirror_preconditioned(
+                    &csr,
+                    &b,
+                    &mut xm,
+                    fx,
+                    pcg::DEFAULT_TOL,
+                    pcg::MAX_ITER,
+                    Some(&h),
+                );
+                let diag = unfold::align::bbox_diagonal(&x64);
+                let dev = x64
+                    .iter()
+                    .zip(&xm)
+                    .map(|(a, b)| (a[0] - fx.decode(b[0])).hypot(a[1] - fx.decode(b[1])))
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "{name}: CG iterations Jacobi {} / multigrid {} (mirror {mi}), {} dispatches \
+                     an iteration, mirror deviation {:.1e} of the diagonal",
+                    its[0],
+                    its[1],
+                    g.dispatches_per_cg_iteration(),
+                    dev / diag
+                );
+                assert!(dev <= 1e-3 * diag, "{name}: {dev} of {diag}");
+            }
+        }
+        // Never more iterations than Jacobi; past a thousand unknowns fewer, wherever the
+        // start is not already the solution (c3d_alligator is developable: 0 and 0).
+        assert!(its[1] <= its[0], "{name}: {its:?}");
+        if sys.matrix.nrows() > 1000 && its[0] > 0 {
+            assert!(its[1] < its[0], "{name}: {its:?}");
+        }
+    }
+}
+
+#[test]
+fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
+    use unfold::backend::Preconditioner;
+    use unfold::methods::arap::Arap;
+    use unfold::methods::options::{ArapOptions, Backend};
+    let Some((_g, dir, _ctx)) = gpu_and_meshes() else {
+        return;
+    };
+    let p = Prepared::new(unfold::mesh::io::load(&dir.join("bff_hemisphere.obj")).unwrap());
+    let start = lscm(&p, None).unwrap().uv;
+    for pre in [Preconditioner::Jacobi, Preconditioner::Multigrid] {
+        let opts = ArapOptions {
+            iterations: 5,
+            tol: 0.0,
+            preconditioner: pre,
+            ..Default::default()
+        };
+        let mut a = Arap::on_backend(&p, &start, opts, Backend::Gpu).unwrap();
+        a.solve(5, |_, _| true).unwrap();
+        assert_eq!(a.solves().len(), 5);
+        for s in a.solves() {
+            let c = s.counters;
+            assert_eq!(c.cg_iterations as usize, s.iterations);
+            // Iterations are recorded 16 per submit, each submit followed by one readback.
+            assert_eq!(c.iterations_recorded % 16, 0);
+            assert!(c.cg_iterations <= c.iterations_recorded);
+            let restarts = c.readbacks - 1 - c.iterations_recorded / 16;
+            // Submits: the start, the iteration batches, one update of u per round and one
+            // restart between rounds; readbacks: the start's, each batch's, each restart's.
+            let applies = c.submits - 1 - c.iterations_recorded / 16 - restarts;
+            assert!(applies == restarts || applies == restarts + 1, "{c:?}");
+            if pre == Preconditioner::Jacobi {
+                // One CSR range: SpMV + 5 a CG iteration; the start is the residual, two
+                // reductions of b, init, reduce; a restart three; an update one.
+                let want = 5 + 6 * c.iterations_recorded + applies + 3 * restarts;
+                assert_eq!(c.dispatches, want, "{c:?}");
+            } else {
+                assert!(c.dispatches > 6 * c.iterations_recorded, "{c:?}");
+            }
+            assert!(c.bytes > 0);
+        }
+        eprintln!("{pre:?}: {:?}", a.solves()[0]);
+    }
 }

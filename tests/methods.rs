@@ -126,6 +126,7 @@ fn arap_returns_a_planar_mesh_up_to_rigid_motion() {
             iterations: 5,
             tol: 0.0,
             fixed_vertex: None,
+            ..Default::default()
         },
     )
     .unwrap();
@@ -149,6 +150,7 @@ fn arap_returns_a_planar_mesh_up_to_rigid_motion() {
             iterations: 3000,
             tol: 0.0,
             fixed_vertex: None,
+            ..Default::default()
         },
     )
     .unwrap();
@@ -261,6 +263,7 @@ fn the_caller_drives_cancels_and_warm_starts_arap() {
         iterations: 50,
         tol: 0.0,
         fixed_vertex: None,
+        ..Default::default()
     };
     let mut a = Arap::new(&p, &start, opts).unwrap();
     let stop = a.solve(50, |s, _| s.iteration < 3).unwrap();

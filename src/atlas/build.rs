@@ -924,6 +924,7 @@ fn from_start(
                 iterations: opts.arap_iterations,
                 tol: 1e-4,
                 fixed_vertex: None,
+                ..Default::default()
             },
         )
     {

@@ -12,13 +12,53 @@ pub use system::{ArapSystem, opposite_edges};
 
 use crate::error::Result;
 
+/// The preconditioner of an iterative global solve (the GPU's CG; the CPU factors directly).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preconditioner {
+    /// `z = D⁻¹ r`, fused into the vector updates.
+    Jacobi,
+    /// One smoothed-aggregation V-cycle (Vaněk, Mandel and Brezina 1996; `solve::multigrid`),
+    /// built once on the CPU; the CG then takes Polak–Ribière's β (flexible CG). The default:
+    /// 10–330 times fewer CG iterations than Jacobi on the disk meshes (BENCHMARKS.md).
+    #[default]
+    Multigrid,
+}
+
+/// What a GPU global solve recorded (zero on the CPU): dispatches (recorded, also the no-ops after convergence),
+/// CG iterations recorded, submits, status readbacks and the bytes the dispatches read and
+/// write (from the array sizes).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SolveCounters {
+    pub cg_iterations: u64,
+    pub iterations_recorded: u64,
+    pub dispatches: u64,
+    pub submits: u64,
+    pub readbacks: u64,
+    pub bytes: u64,
+}
+
+impl SolveCounters {
+    pub fn add(&mut self, o: &SolveCounters) {
+        self.cg_iterations += o.cg_iterations;
+        self.iterations_recorded += o.iterations_recorded;
+        self.dispatches += o.dispatches;
+        self.submits += o.submits;
+        self.readbacks += o.readbacks;
+        self.bytes += o.bytes;
+    }
+}
+
 /// What a global solve did.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct SolveInfo {
     /// Iterations of an iterative solver (0 for a direct solve).
     pub iterations: usize,
     /// Final relative residual, where known.
     pub residual: f64,
+    /// Dispatches, submits, readbacks and bytes of a GPU solve.
+    #[serde(default)]
+    pub counters: SolveCounters,
 }
 
 /// The local/global iteration of ARAP-like methods (Liu et al. 2008).

@@ -15,6 +15,7 @@ pub fn arap_backend(
     start: &[[f64; 2]],
     fixed: u32,
     choice: Backend,
+    pre: super::Preconditioner,
 ) -> Result<Box<dyn LocalGlobal + Send>> {
     #[cfg(feature = "gpu")]
     {
@@ -24,11 +25,14 @@ pub fn arap_backend(
             Backend::Auto => crate::gpu::GpuContext::shared(crate::gpu::software_allowed()).ok(),
         };
         if let Some(ctx) = gpu {
-            return Ok(Box::new(crate::gpu::arap::GpuArap::new(
-                ctx, p, start, fixed,
+            let lim = crate::gpu::segments::Limits::of(ctx);
+            return Ok(Box::new(crate::gpu::arap::GpuArap::preconditioned(
+                ctx, p, start, fixed, &lim, pre,
             )?));
         }
     }
+    #[cfg(not(feature = "gpu"))]
+    let _ = pre;
     #[cfg(not(feature = "gpu"))]
     if choice == Backend::Gpu {
         return Err(no_gpu_feature());

@@ -15,15 +15,17 @@ use super::GpuContext;
 use super::buffers;
 use super::fixed::Fixed;
 use super::local_step::{LocalBinding, LocalInputs, LocalStep};
-use super::pcg::{self, Pcg};
+use super::pcg::{self, Pcg, Preconditioner};
 use super::program;
 use super::rhs::{Gather, GatherBinding, Incidence};
 use super::segments::Limits;
 use super::spmv::Csr;
+use super::vcycle::Hierarchy;
 use crate::backend::ArapSystem;
 use crate::backend::{LocalGlobal, SolveInfo};
 use crate::error::Result;
 use crate::methods::Prepared;
+use crate::solve::multigrid::{Multigrid, MultigridOptions};
 
 /// How many dispatches one pass of each kernel takes: 1 each unless arrays exceed the largest
 /// storage binding and are bound a range at a time.
@@ -45,6 +47,8 @@ pub struct PhaseTimes {
     pub readback: f64,
     pub cg_iterations: usize,
     pub global_steps: usize,
+    /// Building the multigrid hierarchy on the CPU (0 with Jacobi).
+    pub multigrid_setup: f64,
 }
 
 pub struct GpuArap {
@@ -67,6 +71,8 @@ pub struct GpuArap {
     inv_area: f64,
     tol: f32,
     times: PhaseTimes,
+    /// Counters of each global step so far.
+    steps: Vec<pcg::Counters>,
 }
 
 impl GpuArap {
@@ -89,6 +95,19 @@ impl GpuArap {
         start: &[[f64; 2]],
         fixed: u32,
         lim: &Limits,
+    ) -> Result<GpuArap> {
+        GpuArap::preconditioned(ctx, p, start, fixed, lim, Preconditioner::Jacobi)
+    }
+
+    /// As [`GpuArap::with_limits`], with the CG preconditioned by `pre` (the multigrid
+    /// hierarchy of the system built here, once, on the CPU).
+    pub fn preconditioned(
+        ctx: &'static GpuContext,
+        p: &Prepared,
+        start: &[[f64; 2]],
+        fixed: u32,
+        lim: &Limits,
+        pre: Preconditioner,
     ) -> Result<GpuArap> {
         let n = p.mesh.num_vertices();
         if fixed as usize >= n || start.len() != n {
@@ -123,7 +142,16 @@ impl GpuArap {
         lim.check_whole("per-vertex UVs", 16 * n as u64)?;
         let local_b = local.bind(ctx, &LocalInputs::from_prepared(p), &uv, fx, lim)?;
         let b = buffers::storage_zeroed::<[f32; 2]>(ctx, "b", nf as usize)?;
-        let pcg = Pcg::new(ctx, &csr, &uv, &b, fixed, fx, lim)?;
+        let t = std::time::Instant::now();
+        let mg = match pre {
+            Preconditioner::Jacobi => None,
+            Preconditioner::Multigrid => Some(Hierarchy::of(&Multigrid::new(
+                sys.matrix.as_ref(),
+                MultigridOptions::default(),
+            )?)),
+        };
+        let setup = t.elapsed().as_secs_f64();
+        let pcg = Pcg::preconditioned(ctx, &csr, &uv, &b, fixed, fx, lim, mg.as_ref())?;
         let gather = Gather::new(ctx)?;
         let n_tri = p.mesh.num_triangles();
         let gather_b = gather.bind(ctx, &inc, &pinned, &local_b.q, n_tri as u32, &b, lim)?;
@@ -154,13 +182,33 @@ impl GpuArap {
                 0.0
             },
             tol: pcg::DEFAULT_TOL,
-            times: PhaseTimes::default(),
+            times: PhaseTimes {
+                multigrid_setup: setup,
+                ..Default::default()
+            },
+            steps: Vec::new(),
         })
     }
 
     /// Dispatches per kernel pass (more than 1 where arrays were split to fit a binding).
     pub fn splits(&self) -> Splits {
         self.splits
+    }
+
+    /// Dispatches of one CG iteration.
+    pub fn dispatches_per_cg_iteration(&self) -> usize {
+        self.pcg.dispatches_per_iteration()
+    }
+
+    /// Counters of each global step so far (CG iterations, dispatches, submits, readbacks,
+    /// bytes).
+    pub fn step_counters(&self) -> &[pcg::Counters] {
+        &self.steps
+    }
+
+    /// Bytes one CG iteration reads and writes (from the sizes).
+    pub fn bytes_per_cg_iteration(&self) -> u64 {
+        self.pcg.bytes_per_iteration()
     }
 
     /// Time spent per phase so far.
@@ -200,6 +248,7 @@ impl LocalGlobal for GpuArap {
         self.times.cg += t_cg.elapsed().as_secs_f64();
         self.times.cg_iterations += solve.iterations as usize;
         self.times.global_steps += 1;
+        self.steps.push(solve.counters);
         let mail = solve.mail;
         let rel = |c: usize| {
             if mail.bb[c] > 0.0 {
@@ -211,6 +260,7 @@ impl LocalGlobal for GpuArap {
         Ok(SolveInfo {
             iterations: solve.iterations as usize,
             residual: rel(0).max(rel(1)),
+            counters: solve.counters,
         })
     }
 

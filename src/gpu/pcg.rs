@@ -11,6 +11,7 @@ use super::program::{self, Bind, Kernel, Program, Segments};
 use super::residual::{self, ResidualKernel, Vectors};
 use super::segments::Limits;
 use super::spmv::{Csr, CsrBuffers, Spmv};
+use super::vcycle::{self, Hierarchy, VCycle};
 use crate::error::{GpuError, Result};
 
 pub const SHADER: &str = include_str!("../../shaders/pcg.wgsl");
@@ -66,6 +67,12 @@ pub const KERNEL: Kernel = Kernel {
         "update_xr",
         "reduce_rz",
         "update_p",
+        "init_flexible",
+        "update_xr_flexible",
+        "reduce_rr",
+        "dot_rz",
+        "reduce_rz_flexible",
+        "update_p_flexible",
     ],
     workgroup_size: WG,
     params_size: std::mem::size_of::<Params>(),
@@ -89,7 +96,11 @@ pub struct Mail {
     /// `η²` of the rounding-floor test.
     pub eta2: f32,
     pub _pad1: u32,
+    /// Flexible CG: `r_new · z_old` (Polak–Ribière).
+    pub rz_mix: [f32; 2],
 }
+
+pub use crate::backend::{Preconditioner, SolveCounters as Counters};
 
 /// What one solve did.
 #[derive(Debug, Clone, Copy)]
@@ -98,6 +109,8 @@ pub struct Solve {
     pub mail: Mail,
     /// CG iterations over all rounds.
     pub iterations: u32,
+    /// Work recorded and round trips (every refinement round counted).
+    pub counters: Counters,
 }
 
 /// The global solve on the device: `A d = b − A u` by PCG, then `u += d` in fixed point,
@@ -105,6 +118,8 @@ pub struct Solve {
 /// times. `u` is the per-vertex fixed-point UV buffer, `b` the right-hand side.
 pub struct Pcg {
     program: Program,
+    /// The multigrid preconditioner (flexible CG), or Jacobi where `None`.
+    vcycle: Option<VCycle>,
     spmv: Spmv,
     residual: ResidualKernel,
     group: wgpu::BindGroup,
@@ -114,6 +129,7 @@ pub struct Pcg {
     apply_g: (wgpu::BindGroup, (u32, u32)),
     mail: wgpu::Buffer,
     csr_ranges: usize,
+    bytes_iter: u64,
     _keep: Vec<wgpu::Buffer>,
 }
 
@@ -128,6 +144,22 @@ impl Pcg {
         fixed_vertex: u32,
         f: Fixed,
         lim: &Limits,
+    ) -> Result<Pcg> {
+        Pcg::preconditioned(ctx, a, uv, b, fixed_vertex, f, lim, None)
+    }
+
+    /// As [`Pcg::new`], preconditioned by one V-cycle of `mg` (a hierarchy of the same
+    /// matrix) instead of Jacobi where given: flexible CG.
+    #[allow(clippy::too_many_arguments)]
+    pub fn preconditioned(
+        ctx: &GpuContext,
+        a: &Csr,
+        uv: &wgpu::Buffer,
+        b: &wgpu::Buffer,
+        fixed_vertex: u32,
+        f: Fixed,
+        lim: &Limits,
+        mg: Option<&Hierarchy>,
     ) -> Result<Pcg> {
         let nf = a.n() as u32;
         let program = Program::of(ctx, &KERNEL)?;
@@ -155,7 +187,21 @@ impl Pcg {
         let r = buffers::storage_zeroed::<[f32; 2]>(ctx, "r", nf as usize)?;
         let p = buffers::storage_zeroed::<[f32; 2]>(ctx, "p", nf as usize)?;
         let ap = buffers::storage_zeroed::<[f32; 2]>(ctx, "ap", nf as usize)?;
-        let z = buffers::storage_zeroed::<[f32; 2]>(ctx, "z", nf as usize)?;
+        let vcycle = match mg {
+            Some(h) if h.n(0) == nf as usize => Some(VCycle::reading(ctx, h, Some(&r))?),
+            Some(h) => {
+                return Err(GpuError::Other(format!(
+                    "multigrid hierarchy of {} unknowns for a system of {nf}",
+                    h.n(0)
+                ))
+                .into());
+            }
+            None => None,
+        };
+        let z = match &vcycle {
+            Some(v) => v.z.clone(),
+            None => buffers::storage_zeroed::<[f32; 2]>(ctx, "z", nf as usize)?,
+        };
         let invd = buffers::storage(ctx, "inv_diag", &inv_diag)?;
         let partials = buffers::storage_zeroed::<[f32; 4]>(ctx, "partials", n_partials as usize)?;
         lim.check_whole("CG partial sums", 16 * n_partials as u64)?;
@@ -198,6 +244,7 @@ impl Pcg {
         ]);
         Ok(Pcg {
             program,
+            vcycle,
             spmv,
             residual,
             group,
@@ -207,6 +254,11 @@ impl Pcg {
             apply_g,
             mail,
             csr_ranges: csr_ranges.len(),
+            bytes_iter: {
+                let (n, nnz) = (nf as u64, a.col.len() as u64);
+                let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
+                spmv + 10 * 8 * n + mg.map_or(0, |h| h.bytes_per_cycle())
+            },
             _keep: keep,
         })
     }
@@ -229,25 +281,71 @@ impl Pcg {
     /// Records the start: the true residual and its scale, `b·b` and `S·S`, then `r·z`, `r·r`.
     pub fn encode_start(&self, pass: &mut wgpu::ComputePass<'_>) {
         self.residual.encode(pass, &self.residual_g);
-        for e in ["dot_bb", "reduce_bb", "init_residual", "reduce_init"] {
+        for e in ["dot_bb", "reduce_bb"] {
             self.dispatch(pass, e);
         }
+        self.encode_init(pass);
+    }
+
+    /// `z = M⁻¹ r`, `p = z`, `d = 0` and the status from the true residual in `r`.
+    fn encode_init(&self, pass: &mut wgpu::ComputePass<'_>) {
+        match &self.vcycle {
+            Some(v) => {
+                v.encode(pass);
+                self.dispatch(pass, "init_flexible");
+            }
+            None => self.dispatch(pass, "init_residual"),
+        }
+        self.dispatch(pass, "reduce_init");
     }
 
     /// Records `k` CG iterations (each a no-op once the status says done).
     pub fn encode_iterations(&self, pass: &mut wgpu::ComputePass<'_>, k: u32) {
         for _ in 0..k {
             self.spmv.encode(pass, &self.spmv_g);
-            for e in [
-                "dot_pap",
-                "reduce_pap",
-                "update_xr",
-                "reduce_rz",
-                "update_p",
-            ] {
-                self.dispatch(pass, e);
+            match &self.vcycle {
+                None => {
+                    for e in [
+                        "dot_pap",
+                        "reduce_pap",
+                        "update_xr",
+                        "reduce_rz",
+                        "update_p",
+                    ] {
+                        self.dispatch(pass, e);
+                    }
+                }
+                Some(v) => {
+                    for e in ["dot_pap", "reduce_pap", "update_xr_flexible", "reduce_rr"] {
+                        self.dispatch(pass, e);
+                    }
+                    v.encode(pass);
+                    for e in ["dot_rz", "reduce_rz_flexible", "update_p_flexible"] {
+                        self.dispatch(pass, e);
+                    }
+                }
             }
         }
+    }
+
+    /// Dispatches of one CG iteration.
+    pub fn dispatches_per_iteration(&self) -> usize {
+        match &self.vcycle {
+            None => self.csr_ranges + 5,
+            Some(v) => self.csr_ranges + 7 + v.dispatches(),
+        }
+    }
+
+    /// Dispatches of the start (a restart runs the same but `dot_bb`, `reduce_bb`).
+    fn dispatches_start(&self) -> usize {
+        self.csr_ranges + 4 + self.vcycle.as_ref().map_or(0, |v| v.dispatches())
+    }
+
+    /// Bytes one CG iteration reads and writes: the SpMV (indices, values, the gathered
+    /// `x`, the diagonal and `y`), the vector updates and reductions (about ten `n`-vectors of
+    /// 8 bytes), and the V-cycle's own (`Hierarchy::bytes_per_cycle`).
+    pub fn bytes_per_iteration(&self) -> u64 {
+        self.bytes_iter
     }
 
     /// Records `u += d`.
@@ -258,9 +356,7 @@ impl Pcg {
     /// Records a restart from the true residual of the updated `u`.
     pub fn encode_restart(&self, pass: &mut wgpu::ComputePass<'_>) {
         self.residual.encode(pass, &self.residual_g);
-        for e in ["init_residual", "reduce_init"] {
-            self.dispatch(pass, e);
-        }
+        self.encode_init(pass);
     }
 
     fn read_mail(&self, ctx: &GpuContext) -> Result<Mail> {
@@ -279,6 +375,13 @@ impl Pcg {
             .write_buffer(&self.mail, 0, bytemuck::bytes_of(&mail0));
         program::submit(ctx, "pcg start", |pass| self.encode_start(pass))?;
         let mut mail = self.read_mail(ctx)?;
+        let per = self.dispatches_per_iteration() as u64;
+        let mut c = Counters {
+            dispatches: self.dispatches_start() as u64,
+            submits: 1,
+            readbacks: 1,
+            ..Default::default()
+        };
         let mut submits = 0;
         let mut total = 0u32;
         let mut restarts = 0;
@@ -288,6 +391,11 @@ impl Pcg {
                     self.encode_iterations(pass, ITERATIONS_PER_SUBMIT)
                 })?;
                 mail = self.read_mail(ctx)?;
+                let k = ITERATIONS_PER_SUBMIT as u64;
+                c.iterations_recorded += k;
+                c.dispatches += k * per;
+                c.submits += 1;
+                c.readbacks += 1;
                 submits += 1;
                 if submits > 4 * (MAX_ITER / ITERATIONS_PER_SUBMIT + 2) {
                     return Err(GpuError::Other("PCG did not report completion".into()).into());
@@ -298,20 +406,28 @@ impl Pcg {
             // ill-conditioned systems: recompute r = b − A u and solve for a further correction
             // until the true residual meets the target (iterative refinement).
             program::submit(ctx, "pcg apply", |pass| self.encode_apply(pass))?;
+            c.submits += 1;
+            c.dispatches += 1;
             if restarts == MAX_RESTARTS || mail.iters >= MAX_ITER {
                 break;
             }
             restarts += 1;
             program::submit(ctx, "pcg restart", |pass| self.encode_restart(pass))?;
             mail = self.read_mail(ctx)?;
+            c.submits += 1;
+            c.readbacks += 1;
+            c.dispatches += self.dispatches_start() as u64 - 2;
             if mail.done != 0 {
                 break;
             }
         }
         ctx.wait("pcg apply")?;
+        c.cg_iterations = total as u64;
+        c.bytes = c.iterations_recorded * self.bytes_iter;
         Ok(Solve {
             mail,
             iterations: total,
+            counters: c,
         })
     }
 }
@@ -326,6 +442,20 @@ pub fn mirror(
     f: Fixed,
     tol: f32,
     max_iter: u32,
+) -> u32 {
+    mirror_preconditioned(a, b, x, f, tol, max_iter, None)
+}
+
+/// [`mirror`] with one V-cycle of `mg` as the preconditioner where given (flexible CG, the
+/// Polak–Ribière `β` as on the GPU).
+pub fn mirror_preconditioned(
+    a: &Csr,
+    b: &[[f32; 2]],
+    x: &mut [[i64; 2]],
+    f: Fixed,
+    tol: f32,
+    max_iter: u32,
+    mg: Option<&Hierarchy>,
 ) -> u32 {
     let n = a.n();
     let inv: Vec<f32> = a
@@ -354,9 +484,15 @@ pub fn mirror(
             r = residual::mirror(a, x, b, f).0;
         }
         d.iter_mut().for_each(|v| *v = [0.0; 2]);
-        let mut z: Vec<[f32; 2]> = (0..n)
-            .map(|i| [inv[i] * r[i][0], inv[i] * r[i][1]])
-            .collect();
+        let precondition = |r: &[[f32; 2]]| -> Vec<[f32; 2]> {
+            match mg {
+                Some(h) => vcycle::mirror(h, r),
+                None => (0..n)
+                    .map(|i| [inv[i] * r[i][0], inv[i] * r[i][1]])
+                    .collect(),
+            }
+        };
+        let mut z = precondition(&r);
         let mut p = z.clone();
         let mut rz = dot(&r, &z);
         let mut rr = dot(&r, &r);
@@ -373,16 +509,21 @@ pub fn mirror(
                 for c in 0..2 {
                     d[i][c] += alpha[c] * p[i][c];
                     r[i][c] -= alpha[c] * ap[i][c];
-                    z[i][c] = inv[i] * r[i][c];
                 }
             }
+            // Flexible CG subtracts r_new · z_old (Polak–Ribière); Jacobi's is symmetric.
+            let mix = if mg.is_some() { dot(&r, &z) } else { [0.0; 2] };
+            z = precondition(&r);
             let rz_new = dot(&r, &z);
             rr = dot(&r, &r);
             k += 1;
             if conv(rr) {
                 break;
             }
-            let beta = [div(rz_new[0], rz[0]), div(rz_new[1], rz[1])];
+            let beta = [
+                div(rz_new[0] - mix[0], rz[0]),
+                div(rz_new[1] - mix[1], rz[1]),
+            ];
             for i in 0..n {
                 for c in 0..2 {
                     p[i][c] = z[i][c] + beta[c] * p[i][c];

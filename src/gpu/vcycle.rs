@@ -379,6 +379,16 @@ pub struct VCycle {
 
 impl VCycle {
     pub fn new(ctx: &GpuContext, h: &Hierarchy) -> Result<VCycle> {
+        VCycle::reading(ctx, h, None)
+    }
+
+    /// As [`VCycle::new`], reading the right-hand side from `input` (the CG's residual) where
+    /// given.
+    pub fn reading(
+        ctx: &GpuContext,
+        h: &Hierarchy,
+        input: Option<&wgpu::Buffer>,
+    ) -> Result<VCycle> {
         let program = Program::of(ctx, &KERNEL)?;
         let max = ctx.device.limits().max_storage_buffer_binding_size;
         let upload = |name: &str, m: &Rows| -> Result<[wgpu::Buffer; 3]> {
@@ -399,7 +409,11 @@ impl VCycle {
         for l in 0..=h.levels.len() {
             let n = h.n(l).max(1);
             let vec = |name: &str| buffers::storage_zeroed::<[f32; 2]>(ctx, name, n);
-            let vectors = [vec("mg b")?, vec("mg x0")?, vec("mg x1")?, vec("mg t")?];
+            let b = match input {
+                Some(r) if l == 0 => r.clone(),
+                _ => vec("mg b")?,
+            };
+            let vectors = [b, vec("mg x0")?, vec("mg x1")?, vec("mg t")?];
             levels.push(match h.levels.get(l) {
                 Some(lv) => LevelBuffers {
                     a: upload("mg A", &lv.a)?,

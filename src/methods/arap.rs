@@ -48,6 +48,8 @@ pub struct Arap {
     backend: Box<dyn LocalGlobal + Send>,
     history: History,
     n: usize,
+    /// What each global step's solve did.
+    solves: Vec<SolveInfo>,
 }
 
 impl Arap {
@@ -73,7 +75,8 @@ impl Arap {
         choice: Backend,
     ) -> Result<Arap> {
         let fixed = Self::fixed_vertex(p, &opts);
-        let backend = crate::backend::select::arap_backend(p, start, fixed, choice)?;
+        let backend =
+            crate::backend::select::arap_backend(p, start, fixed, choice, opts.preconditioner)?;
         Arap::with_backend(backend, p.mesh.num_vertices(), opts)
     }
 
@@ -88,7 +91,13 @@ impl Arap {
             backend,
             history: History::new(e0, opts.iterations, opts.tol),
             n,
+            solves: Vec::new(),
         })
+    }
+
+    /// What each global step's solve did so far (CG iterations and GPU counters).
+    pub fn solves(&self) -> &[SolveInfo] {
+        &self.solves
     }
 
     pub fn backend_name(&self) -> String {
@@ -113,6 +122,7 @@ impl Iterative for Arap {
         }
         let before = self.history.energy();
         let solve = self.backend.global_step()?;
+        self.solves.push(solve);
         let e = self.backend.local_step()?;
         let converged = self.history.below_tol(before, e) || e == 0.0;
         self.history.record(e, converged);
@@ -201,6 +211,12 @@ impl MethodSpec for ArapMethod {
             detail,
             backend: Some(arap.backend_name()),
             fallback,
+            // Only a GPU solve has counters to report.
+            global_steps: if arap.solves().iter().any(|s| s.counters.dispatches > 0) {
+                arap.solves().to_vec()
+            } else {
+                Vec::new()
+            },
         })
     }
 }

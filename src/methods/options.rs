@@ -122,6 +122,8 @@ pub struct ArapOptions {
     pub tol: f64,
     /// The vertex kept at its start position; `None` picks the first boundary vertex (or 0).
     pub fixed_vertex: Option<u32>,
+    /// The GPU CG's preconditioner (the CPU backend factors the system instead).
+    pub preconditioner: crate::backend::Preconditioner,
 }
 
 impl Default for ArapOptions {
@@ -130,6 +132,7 @@ impl Default for ArapOptions {
             iterations: 100,
             tol: DEFAULT_TOL,
             fixed_vertex: None,
+            preconditioner: crate::backend::Preconditioner::Multigrid,
         }
     }
 }

@@ -67,6 +67,9 @@ pub struct MethodOutput {
     pub backend: Option<String>,
     /// Set when `auto` fell back to the CPU, with the reason.
     pub fallback: Option<String>,
+    /// Each global step's solve on the GPU (CG iterations, dispatches, submits, readbacks,
+    /// bytes); empty on the CPU.
+    pub global_steps: Vec<crate::backend::SolveInfo>,
 }
 
 /// Progress of an iterative method, given to the callback.
