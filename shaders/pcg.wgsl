@@ -86,6 +86,21 @@ fn wg_index(wid: vec3<u32>) -> u32 {
     return wid.x + wid.y * (params.row_stride / WG);
 }
 
+// Counts an iteration that reached `r.r = rr`; done once converged or at max_iter.
+fn end_iteration(rr: vec2<f32>) {
+    mail.rr = rr;
+    mail.iters = mail.iters + 1u;
+    mail.done = select(0u, 1u, converged(rr) || mail.iters >= params.max_iter);
+}
+
+// This workgroup's sum of `c` into its slot of `partials`.
+fn write_partial(lid: u32, wid: vec3<u32>, c: vec4<f32>) {
+    let s = workgroup_sum(lid, c);
+    if (lid == 0u) {
+        partials[wg_index(wid)] = s;
+    }
+}
+
 // d = 0, r (the true residual from residual.wgsl), z = M^-1 r, p = z; partials of (r.z, r.r).
 @compute @workgroup_size(256)
 fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
@@ -100,10 +115,7 @@ fn init_residual(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
         p[i] = zi;
         c = vec4<f32>(ri * zi, ri * ri);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 // Partials of (b.b, S.S), S the rounding scale that residual.wgsl left in `ap`.
@@ -115,10 +127,7 @@ fn dot_bb(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     if (i < params.n) {
         c = vec4<f32>(b[i] * b[i], ap[i] * ap[i]);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 // Partials of (p.Ap, 0, 0).
@@ -130,10 +139,7 @@ fn dot_pap(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocat
     if (i < params.n) {
         c = vec4<f32>(p[i] * ap[i], 0.0, 0.0);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 // One workgroup: sum of all partials, each thread a strided run in fixed order, then the tree.
@@ -195,10 +201,7 @@ fn update_xr(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invoc
         z[i] = zi;
         c = vec4<f32>(ri * zi, ri * ri);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 @compute @workgroup_size(256)
@@ -206,9 +209,7 @@ fn reduce_rz(@builtin(local_invocation_index) lid: u32) {
     let s = sum_partials(lid);
     if (lid == 0u && mail.done == 0u) {
         mail.rz_new = s.xy;
-        mail.rr = s.zw;
-        mail.iters = mail.iters + 1u;
-        mail.done = select(0u, 1u, converged(s.zw) || mail.iters >= params.max_iter);
+        end_iteration(s.zw);
     }
 }
 
@@ -236,10 +237,7 @@ fn init_flexible(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_i
         p[i] = zi;
         c = vec4<f32>(ri * zi, ri * ri);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 // x += alpha p, r -= alpha Ap; partials of (r.z_old, r.r), z still the previous iteration's.
@@ -256,10 +254,7 @@ fn update_xr_flexible(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(lo
         r[i] = ri;
         c = vec4<f32>(ri * z[i], ri * ri);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 @compute @workgroup_size(256)
@@ -267,9 +262,7 @@ fn reduce_rr(@builtin(local_invocation_index) lid: u32) {
     let s = sum_partials(lid);
     if (lid == 0u && mail.done == 0u) {
         mail.rz_mix = s.xy;
-        mail.rr = s.zw;
-        mail.iters = mail.iters + 1u;
-        mail.done = select(0u, 1u, converged(s.zw) || mail.iters >= params.max_iter);
+        end_iteration(s.zw);
     }
 }
 
@@ -282,10 +275,7 @@ fn dot_rz(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocati
     if (i < params.n) {
         c = vec4<f32>(r[i] * z[i], 0.0, 0.0);
     }
-    let s = workgroup_sum(lid, c);
-    if (lid == 0u) {
-        partials[wg_index(wid)] = s;
-    }
+    write_partial(lid, wid, c);
 }
 
 @compute @workgroup_size(256)

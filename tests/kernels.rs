@@ -256,6 +256,19 @@ fn shifted_lscm(p: &Prepared) -> (Vec<[f64; 2]>, u32) {
     )
 }
 
+/// Per column, `‖b − A x‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞)` in f64.
+fn backward_errors(csr: &Csr, b: &[[f32; 2]], x64: &[[f64; 2]]) -> [f64; 2] {
+    let ax = csr.apply64(x64);
+    std::array::from_fn(|c| {
+        let res = (0..x64.len())
+            .map(|i| (b[i][c] as f64 - ax[i][c]).abs())
+            .fold(0.0, f64::max);
+        let xn = x64.iter().map(|v| v[c].abs()).fold(0.0, f64::max);
+        let bn = b.iter().map(|v| (v[c] as f64).abs()).fold(0.0, f64::max);
+        res / (csr.inf_norm() * xn + bn)
+    })
+}
+
 #[test]
 fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
     let Some((_g, dir, ctx)) = gpu_and_meshes() else {
@@ -381,15 +394,7 @@ fn spmv_rhs_and_cg_match_their_mirrors_on_disk_meshes() {
         }
 
         // CG: backward error recomputed in f64, ||b − Ax||∞ / (||A||∞ ||x||∞ + ||b||∞) ≤ 1e-6.
-        let ax = csr.apply64(&x64);
-        let a_inf = csr.inf_norm();
-        for c in 0..2 {
-            let res = (0..x.len())
-                .map(|i| (b[i][c] as f64 - ax[i][c]).abs())
-                .fold(0.0, f64::max);
-            let xn = x64.iter().map(|v| v[c].abs()).fold(0.0, f64::max);
-            let bn = b.iter().map(|v| (v[c] as f64).abs()).fold(0.0, f64::max);
-            let be = res / (a_inf * xn + bn);
+        for (c, be) in backward_errors(&csr, &b, &x64).into_iter().enumerate() {
             eprintln!(
                 "{name}: column {c}: CG {} iterations, backward error {be:.2e}",
                 info.iterations
@@ -728,14 +733,7 @@ fn the_multigrid_cg_solves_the_arap_system_in_fewer_iterations_and_matches_its_m
             let x64 = g.read_solution().unwrap();
             let fx = g.fixed();
             // The same backward-error figure as the Jacobi CG (above): ≤ 1e-6.
-            let ax = csr.apply64(&x64);
-            for c in 0..2 {
-                let res = (0..x64.len())
-                    .map(|i| (b[i][c] as f64 - ax[i][c]).abs())
-                    .fold(0.0, f64::max);
-                let xn = x64.iter().map(|v| v[c].abs()).fold(0.0, f64::max);
-                let bn = b.iter().map(|v| (v[c] as f64).abs()).fold(0.0, f64::max);
-                let be = res / (csr.inf_norm() * xn + bn);
+            for (c, be) in backward_errors(&csr, &b, &x64).into_iter().enumerate() {
                 assert!(be <= 1e-6, "{name} {pre:?} column {c}: backward error {be}");
             }
             its.push(info.iterations);
