@@ -810,13 +810,16 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
         for s in a.solves() {
             let c = s.counters;
             assert_eq!(c.cg_iterations as usize, s.iterations);
-            // Iterations are recorded 16 per submit, each submit followed by one readback.
-            assert_eq!(c.iterations_recorded % 16, 0);
+            // Iterations are recorded `batch` per submit (16 with Jacobi, 4 with the V-cycle),
+            // each submit followed by one readback.
+            let k = if pre == Preconditioner::Jacobi { 16 } else { 4 };
+            assert_eq!(c.batch, k);
+            assert_eq!(c.iterations_recorded % k, 0);
             assert!(c.cg_iterations <= c.iterations_recorded);
-            let restarts = c.readbacks - 1 - c.iterations_recorded / 16;
+            let restarts = c.readbacks - 1 - c.iterations_recorded / k;
             // Submits: the start, the iteration batches, one update of u per round and one
             // restart between rounds; readbacks: the start's, each batch's, each restart's.
-            let applies = c.submits - 1 - c.iterations_recorded / 16 - restarts;
+            let applies = c.submits - 1 - c.iterations_recorded / k - restarts;
             assert!(applies == restarts || applies == restarts + 1, "{c:?}");
             if pre == Preconditioner::Jacobi {
                 // One CSR range: SpMV + 5 a CG iteration; the start is the residual, two

@@ -30,6 +30,8 @@ pub enum Preconditioner {
 /// write (from the array sizes).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveCounters {
+    /// CG iterations recorded per submit (one status readback each).
+    pub batch: u64,
     pub cg_iterations: u64,
     pub iterations_recorded: u64,
     pub dispatches: u64,
@@ -40,6 +42,7 @@ pub struct SolveCounters {
 
 impl SolveCounters {
     pub fn add(&mut self, o: &SolveCounters) {
+        self.batch = self.batch.max(o.batch);
         self.cg_iterations += o.cg_iterations;
         self.iterations_recorded += o.iterations_recorded;
         self.dispatches += o.dispatches;

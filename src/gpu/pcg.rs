@@ -26,8 +26,12 @@ pub const DEFAULT_TOL: f32 = 1e-6;
 /// rounds at about `2u` relative, so `η = 1e-7 ≈ 2u_f32` is the level below which the computed
 /// residual is rounding noise.
 pub const ETA: f32 = 1e-7;
-/// CG iterations recorded per submit before the status is read back.
+/// CG iterations recorded per submit before the status is read back (Jacobi: hundreds of
+/// iterations a solve).
 pub const ITERATIONS_PER_SUBMIT: u32 = 16;
+/// The same with the multigrid preconditioner: tens of iterations a solve, each of some 25
+/// dispatches, so fewer no-op iterations after convergence outweigh the extra readbacks.
+pub const MULTIGRID_ITERATIONS_PER_SUBMIT: u32 = 4;
 /// Restarts from the recomputed true residual after the recurrence reports convergence.
 pub const MAX_RESTARTS: u32 = 3;
 
@@ -364,7 +368,8 @@ impl Pcg {
     }
 
     /// Solves to the relative residual `tol` per column (or the rounding floor [`ETA`]),
-    /// [`ITERATIONS_PER_SUBMIT`] iterations per submit, and waits for the last update of `u`.
+    /// [`ITERATIONS_PER_SUBMIT`] iterations per submit ([`MULTIGRID_ITERATIONS_PER_SUBMIT`] with
+    /// the V-cycle), and waits for the last update of `u`.
     pub fn solve(&self, ctx: &GpuContext, tol: f32) -> Result<Solve> {
         let mail0 = Mail {
             tol2: tol * tol,
@@ -376,7 +381,13 @@ impl Pcg {
         program::submit(ctx, "pcg start", |pass| self.encode_start(pass))?;
         let mut mail = self.read_mail(ctx)?;
         let per = self.dispatches_per_iteration() as u64;
+        let batch = if self.vcycle.is_some() {
+            MULTIGRID_ITERATIONS_PER_SUBMIT
+        } else {
+            ITERATIONS_PER_SUBMIT
+        };
         let mut c = Counters {
+            batch: batch as u64,
             dispatches: self.dispatches_start() as u64,
             submits: 1,
             readbacks: 1,
@@ -388,16 +399,16 @@ impl Pcg {
         loop {
             while mail.done == 0 {
                 program::submit(ctx, "pcg iterations", |pass| {
-                    self.encode_iterations(pass, ITERATIONS_PER_SUBMIT)
+                    self.encode_iterations(pass, batch)
                 })?;
                 mail = self.read_mail(ctx)?;
-                let k = ITERATIONS_PER_SUBMIT as u64;
+                let k = batch as u64;
                 c.iterations_recorded += k;
                 c.dispatches += k * per;
                 c.submits += 1;
                 c.readbacks += 1;
                 submits += 1;
-                if submits > 4 * (MAX_ITER / ITERATIONS_PER_SUBMIT + 2) {
+                if submits > 4 * (MAX_ITER / batch + 2) {
                     return Err(GpuError::Other("PCG did not report completion".into()).into());
                 }
             }
