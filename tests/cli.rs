@@ -421,16 +421,54 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     // --backend gpu runs ARAP on the GPU and names the adapter.
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("o.obj");
+    let report = d.path().join("r.json");
     let a = unfold()
         .arg("param")
         .arg(&mesh)
         .arg("-o")
         .arg(&out)
-        .args(["--backend", "gpu", "--iterations", "10"])
+        .arg("--report")
+        .arg(&report)
+        .args(["--backend", "gpu", "--iterations", "10", "--tol", "0"])
         .assert()
         .success();
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("unfold: backend: gpu ("), "{err}");
+    // Each global step's counters are in the report, and scripts/gpu-cost.py projects the
+    // same time from compare's counters as compare's own `projected` field.
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let steps = r["components"][0]["global_steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 10);
+    assert!(
+        steps
+            .iter()
+            .all(|s| s["counters"]["dispatches"].as_u64() > Some(0))
+    );
+    let cmp_json = d.path().join("compare.json");
+    std::fs::write(&cmp_json, &probe.stdout).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/gpu-cost.py");
+    match std::process::Command::new("python3")
+        .args([script, "--json"])
+        .arg(&cmp_json)
+        .output()
+    {
+        Ok(o) => {
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let (a, b) = (
+                p["total"]["seconds"].as_f64().unwrap(),
+                v["projected"]["seconds"].as_f64().unwrap(),
+            );
+            assert!(b > 0.0 && (a - b).abs() <= 1e-12 * b, "{a} against {b}");
+            let o = std::process::Command::new("python3")
+                .args([script, "--json"])
+                .arg(&report)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        }
+        Err(e) => eprintln!("skipping gpu-cost.py: no python3 ({e})"),
+    }
     // --backend cpu names the CPU.
     let a = unfold()
         .arg("param")
