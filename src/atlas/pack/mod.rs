@@ -604,6 +604,16 @@ mod tests {
         !(sep(t, u) || sep(u, t))
     }
 
+    /// Uniform numbers in [0, 1) from a 64-bit LCG seeded with `seed`.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// Every packed chart inside the unit page, its shape kept (area scaled by the density
     /// squared, never mirrored), and no two nearer than `padding` texels of a `side` page.
     fn assert_placed_apart(charts: &[ChartUv], p: &Packing, side: f64, padding: f64) {
@@ -656,13 +666,7 @@ mod tests {
     #[test]
     fn packed_charts_are_disjoint_padded_inside_the_page_and_deterministic() {
         let mut charts = Vec::new();
-        let mut seed = 5u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(5);
         for _ in 0..25 {
             let (s, a) = (0.2 + 2.0 * rnd(), 6.0 * rnd());
             charts.push(square(100.0 * rnd(), -50.0 * rnd(), s, a));
@@ -688,13 +692,7 @@ mod tests {
     fn eighth_turns_pack_a_few_triangles_tighter_and_still_apart() {
         // Twelve random triangles where an eighth turn nests some in the gaps the others leave
         // (of seeds 1 to 8, it gains on 6 and 8; here 0.710 against 0.619).
-        let mut seed = 8u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(8);
         let charts: Vec<ChartUv> = (0..12)
             .map(|_| ChartUv {
                 uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
