@@ -79,7 +79,8 @@ pub struct CompareReport {
     pub cg_tol: f32,
     /// Dispatches per kernel pass (above 1 where arrays exceed the largest storage binding).
     pub gpu_splits: crate::gpu::arap::Splits,
-    /// The GPU CG's preconditioner and the dispatches of one of its iterations.
+    /// The GPU CG's preconditioner as it ran (Jacobi where the hierarchy does not fit the
+    /// device's bindings) and the dispatches of one of its iterations.
     pub preconditioner: crate::backend::Preconditioner,
     pub dispatches_per_cg_iteration: usize,
     /// Bytes one CG iteration reads and writes (from the array sizes).
@@ -279,6 +280,7 @@ pub fn compare(
     let mut gpu_phases = g.times();
     let gpu_splits = g.splits();
     let dispatches_per_cg_iteration = g.dispatches_per_cg_iteration();
+    let preconditioner = g.preconditioner();
     let bytes_per_cg_iteration = g.bytes_per_cg_iteration();
     let gpu_steps = g.step_counters().to_vec();
     let mut gpu_total = crate::gpu::pcg::Counters::default();
@@ -331,7 +333,7 @@ pub fn compare(
         iterations_gpu_s: time_gpu_s - setup_gpu_s,
         cg_tol: opts_cg_tol,
         gpu_splits,
-        preconditioner: opts.preconditioner,
+        preconditioner,
         dispatches_per_cg_iteration,
         bytes_per_cg_iteration,
         projected: Projection::of(&gpu_total, 5e-6, 2.5e12),

@@ -727,6 +727,11 @@ fn the_multigrid_cg_solves_the_arap_system_in_fewer_iterations_and_matches_its_m
         let mut its = Vec::new();
         for pre in [Preconditioner::Jacobi, Preconditioner::Multigrid] {
             let mut g = GpuArap::preconditioned(ctx, &p, &start, fixed, &lim, pre).unwrap();
+            assert_eq!(
+                g.preconditioner(),
+                pre,
+                "{name}: the hierarchy fits lavapipe"
+            );
             g.local_step().unwrap();
             let info = g.global_step().unwrap();
             let b = g.read_rhs().unwrap();

@@ -73,6 +73,8 @@ pub struct GpuArap {
     times: PhaseTimes,
     /// Counters of each global step so far.
     steps: Vec<pcg::Counters>,
+    /// The preconditioner the CG runs with.
+    preconditioner: Preconditioner,
 }
 
 impl GpuArap {
@@ -150,6 +152,16 @@ impl GpuArap {
                 MultigridOptions::default(),
             )?)),
         };
+        // The V-cycle binds every array whole: past the device's largest binding (not the
+        // lowered one of `lim`, so that splitting the other kernels' arrays never changes the
+        // preconditioner), the CG keeps Jacobi, and `preconditioner()` says so.
+        let mg =
+            mg.filter(|h| h.largest_array_bytes() <= ctx.limits.max_storage_buffer_binding_size);
+        let used = if mg.is_some() {
+            Preconditioner::Multigrid
+        } else {
+            Preconditioner::Jacobi
+        };
         let setup = t.elapsed().as_secs_f64();
         let pcg = Pcg::preconditioned(ctx, &csr, &uv, &b, fixed, fx, lim, mg.as_ref())?;
         let gather = Gather::new(ctx)?;
@@ -187,12 +199,19 @@ impl GpuArap {
                 ..Default::default()
             },
             steps: Vec::new(),
+            preconditioner: used,
         })
     }
 
     /// Dispatches per kernel pass (more than 1 where arrays were split to fit a binding).
     pub fn splits(&self) -> Splits {
         self.splits
+    }
+
+    /// The preconditioner the CG runs with: Jacobi where the multigrid hierarchy was asked for
+    /// but does not fit the device's bindings.
+    pub fn preconditioner(&self) -> Preconditioner {
+        self.preconditioner
     }
 
     /// Dispatches of one CG iteration.

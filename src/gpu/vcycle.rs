@@ -129,6 +129,15 @@ impl Hierarchy {
         self.levels.get(l).map_or(self.coarse_n, |v| v.a.rows())
     }
 
+    /// The largest array the V-cycle binds whole, in bytes (it never splits a binding).
+    pub fn largest_array_bytes(&self) -> u64 {
+        let m = |r: &Rows| 4 * r.col.len().max(r.row_ptr.len()) as u64;
+        self.levels
+            .iter()
+            .map(|l| m(&l.a).max(m(&l.p)).max(m(&l.r)).max(8 * l.a.rows() as u64))
+            .fold(4 * self.coarse_inv.len() as u64, u64::max)
+    }
+
     /// Bytes each application reads and writes, from the sizes (counters and cost model).
     pub fn bytes_per_cycle(&self) -> u64 {
         plan(self).iter().map(|s| self.step_bytes(s)).sum()
@@ -585,5 +594,9 @@ mod tests {
         }
         assert!(matches!(result(&h), Vector::X0(0) | Vector::X1(0)));
         assert!(h.bytes_per_cycle() > 0);
+        // The finest matrix's entries and the coarse inverse both bind whole.
+        let big = h.largest_array_bytes();
+        assert!(big >= 4 * h.levels[0].a.col.len() as u64);
+        assert!(big >= 4 * (h.coarse_n * h.coarse_n) as u64);
     }
 }
