@@ -499,7 +499,7 @@ pub fn main() -> i32 {
             );
             #[cfg(not(feature = "gpu"))]
             let r = {
-                let _ = (mesh, iterations, cg_tol, subdivide, json);
+                let _ = (mesh, iterations, cg_tol, preconditioner, subdivide, json);
                 Err(crate::backend::select::no_gpu_feature())
             };
             r
