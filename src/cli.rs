@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use crate::distortion;
 use crate::error::{Error, Result};
 use crate::geometry::Frames;
-use crate::mesh::{Mesh, Topology, io, validate::validate};
+use crate::mesh::{Mesh, Topology, io};
 use crate::methods::DEFAULT_TOL;
 use crate::methods::registry;
 use crate::methods::tutte::TutteWeights;
@@ -1110,7 +1110,7 @@ fn compare_cmd(
         mesh = mesh.subdivide_midpoint()?;
     }
     let topo = Topology::new(&mesh);
-    validate(&mesh, &topo)?;
+    crate::mesh::validate::validate(&mesh, &topo)?;
     let ctx = crate::gpu::GpuContext::shared(true)?;
     let p = crate::methods::Prepared::new(mesh);
     let r = crate::compare::compare(&p, ctx, opts)?;
