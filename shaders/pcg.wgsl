@@ -3,7 +3,8 @@
 // the correction x = d of the fixed-point solution (residual.wgsl: r = b - A u, then u += d
 // after each round), starting from d = 0: iterative refinement, warm-started by u. The scalars live
 // in the `mail` buffer and never leave the GPU during the iteration: the host records K
-// iterations per submit and reads the mail back once. Reductions are deterministic: a fixed
+// iterations per submit and reads the mail back once; once the status says done, the rest of
+// them are dispatched with no workgroups (gpu::gate). Reductions are deterministic: a fixed
 // tree inside each 256-wide workgroup, then one workgroup sums the partials in a fixed order.
 //
 // One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
@@ -57,6 +58,10 @@ struct Mail {
 @group(0) @binding(7) var<storage, read> inv_diag: array<f32>;
 @group(0) @binding(8) var<storage, read_write> partials: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> mail: Mail;
+// Indirect dispatch arguments of the iteration's kernels (gpu::gate): the live slots, then
+// the full sizes. Bound only where this entry shuts or opens it (reduce_init, reduce_rz,
+// reduce_rr); the other entries, dispatched from it, see a stand-in.
+@group(0) @binding(10) var<storage, read_write> gate: array<vec4<u32>>;
 
 const WG: u32 = 256u;
 var<workgroup> sh: array<vec4<f32>, 256>;
@@ -86,11 +91,22 @@ fn wg_index(wid: vec3<u32>) -> u32 {
     return wid.x + wid.y * (params.row_stride / WG);
 }
 
-// Counts an iteration that reached `r.r = rr`; done once converged or at max_iter.
+// Opens every slot of the gate (its full size) or shuts it (no workgroups).
+fn set_gate(open: bool) {
+    let n = arrayLength(&gate) / 2u;
+    for (var k = 0u; k < n; k++) {
+        let full = gate[n + k];
+        gate[k] = select(vec4<u32>(0u, full.y, 1u, 0u), full, open);
+    }
+}
+
+// Counts an iteration that reached `r.r = rr`; done once converged or at max_iter, which
+// shuts the gate on the rest of the iterations recorded.
 fn end_iteration(rr: vec2<f32>) {
     mail.rr = rr;
     mail.iters = mail.iters + 1u;
     mail.done = select(0u, 1u, converged(rr) || mail.iters >= params.max_iter);
+    set_gate(mail.done == 0u);
 }
 
 // This workgroup's sum of `c` into its slot of `partials`.
@@ -160,6 +176,7 @@ fn reduce_init(@builtin(local_invocation_index) lid: u32) {
         mail.rr = s.zw;
         mail.iters = 0u;
         mail.done = select(0u, 1u, converged(s.zw) || params.max_iter == 0u);
+        set_gate(mail.done == 0u);
     }
 }
 
@@ -175,7 +192,7 @@ fn reduce_bb(@builtin(local_invocation_index) lid: u32) {
 @compute @workgroup_size(256)
 fn reduce_pap(@builtin(local_invocation_index) lid: u32) {
     let s = sum_partials(lid);
-    if (lid == 0u) {
+    if (lid == 0u && mail.done == 0u) {
         mail.pap = s.xy;
         mail.rz = mail.rz_new;
     }

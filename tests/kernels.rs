@@ -734,6 +734,11 @@ fn the_multigrid_cg_solves_the_arap_system_in_fewer_iterations_and_matches_its_m
             );
             g.local_step().unwrap();
             let info = g.global_step().unwrap();
+            // The solve ended converged: every slot of the gate is shut (no workgroups), and
+            // its full sizes are the dispatches' own.
+            let (live, full) = g.gate_state().unwrap();
+            assert!(live.iter().all(|s| s.0 == 0), "{name} {pre:?}: {live:?}");
+            assert!(full.iter().all(|s| s.0 > 0), "{name} {pre:?}: {full:?}");
             let b = g.read_rhs().unwrap();
             let x64 = g.read_solution().unwrap();
             let fx = g.fixed();
@@ -831,10 +836,21 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
                 // reductions of b, init, reduce; a restart three; an update one.
                 let want = 5 + 6 * c.iterations_recorded + applies + 3 * restarts;
                 assert_eq!(c.dispatches, want, "{c:?}");
+                // After convergence the gate shuts all but reduce_rz of each iteration, and
+                // update_p of the converged one, once per round that iterated.
+                let idle = 5 * (c.iterations_recorded - c.cg_iterations);
+                let tails = c.dispatches_gated - idle;
+                assert!(
+                    c.dispatches_gated >= idle + 1 && tails <= restarts + 1,
+                    "{c:?}"
+                );
             } else {
                 assert!(c.dispatches > 6 * c.iterations_recorded, "{c:?}");
             }
             assert!(c.bytes > 0);
+            // Bytes count the iterations run, not those the gate shut.
+            assert_eq!(c.bytes % c.cg_iterations.max(1), 0, "{c:?}");
+            assert!(c.dispatches_gated < c.dispatches, "{c:?}");
         }
         eprintln!("{pre:?}: {:?}", a.solves()[0]);
     }

@@ -25,9 +25,10 @@ pub enum Preconditioner {
     Multigrid,
 }
 
-/// What a GPU global solve recorded (zero on the CPU): dispatches (recorded, also the no-ops after convergence),
-/// CG iterations recorded, submits, status readbacks and the bytes the dispatches read and
-/// write (from the array sizes).
+/// What a GPU global solve recorded (zero on the CPU): dispatches (recorded, also those after
+/// convergence, which `dispatches_gated` counts: indirect, with no workgroups), CG iterations
+/// run and recorded, submits, status readbacks and the bytes the iterations run read and write
+/// (from the array sizes).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveCounters {
     /// CG iterations recorded per submit (one status readback each).
@@ -38,6 +39,9 @@ pub struct SolveCounters {
     pub submits: u64,
     pub readbacks: u64,
     pub bytes: u64,
+    /// Dispatches recorded after the solve converged, launched with no workgroups.
+    #[serde(default)]
+    pub dispatches_gated: u64,
 }
 
 impl SolveCounters {
@@ -49,6 +53,7 @@ impl SolveCounters {
         self.submits += o.submits;
         self.readbacks += o.readbacks;
         self.bytes += o.bytes;
+        self.dispatches_gated += o.dispatches_gated;
     }
 }
 

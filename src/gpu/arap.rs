@@ -214,6 +214,11 @@ impl GpuArap {
         self.preconditioner
     }
 
+    /// The CG's gate: live indirect-dispatch slots and their full sizes (tests).
+    pub fn gate_state(&self) -> Result<(Vec<(u32, u32)>, Vec<(u32, u32)>)> {
+        self.pcg.gate_state(self.ctx)
+    }
+
     /// Dispatches of one CG iteration.
     pub fn dispatches_per_cg_iteration(&self) -> usize {
         self.pcg.dispatches_per_iteration()

@@ -15,6 +15,24 @@ pub fn storage<T: bytemuck::Pod>(
     label: &str,
     data: &[T],
 ) -> Result<wgpu::Buffer> {
+    storage_for(ctx, label, data, wgpu::BufferUsages::empty())
+}
+
+/// As [`storage`], also usable as the arguments of indirect dispatches.
+pub fn indirect<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    label: &str,
+    data: &[T],
+) -> Result<wgpu::Buffer> {
+    storage_for(ctx, label, data, wgpu::BufferUsages::INDIRECT)
+}
+
+fn storage_for<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    label: &str,
+    data: &[T],
+    extra: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer> {
     let bytes: &[u8] = bytemuck::cast_slice(data);
     let max = ctx.limits.max_buffer_size;
     if bytes.len() as u64 > max {
@@ -39,7 +57,8 @@ pub fn storage<T: bytemuck::Pod>(
                 contents,
                 usage: wgpu::BufferUsages::STORAGE
                     | wgpu::BufferUsages::COPY_SRC
-                    | wgpu::BufferUsages::COPY_DST,
+                    | wgpu::BufferUsages::COPY_DST
+                    | extra,
             })
     })
 }

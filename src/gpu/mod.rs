@@ -11,6 +11,7 @@ pub mod arap;
 pub mod buffers;
 pub mod device;
 pub mod fixed;
+pub mod gate;
 pub mod local_step;
 pub mod pcg;
 pub mod program;

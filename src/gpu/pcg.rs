@@ -7,6 +7,7 @@
 use super::GpuContext;
 use super::buffers;
 use super::fixed::Fixed;
+use super::gate::Gate;
 use super::program::{self, Bind, Kernel, Program, Segments};
 use super::residual::{self, ResidualKernel, Vectors};
 use super::segments::Limits;
@@ -34,6 +35,8 @@ pub const ITERATIONS_PER_SUBMIT: u32 = 16;
 pub const MULTIGRID_ITERATIONS_PER_SUBMIT: u32 = 4;
 /// Restarts from the recomputed true residual after the recurrence reports convergence.
 pub const MAX_RESTARTS: u32 = 3;
+/// The entries that open or shut the gate: bound to it, so dispatched directly.
+const GATE_WRITERS: [&str; 3] = ["reduce_init", "reduce_rz", "reduce_rr"];
 
 /// `pcg.wgsl`'s uniform: `n` rows, `n_partials` workgroup partial sums, `max_iter` per round.
 #[repr(C)]
@@ -45,7 +48,7 @@ pub struct Params {
     pub max_iter: u32,
 }
 
-/// Bindings: params, b, x, r, p, ap, z, inv_diag, partials, mail.
+/// Bindings: params, b, x, r, p, ap, z, inv_diag, partials, mail, gate.
 pub const KERNEL: Kernel = Kernel {
     label: "pcg",
     source: SHADER,
@@ -58,6 +61,7 @@ pub const KERNEL: Kernel = Kernel {
         Bind::Read,
         Bind::ReadWrite,
         Bind::Read,
+        Bind::ReadWrite,
         Bind::ReadWrite,
         Bind::ReadWrite,
     ],
@@ -126,7 +130,11 @@ pub struct Pcg {
     vcycle: Option<VCycle>,
     spmv: Spmv,
     residual: ResidualKernel,
+    /// Every entry but [`GATE_WRITERS`] (the gate binding a stand-in).
     group: wgpu::BindGroup,
+    /// [`GATE_WRITERS`]: the gate bound.
+    group_gate: wgpu::BindGroup,
+    gate: Gate,
     rows: (u32, u32),
     spmv_g: Segments,
     residual_g: Segments,
@@ -232,10 +240,17 @@ impl Pcg {
         ] {
             lim.check_whole(label, bytes)?;
         }
-        let group = program.bind(
+        let gate = Gate::new(
             ctx,
-            &[&params, b, &d, &r, &p, &ap, &z, &invd, &partials, &mail],
+            std::iter::once(rows)
+                .chain(std::iter::once((1, 1)))
+                .chain(spmv_g.iter().map(|s| s.1))
+                .chain(vcycle.iter().flat_map(|v| v.workgroups())),
         )?;
+        let stand_in = buffers::storage_zeroed::<[u32; 4]>(ctx, "gate stand-in", 2)?;
+        let bound = [&params, b, &d, &r, &p, &ap, &z, &invd, &partials, &mail];
+        let group = program.bind(ctx, &[&bound[..], &[&stand_in]].concat())?;
+        let group_gate = program.bind(ctx, &[&bound[..], &[&gate.buffer]].concat())?;
         let CsrBuffers {
             row_ptr,
             col,
@@ -244,7 +259,7 @@ impl Pcg {
             row_sum,
         } = m;
         keep.extend([
-            params, row_ptr, col, val, diag, row_sum, d, r, p, ap, z, invd, partials,
+            params, row_ptr, col, val, diag, row_sum, d, r, p, ap, z, invd, partials, stand_in,
         ]);
         Ok(Pcg {
             program,
@@ -252,6 +267,8 @@ impl Pcg {
             spmv,
             residual,
             group,
+            group_gate,
+            gate,
             rows,
             spmv_g,
             residual_g,
@@ -272,14 +289,38 @@ impl Pcg {
         self.csr_ranges
     }
 
-    /// Records `entry`: a reduction runs in one workgroup, the rest one invocation per row.
-    fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, entry: &str) {
-        let groups = if entry.starts_with("reduce") {
+    fn groups(&self, entry: &str) -> (u32, u32) {
+        if entry.starts_with("reduce") {
             (1, 1)
         } else {
             self.rows
+        }
+    }
+
+    /// Records `entry`: a reduction runs in one workgroup, the rest one invocation per row.
+    fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, entry: &str) {
+        let group = if GATE_WRITERS.contains(&entry) {
+            &self.group_gate
+        } else {
+            &self.group
         };
-        self.program.dispatch(pass, entry, &self.group, groups);
+        self.program
+            .dispatch(pass, entry, group, self.groups(entry));
+    }
+
+    /// As [`Pcg::dispatch`], with no workgroups once the gate is shut (the writers run).
+    fn gated(&self, pass: &mut wgpu::ComputePass<'_>, entry: &str) {
+        if GATE_WRITERS.contains(&entry) {
+            self.dispatch(pass, entry);
+        } else {
+            self.gate
+                .dispatch(&self.program, pass, entry, &self.group, self.groups(entry));
+        }
+    }
+
+    /// The gate's live slots on the device, and their full sizes (tests).
+    pub fn gate_state(&self, ctx: &GpuContext) -> Result<(Vec<(u32, u32)>, Vec<(u32, u32)>)> {
+        Ok((self.gate.read(ctx)?, self.gate.sizes().to_vec()))
     }
 
     /// Records the start: the true residual and its scale, `b·b` and `S·S`, then `r·z`, `r·r`.
@@ -303,10 +344,11 @@ impl Pcg {
         self.dispatch(pass, "reduce_init");
     }
 
-    /// Records `k` CG iterations (each a no-op once the status says done).
+    /// Records `k` CG iterations, dispatched through the gate: once the status says done the
+    /// rest run no workgroups.
     pub fn encode_iterations(&self, pass: &mut wgpu::ComputePass<'_>, k: u32) {
         for _ in 0..k {
-            self.spmv.encode(pass, &self.spmv_g);
+            self.spmv.encode_gated(pass, &self.spmv_g, &self.gate);
             match &self.vcycle {
                 None => {
                     for e in [
@@ -316,20 +358,31 @@ impl Pcg {
                         "reduce_rz",
                         "update_p",
                     ] {
-                        self.dispatch(pass, e);
+                        self.gated(pass, e);
                     }
                 }
                 Some(v) => {
                     for e in ["dot_pap", "reduce_pap", "update_xr_flexible", "reduce_rr"] {
-                        self.dispatch(pass, e);
+                        self.gated(pass, e);
                     }
-                    v.encode(pass);
+                    v.encode_gated(pass, Some(&self.gate));
                     for e in ["dot_rz", "reduce_rz_flexible", "update_p_flexible"] {
-                        self.dispatch(pass, e);
+                        self.gated(pass, e);
                     }
                 }
             }
         }
+    }
+
+    /// Dispatches of an iteration after the one that converged (all but the gate writer),
+    /// and of the converged iteration after its status reduction, that the gate shuts.
+    fn dispatches_shut(&self) -> (u64, u64) {
+        let per = self.dispatches_per_iteration() as u64;
+        let tail = match &self.vcycle {
+            None => 1,
+            Some(v) => v.dispatches() as u64 + 3,
+        };
+        (per - 1, tail)
     }
 
     /// Dispatches of one CG iteration.
@@ -401,8 +454,14 @@ impl Pcg {
                 program::submit(ctx, "pcg iterations", |pass| {
                     self.encode_iterations(pass, batch)
                 })?;
+                let before = mail.iters as u64;
                 mail = self.read_mail(ctx)?;
                 let k = batch as u64;
+                if mail.done != 0 {
+                    let (idle, tail) = self.dispatches_shut();
+                    let run = mail.iters as u64 - before;
+                    c.dispatches_gated += (k - run) * idle + if run > 0 { tail } else { 0 };
+                }
                 c.iterations_recorded += k;
                 c.dispatches += k * per;
                 c.submits += 1;
@@ -434,7 +493,8 @@ impl Pcg {
         }
         ctx.wait("pcg apply")?;
         c.cg_iterations = total as u64;
-        c.bytes = c.iterations_recorded * self.bytes_iter;
+        // Iterations the gate shut read and write nothing.
+        c.bytes = c.cg_iterations * self.bytes_iter;
         Ok(Solve {
             mail,
             iterations: total,

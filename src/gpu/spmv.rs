@@ -6,6 +6,7 @@ use faer::sparse::SparseColMatRef;
 
 use super::GpuContext;
 use super::buffers;
+use super::gate::Gate;
 use super::program::{Bind, Kernel, Program, Res, Segments};
 use super::segments::RowRange;
 use crate::error::Result;
@@ -264,6 +265,13 @@ impl Spmv {
     /// Records `y = A x` (one dispatch per segment).
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, segments: &Segments) {
         self.program.dispatch_all(pass, "main", segments);
+    }
+
+    /// As [`Spmv::encode`], through `gate` (no workgroups once it is shut).
+    pub fn encode_gated(&self, pass: &mut wgpu::ComputePass<'_>, segments: &Segments, gate: &Gate) {
+        for (group, groups) in segments {
+            gate.dispatch(&self.program, pass, "main", group, *groups);
+        }
     }
 }
 

@@ -8,6 +8,7 @@
 
 use super::GpuContext;
 use super::buffers;
+use super::gate::Gate;
 use super::program::{Bind, Kernel, Program};
 use crate::error::{GpuError, Result};
 use crate::solve::multigrid::{Csr as Csr64, Multigrid};
@@ -516,9 +517,22 @@ impl VCycle {
 
     /// Records one V-cycle: `z ≈ A⁻¹ r`.
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.encode_gated(pass, None);
+    }
+
+    /// As [`VCycle::encode`], through `gate` where given (no workgroups once it is shut).
+    pub fn encode_gated(&self, pass: &mut wgpu::ComputePass<'_>, gate: Option<&Gate>) {
         for (entry, group, groups) in &self.steps {
-            self.program.dispatch(pass, entry.name(), group, *groups);
+            match gate {
+                Some(g) => g.dispatch(&self.program, pass, entry.name(), group, *groups),
+                None => self.program.dispatch(pass, entry.name(), group, *groups),
+            }
         }
+    }
+
+    /// The workgroup count of each dispatch, in order.
+    pub fn workgroups(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.steps.iter().map(|s| s.2)
     }
 }
 
