@@ -840,10 +840,7 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
                 // update_p of the converged one, once per round that iterated.
                 let idle = 5 * (c.iterations_recorded - c.cg_iterations);
                 let tails = c.dispatches_gated - idle;
-                assert!(
-                    c.dispatches_gated >= idle + 1 && tails <= restarts + 1,
-                    "{c:?}"
-                );
+                assert!(c.dispatches_gated > idle && tails <= restarts + 1, "{c:?}");
             } else {
                 assert!(c.dispatches > 6 * c.iterations_recorded, "{c:?}");
             }

@@ -215,7 +215,7 @@ impl GpuArap {
     }
 
     /// The CG's gate: live indirect-dispatch slots and their full sizes (tests).
-    pub fn gate_state(&self) -> Result<(Vec<(u32, u32)>, Vec<(u32, u32)>)> {
+    pub fn gate_state(&self) -> Result<super::gate::GateState> {
         self.pcg.gate_state(self.ctx)
     }
 

@@ -10,6 +10,9 @@ use super::buffers;
 use super::program::Program;
 use crate::error::Result;
 
+/// The live slots as the device holds them and their full sizes, `(x, y)` workgroups each.
+pub type GateState = (Vec<(u32, u32)>, Vec<(u32, u32)>);
+
 pub struct Gate {
     pub buffer: wgpu::Buffer,
     slots: Vec<(u32, u32)>,

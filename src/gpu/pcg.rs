@@ -7,7 +7,7 @@
 use super::GpuContext;
 use super::buffers;
 use super::fixed::Fixed;
-use super::gate::Gate;
+use super::gate::{Gate, GateState};
 use super::program::{self, Bind, Kernel, Program, Segments};
 use super::residual::{self, ResidualKernel, Vectors};
 use super::segments::Limits;
@@ -319,7 +319,7 @@ impl Pcg {
     }
 
     /// The gate's live slots on the device, and their full sizes (tests).
-    pub fn gate_state(&self, ctx: &GpuContext) -> Result<(Vec<(u32, u32)>, Vec<(u32, u32)>)> {
+    pub fn gate_state(&self, ctx: &GpuContext) -> Result<GateState> {
         Ok((self.gate.read(ctx)?, self.gate.sizes().to_vec()))
     }
 
