@@ -1,5 +1,5 @@
 // The steps of one multigrid V-cycle (smoothed aggregation, solve::multigrid) on u and v
-// together as vec2<f32>: damped-Jacobi sweeps, the residual, restriction by R = Pᵀ,
+// together as vec2<f32>: damped-Jacobi sweeps (the first two from zero in one dispatch), the residual, restriction by R = Pᵀ,
 // prolongation by P and the coarsest level's dense inverse. Matrices are compressed rows
 // (the diagonal inside its row); one invocation per output row, no atomics, each row summed
 // in its stored order.
@@ -58,6 +58,23 @@ fn jacobi_zero(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     out[i] = wdinv[i] * b[i];
+}
+
+// Two sweeps from x = 0 in one pass: x1 = ω D⁻¹ b, out = x1 + ω D⁻¹ (b − A x1), each x1_j
+// recomputed where row i needs it (the same products as jacobi_zero then jacobi).
+@compute @workgroup_size(64)
+fn jacobi_twice_zero(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = row_of(gid);
+    if (i >= params.n) {
+        return;
+    }
+    var acc = vec2<f32>(0.0, 0.0);
+    for (var e = row_ptr[i]; e < row_ptr[i + 1u]; e++) {
+        let j = col[e];
+        acc += val[e] * (wdinv[j] * b[j]);
+    }
+    let xi = wdinv[i] * b[i];
+    out[i] = xi + wdinv[i] * (b[i] - acc);
 }
 
 // out = b − A x.

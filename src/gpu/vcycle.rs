@@ -43,6 +43,7 @@ pub const KERNEL: Kernel = Kernel {
     entries: &[
         "jacobi",
         "jacobi_zero",
+        "jacobi_twice_zero",
         "residual",
         "to_coarse",
         "to_fine",
@@ -156,6 +157,8 @@ impl Hierarchy {
         };
         let body = match (s.entry, l) {
             (Entry::Smooth | Entry::Residual, Some(l)) => mat(&l.a),
+            // The gathered x1 = ω D⁻¹ b reads b (8 bytes) and ω / a_jj (4) per entry.
+            (Entry::SmoothZeroTwice, Some(l)) => mat(&l.a) + 4 * l.a.col.len() as u64,
             (Entry::ToCoarse, Some(l)) => mat(&l.r),
             (Entry::ToFine, Some(l)) => mat(&l.p),
             (Entry::Coarse, _) => 4 * self.coarse_inv.len() as u64 + 8 * n,
@@ -171,6 +174,8 @@ impl Hierarchy {
 pub enum Entry {
     Smooth,
     SmoothZero,
+    /// Two sweeps from `x = 0` in one dispatch (the first recomputed per column).
+    SmoothZeroTwice,
     Residual,
     ToCoarse,
     ToFine,
@@ -182,6 +187,7 @@ impl Entry {
         match self {
             Entry::Smooth => "jacobi",
             Entry::SmoothZero => "jacobi_zero",
+            Entry::SmoothZeroTwice => "jacobi_twice_zero",
             Entry::Residual => "residual",
             Entry::ToCoarse => "to_coarse",
             Entry::ToFine => "to_fine",
@@ -245,14 +251,20 @@ fn plan_level(h: &Hierarchy, l: usize, steps: &mut Vec<Step>) -> Vector {
         });
         std::mem::swap(cur, other);
     };
+    // The first two sweeps from zero are one dispatch.
+    let first = if h.sweeps >= 2 { 2 } else { 1 };
     steps.push(Step {
-        entry: Entry::SmoothZero,
+        entry: if first == 2 {
+            Entry::SmoothZeroTwice
+        } else {
+            Entry::SmoothZero
+        },
         level: l,
         x: Vector::B(l),
         b: Vector::B(l),
         out: cur,
     });
-    for _ in 1..h.sweeps {
+    for _ in first..h.sweeps {
         sweep(steps, &mut cur, &mut other);
     }
     steps.push(Step {
@@ -323,6 +335,18 @@ pub fn mirror_step(h: &Hierarchy, s: &Step, x: &[[f32; 2]], b: &[[f32; 2]]) -> V
                 ]
             }
             (Entry::SmoothZero, Some(l)) => [l.wdinv[i] * b[i][0], l.wdinv[i] * b[i][1]],
+            (Entry::SmoothZeroTwice, Some(l)) => {
+                // x1 = ω D⁻¹ b, then x1 + ω D⁻¹ (b − A x1), x1 recomputed per column.
+                let x1 = |j: usize| [l.wdinv[j] * b[j][0], l.wdinv[j] * b[j][1]];
+                let mut ax = [0.0f32; 2];
+                for e in l.a.row_ptr[i] as usize..l.a.row_ptr[i + 1] as usize {
+                    let xj = x1(l.a.col[e] as usize);
+                    ax[0] += l.a.val[e] * xj[0];
+                    ax[1] += l.a.val[e] * xj[1];
+                }
+                let (xi, w) = (x1(i), l.wdinv[i]);
+                [xi[0] + w * (b[i][0] - ax[0]), xi[1] + w * (b[i][1] - ax[1])]
+            }
             (Entry::Residual, Some(l)) => {
                 let ax = l.a.row_dot(i, x);
                 [b[i][0] - ax[0], b[i][1] - ax[1]]
