@@ -663,6 +663,7 @@ fn split_bindings_give_the_same_bits() {
 #[test]
 fn the_v_cycle_matches_its_mirror_and_the_f64_v_cycle_on_disk_meshes() {
     use unfold::gpu::vcycle::{self, Hierarchy};
+    use unfold::gpu::vcycle_tail;
     use unfold::solve::multigrid::{Multigrid, MultigridOptions};
     let Some((_g, dir, ctx)) = gpu_and_meshes() else {
         return;
@@ -678,30 +679,34 @@ fn the_v_cycle_matches_its_mirror_and_the_f64_v_cycle_on_disk_meshes() {
         let n = sys.matrix.nrows();
         let mut rng = Rng(7);
         let r: Vec<[f32; 2]> = (0..n).map(|_| [rng.f() - 0.5, rng.f() - 0.5]).collect();
-        let zg = vcycle::run(ctx, &h, &r).unwrap();
         let zm = vcycle::mirror(&h, &r);
-        // The same steps in the same order, each row summed as stored: only FMA contraction
-        // can differ, a few f32 roundings per step (~1e-7 relative) through ~20 dependent
-        // steps: 1e-5 of the largest entry leaves an order of magnitude.
-        for c in 0..2 {
-            let norm = zm.iter().fold(0.0f64, |m, v| m.max((v[c] as f64).abs()));
-            let dev = (0..n).fold(0.0f64, |m, i| m.max(((zg[i][c] - zm[i][c]) as f64).abs()));
-            eprintln!(
-                "{name}: levels {:?}, GPU against mirror {:.2e}",
-                mg.sizes(),
-                dev / norm
-            );
-            assert!(dev <= 1e-5 * norm, "{name} column {c}: {dev} of {norm}");
-            // And the f64 V-cycle of the same hierarchy (unit test: 1e-4).
-            let rc: Vec<f64> = r.iter().map(|v| v[c] as f64).collect();
-            let mut want = vec![0.0; n];
-            mg.apply(&rc, &mut want);
-            let w = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let d64 = (0..n).fold(0.0f64, |m, i| m.max((zg[i][c] as f64 - want[i]).abs()));
-            assert!(
-                d64 <= 1e-4 * w,
-                "{name} column {c}: {d64} of {w} against f64"
-            );
+        // Step by step, with the default tail, and with every level below the finest in the
+        // one-workgroup tail (the tail computes the same rows).
+        for tail in [0, vcycle_tail::TAIL_ROWS, n - 1] {
+            let zg = vcycle::run_with_tail(ctx, &h, &r, tail).unwrap();
+            // The same steps in the same order, each row summed as stored: only FMA contraction
+            // can differ, a few f32 roundings per step (~1e-7 relative) through ~20 dependent
+            // steps: 1e-5 of the largest entry leaves an order of magnitude.
+            for c in 0..2 {
+                let norm = zm.iter().fold(0.0f64, |m, v| m.max((v[c] as f64).abs()));
+                let dev = (0..n).fold(0.0f64, |m, i| m.max(((zg[i][c] - zm[i][c]) as f64).abs()));
+                eprintln!(
+                    "{name}: levels {:?}, tail {tail}, GPU against mirror {:.2e}",
+                    mg.sizes(),
+                    dev / norm
+                );
+                assert!(dev <= 1e-5 * norm, "{name} column {c}: {dev} of {norm}");
+                // And the f64 V-cycle of the same hierarchy (unit test: 1e-4).
+                let rc: Vec<f64> = r.iter().map(|v| v[c] as f64).collect();
+                let mut want = vec![0.0; n];
+                mg.apply(&rc, &mut want);
+                let w = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let d64 = (0..n).fold(0.0f64, |m, i| m.max((zg[i][c] as f64 - want[i]).abs()));
+                assert!(
+                    d64 <= 1e-4 * w,
+                    "{name} column {c}: {d64} of {w} against f64"
+                );
+            }
         }
         tried += 1;
     }

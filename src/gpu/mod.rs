@@ -21,6 +21,7 @@ pub mod segments;
 pub mod spmv;
 pub mod triangle_metrics;
 pub mod vcycle;
+pub mod vcycle_tail;
 
 /// Deprecated path of [`triangle_metrics`] (the kernel's host file before it was renamed).
 pub use triangle_metrics as distortion;
@@ -37,6 +38,7 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("spmv.wgsl", spmv::SHADER),
     ("triangle_metrics.wgsl", triangle_metrics::SHADER),
     ("vcycle.wgsl", vcycle::SHADER),
+    ("vcycle_tail.wgsl", vcycle_tail::SHADER),
 ];
 
 /// The interface of every kernel as its host file binds it (checked against naga's
@@ -49,6 +51,7 @@ pub const KERNELS: &[&program::Kernel] = &[
     &spmv::KERNEL,
     &triangle_metrics::KERNEL,
     &vcycle::KERNEL,
+    &vcycle_tail::KERNEL,
 ];
 
 /// WGSL libraries: functions only, prepended to the kernels that use them.

@@ -9,7 +9,8 @@
 use super::GpuContext;
 use super::buffers;
 use super::gate::Gate;
-use super::program::{Bind, Kernel, Program};
+use super::program::{Bind, Kernel, Program, Res};
+use super::vcycle_tail::{self, TAIL_ROWS, Tail, TailKernel, TailStep, kind};
 use crate::error::{GpuError, Result};
 use crate::solve::multigrid::{Csr as Csr64, Multigrid};
 
@@ -389,6 +390,143 @@ pub fn mirror(h: &Hierarchy, r: &[[f32; 2]]) -> Vec<[f32; 2]> {
     vs.get(result(h)).to_vec()
 }
 
+/// The kernel's kind of a step.
+fn tail_kind(e: Entry) -> u32 {
+    match e {
+        Entry::Smooth => kind::SMOOTH,
+        Entry::SmoothZero => kind::SMOOTH_ZERO,
+        Entry::SmoothZeroTwice => kind::SMOOTH_ZERO_TWICE,
+        Entry::Residual => kind::RESIDUAL,
+        Entry::ToCoarse => kind::TO_COARSE,
+        Entry::ToFine => kind::TO_FINE,
+        Entry::Coarse => kind::COARSE,
+    }
+}
+
+/// The steps of `plan` (of `h`) from the first level with at most `rows` unknowns, laid out
+/// for `vcycle_tail.wgsl`, each pool range at a multiple of `align` items; `None` where that
+/// leaves fewer than two steps to fold into one launch.
+pub fn tail_of(h: &Hierarchy, plan: &[Step], rows: usize, align: usize) -> Option<Tail> {
+    let first = (1..=h.levels.len()).find(|&l| h.n(l) <= rows)?;
+    let steps: Vec<&Step> = plan.iter().filter(|s| s.level >= first).collect();
+    if steps.len() < 2 {
+        return None;
+    }
+    let align = align.max(1);
+    let mut t = Tail {
+        first,
+        steps: Vec::new(),
+        row_ptr: Vec::new(),
+        col: Vec::new(),
+        val: Vec::new(),
+        wdinv: Vec::new(),
+        offsets: Vec::new(),
+        pool_len: 0,
+    };
+    for l in first..=h.levels.len() {
+        let mut o = [0u32; 4];
+        for slot in &mut o {
+            *slot = t.pool_len as u32;
+            t.pool_len += h.n(l).max(1).div_ceil(align) * align;
+        }
+        t.offsets.push(o);
+    }
+    // Each level's A, R, P and ω / a_ii once, then the dense inverse.
+    let append = |t: &mut Tail, m: &Rows| -> u32 {
+        let at = t.row_ptr.len() as u32;
+        let e0 = t.col.len() as u32;
+        t.row_ptr.extend(m.row_ptr.iter().map(|&p| p + e0));
+        t.col.extend(&m.col);
+        t.val.extend(&m.val);
+        at
+    };
+    let mut mats = Vec::new();
+    for lv in &h.levels[first..] {
+        let a = append(&mut t, &lv.a);
+        let r = append(&mut t, &lv.r);
+        let p = append(&mut t, &lv.p);
+        let wd = t.wdinv.len() as u32;
+        t.wdinv.extend(&lv.wdinv);
+        mats.push((a, r, p, wd));
+    }
+    let inverse = t.val.len() as u32;
+    t.val.extend(&h.coarse_inv);
+    for s in steps {
+        let (a, r, p, wd) = mats.get(s.level - first).copied().unwrap_or((0, 0, 0, 0));
+        let rows = match s.entry {
+            Entry::ToCoarse => r,
+            Entry::ToFine => p,
+            Entry::Coarse => inverse,
+            _ => a,
+        };
+        let n = match s.entry {
+            Entry::ToCoarse => h.n(s.level + 1),
+            _ => h.n(s.level),
+        } as u32;
+        let step = TailStep {
+            kind: tail_kind(s.entry),
+            n,
+            rows,
+            wd,
+            x: tail_offset(&t, s.x),
+            b: tail_offset(&t, s.b),
+            out: tail_offset(&t, s.out),
+            cols: h.coarse_n as u32,
+        };
+        t.steps.push(step);
+    }
+    Some(t)
+}
+
+/// Where `v`, a vector of a level of the tail, starts in its pool.
+fn tail_offset(t: &Tail, v: Vector) -> u32 {
+    let (l, k) = Vectors::slot(v);
+    t.offsets[l - t.first][k]
+}
+
+/// [`mirror`] with the levels of `t` run by the tail's mirror instead of step by step (the
+/// same bits: each row is summed the same way).
+pub fn mirror_with_tail(h: &Hierarchy, r: &[[f32; 2]], t: &Tail) -> Vec<[f32; 2]> {
+    let mut vs = Vectors {
+        v: (0..=h.levels.len())
+            .map(|l| {
+                let n = h.n(l);
+                std::array::from_fn(|_| vec![[0.0f32; 2]; n])
+            })
+            .collect(),
+    };
+    let mut pool = vec![[0.0f32; 2]; t.pool_len];
+    let mut ran = false;
+    vs.v[0][0] = r.to_vec();
+    let level = |v: Vector| Vectors::slot(v).0;
+    for s in plan(h) {
+        if s.level >= t.first {
+            if !ran {
+                vcycle_tail::mirror(t, &mut pool);
+                ran = true;
+            }
+            continue;
+        }
+        let get = |v: Vector| -> Vec<[f32; 2]> {
+            if level(v) >= t.first {
+                let o = tail_offset(t, v) as usize;
+                pool[o..o + h.n(level(v))].to_vec()
+            } else {
+                vs.get(v).to_vec()
+            }
+        };
+        let y = mirror_step(h, &s, &get(s.x), &get(s.b));
+        if level(s.out) >= t.first {
+            let o = tail_offset(t, s.out) as usize;
+            pool[o..o + y.len()].copy_from_slice(&y);
+        } else {
+            let (l, k) = Vectors::slot(s.out);
+            vs.v[l][k] = y;
+        }
+    }
+    vs.get(result(h)).to_vec()
+}
+
 /// A level's matrices and vectors on the device.
 struct LevelBuffers {
     a: [wgpu::Buffer; 3],
@@ -402,7 +540,10 @@ struct LevelBuffers {
 /// once; [`VCycle::encode`] records the dispatches reading `r` and leaving `z`.
 pub struct VCycle {
     program: Program,
-    steps: Vec<(Entry, wgpu::BindGroup, (u32, u32))>,
+    /// Each launch: a step of `vcycle.wgsl`, or the tail (`None`: one workgroup of
+    /// `vcycle_tail.wgsl`).
+    steps: Vec<(Option<Entry>, wgpu::BindGroup, (u32, u32))>,
+    tail: Option<TailKernel>,
     /// `B(0)`: the right-hand side the caller writes.
     pub r: wgpu::Buffer,
     /// The buffer the result ends in.
@@ -417,11 +558,22 @@ impl VCycle {
     }
 
     /// As [`VCycle::new`], reading the right-hand side from `input` (the CG's residual) where
-    /// given.
+    /// given; the levels of at most [`TAIL_ROWS`] unknowns in one launch.
     pub fn reading(
         ctx: &GpuContext,
         h: &Hierarchy,
         input: Option<&wgpu::Buffer>,
+    ) -> Result<VCycle> {
+        VCycle::with_tail(ctx, h, input, TAIL_ROWS)
+    }
+
+    /// As [`VCycle::reading`], the tail from the first level of at most `tail_rows` unknowns
+    /// (0: no tail).
+    pub fn with_tail(
+        ctx: &GpuContext,
+        h: &Hierarchy,
+        input: Option<&wgpu::Buffer>,
+        tail_rows: usize,
     ) -> Result<VCycle> {
         let program = Program::of(ctx, &KERNEL)?;
         let max = ctx.device.limits().max_storage_buffer_binding_size;
@@ -478,13 +630,38 @@ impl VCycle {
                 }
             });
         }
-        let buf = |v: Vector| -> &wgpu::Buffer {
+        let steps_planned = plan(h);
+        let align = (ctx.limits.min_storage_buffer_offset_alignment as usize / 8).max(1);
+        let tail = tail_of(h, &steps_planned, tail_rows, align);
+        let tail_kernel = match &tail {
+            Some(t) => Some(TailKernel::new(ctx, t)?),
+            None => None,
+        };
+        let buf = |v: Vector| -> Res<'_> {
             let (l, k) = Vectors::slot(v);
-            &levels[l].vectors[k]
+            match (&tail, &tail_kernel) {
+                (Some(t), Some(tk)) if l >= t.first => {
+                    let off = tail_offset(t, v) as u64;
+                    Res::Part(&tk.pool, 8 * off, 8 * h.n(l).max(1) as u64)
+                }
+                _ => Res::Whole(&levels[l].vectors[k]),
+            }
         };
         let mut keep = Vec::new();
         let mut steps = Vec::new();
-        for s in plan(h) {
+        for s in steps_planned {
+            if let (Some(t), Some(tk)) = (&tail, &tail_kernel)
+                && s.level >= t.first
+            {
+                // The tail's steps are contiguous in the plan: one launch in their place.
+                if steps
+                    .iter()
+                    .all(|st: &(Option<Entry>, _, _)| st.0.is_some())
+                {
+                    steps.push((None, tk.parts().1.clone(), (1, 1)));
+                }
+                continue;
+            }
             let lv = &levels[s.level];
             let mat = match s.entry {
                 Entry::ToCoarse => lv.r.as_ref().unwrap_or(&lv.a),
@@ -506,27 +683,28 @@ impl VCycle {
                     _pad: 0,
                 },
             )?;
-            let group = program.bind(
+            let group = program.bind_res(
                 ctx,
                 &[
-                    &params,
-                    &mat[0],
-                    &mat[1],
-                    &mat[2],
-                    &lv.wdinv,
+                    Res::Whole(&params),
+                    Res::Whole(&mat[0]),
+                    Res::Whole(&mat[1]),
+                    Res::Whole(&mat[2]),
+                    Res::Whole(&lv.wdinv),
                     buf(s.x),
                     buf(s.b),
                     buf(s.out),
                 ],
             )?;
             keep.push(params);
-            steps.push((s.entry, group, groups));
+            steps.push((Some(s.entry), group, groups));
         }
         let (rl, rk) = Vectors::slot(Vector::B(0));
         let (zl, zk) = Vectors::slot(result(h));
         Ok(VCycle {
             program,
             steps,
+            tail: tail_kernel,
             r: levels[rl].vectors[rk].clone(),
             z: levels[zl].vectors[zk].clone(),
             _keep: keep,
@@ -547,9 +725,14 @@ impl VCycle {
     /// As [`VCycle::encode`], through `gate` where given (no workgroups once it is shut).
     pub fn encode_gated(&self, pass: &mut wgpu::ComputePass<'_>, gate: Option<&Gate>) {
         for (entry, group, groups) in &self.steps {
+            let (program, name) = match (entry, &self.tail) {
+                (Some(e), _) => (&self.program, e.name()),
+                (None, Some(t)) => (t.parts().0, "main"),
+                (None, None) => continue,
+            };
             match gate {
-                Some(g) => g.dispatch(&self.program, pass, entry.name(), group, *groups),
-                None => self.program.dispatch(pass, entry.name(), group, *groups),
+                Some(g) => g.dispatch(program, pass, name, group, *groups),
+                None => program.dispatch(pass, name, group, *groups),
             }
         }
     }
@@ -571,7 +754,17 @@ fn nonempty<T: bytemuck::Pod + bytemuck::Zeroable>(v: &[T]) -> Vec<T> {
 
 /// Uploads `h`, runs one V-cycle on `r` and reads `z` back (tests, `unfold compare`).
 pub fn run(ctx: &GpuContext, h: &Hierarchy, r: &[[f32; 2]]) -> Result<Vec<[f32; 2]>> {
-    let v = VCycle::new(ctx, h)?;
+    run_with_tail(ctx, h, r, TAIL_ROWS)
+}
+
+/// As [`run`], the tail from the first level of at most `tail_rows` unknowns (0: none).
+pub fn run_with_tail(
+    ctx: &GpuContext,
+    h: &Hierarchy,
+    r: &[[f32; 2]],
+    tail_rows: usize,
+) -> Result<Vec<[f32; 2]>> {
+    let v = VCycle::with_tail(ctx, h, None, tail_rows)?;
     ctx.queue.write_buffer(&v.r, 0, bytemuck::cast_slice(r));
     super::program::submit(ctx, "vcycle", |pass| v.encode(pass))?;
     ctx.wait("vcycle")?;
@@ -581,6 +774,35 @@ pub fn run(ctx: &GpuContext, h: &Hierarchy, r: &[[f32; 2]]) -> Result<Vec<[f32; 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tail_table_computes_the_plans_steps_bit_for_bit() {
+        for (rings, rows) in [(40, 200), (60, 512), (60, 3000)] {
+            let a = laplacian(rings);
+            let m = Multigrid::new(
+                a.as_ref(),
+                MultigridOptions {
+                    coarse_size: 30,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let h = Hierarchy::of(&m);
+            let steps = plan(&h);
+            let t = tail_of(&h, &steps, rows, 8).expect("a tail of several levels");
+            assert!(t.first >= 1 && t.steps.len() >= 2);
+            assert!(t.offsets.iter().flatten().all(|o| o % 8 == 0));
+            assert!(h.n(t.first) <= rows && h.n(t.first - 1) > rows);
+            // The plan step by step on the CPU, then with the tail's table in place of its
+            // steps: the same bits.
+            let r: Vec<[f32; 2]> = (0..h.n(0))
+                .map(|i| [(i as f32 * 0.37).sin(), (i as f32 * 0.11).cos()])
+                .collect();
+            let want = mirror(&h, &r);
+            let got = mirror_with_tail(&h, &r, &t);
+            assert_eq!(want, got, "{rings} rings, tail from {rows} rows");
+        }
+    }
     use crate::solve::multigrid::{MultigridOptions, tests::laplacian};
 
     fn random(n: usize, seed: u64) -> Vec<[f32; 2]> {
@@ -623,8 +845,17 @@ mod tests {
         let h = Hierarchy::of(&mg);
         let steps = plan(&h);
         let nu = h.sweeps;
-        // Per level: ν sweeps, the residual, R, P, ν sweeps; one coarse solve.
-        assert_eq!(steps.len(), h.levels.len() * (2 * nu + 3) + 1);
+        // Per level: ν sweeps (the first two from zero one step), the residual, R, P, ν
+        // sweeps; one coarse solve.
+        assert_eq!(nu, 2);
+        assert_eq!(steps.len(), h.levels.len() * (2 * nu + 2) + 1);
+        assert_eq!(
+            steps
+                .iter()
+                .filter(|s| s.entry == Entry::SmoothZeroTwice)
+                .count(),
+            h.levels.len()
+        );
         assert_eq!(steps.iter().filter(|s| s.entry == Entry::Coarse).count(), 1);
         // No step writes a vector it reads.
         for s in &steps {
