@@ -57,6 +57,14 @@ fn main() -> unfold::Result<()> {
                 .zip(&want)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
+            if std::env::var("MG_ONLY").is_ok() {
+                println!(
+                    "| {path} ×{s} | {n} | {:?} | {} | {setup:.3} | {mg_solve:.3} | | | | | {err:.1e} |",
+                    mg.sizes(),
+                    info.iterations
+                );
+                continue;
+            }
             let diag = Csr::from_lower(a.as_ref()).diagonal();
             let t = Instant::now();
             let mut xj = vec![0.0; m];

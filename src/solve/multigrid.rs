@@ -4,9 +4,10 @@
 //!
 //! Imports `super::{cholesky, assemble}` and `error`.
 //!
-//! Setup, once: strong connections `|a_ij| ≥ θ √(a_ii a_jj)`; greedy aggregation (a node whose
-//! strong neighbours are all free starts an aggregate with them, the rest join the neighbour
-//! aggregate they are most strongly tied to); the tentative prolongation `P̂` (one column per
+//! Setup, once: strong connections `−a_ij ≥ θ √(a_ii a_jj)` (positive entries, from obtuse
+//! angles, never strong); greedy aggregation in breadth-first order (a node whose strong
+//! neighbours are all free starts an aggregate with them, the rest join the neighbour aggregate
+//! they are most strongly tied to); the tentative prolongation `P̂` (one column per
 //! aggregate, constant over it), smoothed by one damped Jacobi step `P = (I − ω D⁻¹A) P̂`,
 //! `ω = 4 / (3 ρ(D⁻¹A))`; the Galerkin product `A_c = Pᵀ A P`; repeated until a level is small
 //! enough to factor. Apply: a symmetric V-cycle, `ν` damped-Jacobi sweeps before and after
@@ -253,19 +254,48 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
     lambda
 }
 
+/// Breadth-first order of the matrix graph from node 0 (each component in turn).
+fn bfs_order(a: &Csr) -> Vec<usize> {
+    let n = a.n;
+    let mut seen = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    for s in 0..n {
+        if seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        let mut head = order.len();
+        order.push(s);
+        while head < order.len() {
+            let i = order[head];
+            head += 1;
+            for k in a.ptr[i]..a.ptr[i + 1] {
+                let j = a.idx[k] as usize;
+                if !seen[j] {
+                    seen[j] = true;
+                    order.push(j);
+                }
+            }
+        }
+    }
+    order
+}
+
 /// Greedy aggregation over the strong graph: the aggregate of each node.
 fn aggregate(a: &Csr, theta: f64) -> (Vec<u32>, usize) {
     let n = a.n;
     let d = a.diagonal();
+    // Positive off-diagonal entries (obtuse angles: negative cotangent weights) never count.
     let strong = |i: usize, k: usize| {
         let j = a.idx[k] as usize;
-        j != i && a.val[k].abs() >= theta * (d[i] * d[j]).abs().sqrt()
+        j != i && a.val[k] < 0.0 && -a.val[k] >= theta * (d[i] * d[j]).abs().sqrt()
     };
     const FREE: u32 = u32::MAX;
     let mut agg = vec![FREE; n];
     let mut count = 0u32;
-    // Pass 1: roots whose strong neighbours are all free.
-    for i in 0..n {
+    // Pass 1, in breadth-first order (roots spread evenly whatever the numbering): roots whose
+    // strong neighbours are all free.
+    for &i in &bfs_order(a) {
         if agg[i] != FREE {
             continue;
         }
