@@ -9,7 +9,11 @@ Reads `unfold compare --json` (its `gpu_steps`) or `unfold param --report` (each
 the launch-bound and the bandwidth-bound parts added (an upper bound on a device that overlaps
 them). Defaults: 5 us a dispatch and 2.5 TB/s, to be replaced by values measured on the device.
 
-Usage: scripts/gpu-cost.py REPORT.json [--dispatch-us 5] [--bandwidth-tbs 2.5] [--json]
+Dispatches after convergence (`dispatches_gated`: indirect, no workgroups) cost the full
+figure unless `--empty-dispatch-us` gives theirs.
+
+Usage: scripts/gpu-cost.py REPORT.json [--dispatch-us 5] [--bandwidth-tbs 2.5]
+       [--empty-dispatch-us U] [--json]
 """
 import argparse
 import json
@@ -26,10 +30,13 @@ def steps_of(report):
     return out
 
 
-def project(steps, dispatch_s, bytes_per_s):
+def project(steps, dispatch_s, bytes_per_s, empty_s=None):
+    """Per step and in total; dispatches the gate shut (no workgroups) at `empty_s` each where
+    given, else at the full cost."""
     rows = []
     for i, s in enumerate(steps):
-        launch = s["dispatches"] * dispatch_s
+        gated = s.get("dispatches_gated", 0) if empty_s is not None else 0
+        launch = (s["dispatches"] - gated) * dispatch_s + gated * (empty_s or 0.0)
         memory = s["bytes"] / bytes_per_s
         rows.append({
             "step": i + 1,
@@ -50,6 +57,9 @@ def main():
     ap.add_argument("report")
     ap.add_argument("--dispatch-us", type=float, default=5.0)
     ap.add_argument("--bandwidth-tbs", type=float, default=2.5)
+    ap.add_argument("--empty-dispatch-us", type=float, default=None,
+                    help="cost of a gated dispatch (indirect, no workgroups; `unfold probe`); "
+                         "default: the full dispatch cost")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     with open(a.report) as f:
@@ -57,7 +67,8 @@ def main():
     steps = steps_of(report)
     if not steps:
         sys.exit(f"{a.report}: no GPU global steps (gpu_steps or components[].global_steps)")
-    rows, total = project(steps, a.dispatch_us * 1e-6, a.bandwidth_tbs * 1e12)
+    empty = a.empty_dispatch_us * 1e-6 if a.empty_dispatch_us is not None else None
+    rows, total = project(steps, a.dispatch_us * 1e-6, a.bandwidth_tbs * 1e12, empty)
     if a.json:
         json.dump({"dispatch_us": a.dispatch_us, "bandwidth_tbs": a.bandwidth_tbs,
                    "steps": rows, "total": total}, sys.stdout, indent=1)

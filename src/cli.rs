@@ -85,6 +85,16 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure the GPU's cost of a dependent dispatch, of an empty indirect one, and its
+    /// streaming bandwidth: the figures of the cost model (`compare`'s `projected`,
+    /// `scripts/gpu-cost.py --dispatch-us --bandwidth-tbs`).
+    Probe {
+        /// MiB of each of the bandwidth test's two arrays (capped by the largest binding).
+        #[arg(long, default_value_t = 256)]
+        mib: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print distortion and injectivity metrics of a mesh with UVs (OBJ with vt).
     Metrics {
         mesh: PathBuf,
@@ -500,6 +510,16 @@ pub fn main() -> i32 {
             #[cfg(not(feature = "gpu"))]
             let r = {
                 let _ = (mesh, iterations, cg_tol, preconditioner, subdivide, json);
+                Err(crate::backend::select::no_gpu_feature())
+            };
+            r
+        }
+        Some(Command::Probe { mib, json }) => {
+            #[cfg(feature = "gpu")]
+            let r = probe_cmd(mib, json);
+            #[cfg(not(feature = "gpu"))]
+            let r = {
+                let _ = (mib, json);
                 Err(crate::backend::select::no_gpu_feature())
             };
             r
@@ -1098,6 +1118,39 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// `unfold probe`.
+#[cfg(feature = "gpu")]
+fn probe_cmd(mib: u64, as_json: bool) -> Result<()> {
+    let ctx = crate::gpu::GpuContext::shared(true)?;
+    let opts = crate::gpu::probe::ProbeOptions {
+        bytes: mib.max(1) << 20,
+        ..Default::default()
+    };
+    let p = crate::gpu::probe::measure(ctx, &opts)?;
+    if as_json {
+        let v = serde_json::json!({"adapter": ctx.describe(), "probe": p});
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!("adapter          {}", ctx.describe());
+        println!(
+            "dispatch         {:.2} µs (dependent, one workgroup; {} in one submit)",
+            1e6 * p.dispatch_s,
+            p.dispatches
+        );
+        println!(
+            "empty dispatch   {:.2} µs (indirect, no workgroups)",
+            1e6 * p.empty_dispatch_s
+        );
+        println!(
+            "bandwidth        {:.1} GB/s (triad over 2 × {} MiB, {} passes)",
+            p.bytes_per_s / 1e9,
+            p.triad_array_bytes >> 20,
+            p.passes
+        );
+    }
+    Ok(())
+}
+
 #[cfg(feature = "gpu")]
 fn compare_cmd(
     path: &Path,
@@ -1117,62 +1170,7 @@ fn compare_cmd(
     if as_json {
         println!("{}", serde_json::to_string_pretty(&r).unwrap_or_default());
     } else {
-        println!(
-            "{}: {} vertices, {} triangles, ARAP {} iterations from one LSCM start",
-            path.display(),
-            r.vertices,
-            r.triangles,
-            r.iterations
-        );
-        println!("  adapter      {}", r.adapter);
-        println!("  stage        max abs     max rel");
-        for (name, d) in [
-            ("jacobians", r.jacobians),
-            ("rotations", r.rotations),
-            ("rhs", r.rhs),
-            ("global solve", r.solve),
-        ] {
-            println!("  {name:<12} {:<11.3e} {:.3e}", d.max_abs, d.max_rel);
-        }
-        println!(
-            "  CG iterations in the first global step: {}",
-            r.cg_iterations_first_step
-        );
-        let (ec, eg) = (
-            r.energy_cpu.last().copied().unwrap_or(0.0),
-            r.energy_gpu.last().copied().unwrap_or(0.0),
-        );
-        println!(
-            "  energy       cpu {ec:.8}  gpu {eg:.8}  (rel diff {:.2e})",
-            r.energy_rel_diff
-        );
-        println!(
-            "  flipped      cpu {}  gpu {}",
-            r.flipped_cpu, r.flipped_gpu
-        );
-        println!(
-            "  UV deviation after rigid alignment: {:.2e} of the bounding-box diagonal",
-            r.uv_deviation
-        );
-        println!(
-            "  conditioning: the CPU from the f32-rounded start deviates {:.2e}",
-            r.cpu_f32_start_deviation
-        );
-        println!(
-            "  time         cpu {:.3} s  gpu {:.3} s  (setup cpu {:.3} s, gpu {:.3} s; LSCM start {:.3} s)",
-            r.time_cpu_s, r.time_gpu_s, r.setup_cpu_s, r.setup_gpu_s, r.start_s
-        );
-        let ph = r.gpu_phases;
-        let it = r.iterations.max(1) as f64;
-        println!(
-            "  gpu per iteration: local {:.2} ms, rhs {:.2} ms, CG {:.2} ms ({:.1} CG iterations), readback {:.2} ms",
-            1e3 * ph.local / (it + 1.0),
-            1e3 * ph.rhs / it,
-            1e3 * ph.cg / it,
-            ph.cg_iterations as f64 / ph.global_steps.max(1) as f64,
-            1e3 * ph.readback / (it + 1.0)
-        );
-        println!("  verdict      {}", if r.pass { "PASS" } else { "FAIL" });
+        print!("{}", r.summary(&path.display().to_string()));
     }
     if r.pass {
         Ok(())

@@ -99,6 +99,94 @@ pub struct CompareReport {
     pub pass: bool,
 }
 
+impl CompareReport {
+    /// The report as `unfold compare` prints it, `name` the mesh.
+    pub fn summary(&self, name: &str) -> String {
+        use std::fmt::Write;
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "{}: {} vertices, {} triangles, ARAP {} iterations from one LSCM start",
+            name, self.vertices, self.triangles, self.iterations
+        );
+        let _ = writeln!(out, "  adapter      {}", self.adapter);
+        let _ = writeln!(out, "  stage        max abs     max rel");
+        for (name, d) in [
+            ("jacobians", self.jacobians),
+            ("rotations", self.rotations),
+            ("rhs", self.rhs),
+            ("global solve", self.solve),
+        ] {
+            let _ = writeln!(out, "  {name:<12} {:<11.3e} {:.3e}", d.max_abs, d.max_rel);
+        }
+        let _ = writeln!(
+            out,
+            "  CG iterations in the first global step: {}",
+            self.cg_iterations_first_step
+        );
+        let (ec, eg) = (
+            self.energy_cpu.last().copied().unwrap_or(0.0),
+            self.energy_gpu.last().copied().unwrap_or(0.0),
+        );
+        let _ = writeln!(
+            out,
+            "  energy       cpu {ec:.8}  gpu {eg:.8}  (rel diff {:.2e})",
+            self.energy_rel_diff
+        );
+        let _ = writeln!(
+            out,
+            "  flipped      cpu {}  gpu {}",
+            self.flipped_cpu, self.flipped_gpu
+        );
+        let _ = writeln!(
+            out,
+            "  UV deviation after rigid alignment: {:.2e} of the bounding-box diagonal",
+            self.uv_deviation
+        );
+        let _ = writeln!(
+            out,
+            "  conditioning: the CPU from the f32-rounded start deviates {:.2e}",
+            self.cpu_f32_start_deviation
+        );
+        let _ = writeln!(
+            out,
+            "  time         cpu {:.3} s  gpu {:.3} s  (setup cpu {:.3} s, gpu {:.3} s; LSCM start {:.3} s)",
+            self.time_cpu_s, self.time_gpu_s, self.setup_cpu_s, self.setup_gpu_s, self.start_s
+        );
+        let ph = self.gpu_phases;
+        let it = self.iterations.max(1) as f64;
+        let _ = writeln!(
+            out,
+            "  gpu per iteration: local {:.2} ms, rhs {:.2} ms, CG {:.2} ms ({:.1} CG iterations), readback {:.2} ms",
+            1e3 * ph.local / (it + 1.0),
+            1e3 * ph.rhs / it,
+            1e3 * ph.cg / it,
+            ph.cg_iterations as f64 / ph.global_steps.max(1) as f64,
+            1e3 * ph.readback / (it + 1.0)
+        );
+        let _ = writeln!(
+            out,
+            "  gpu counters: {} CG iterations, {} dispatches ({} an iteration, {} gated), {} submits, {} readbacks, {:.2} GB; projected {:.4} s at {} µs a dispatch and {} TB/s",
+            self.gpu_total.cg_iterations,
+            self.gpu_total.dispatches,
+            self.dispatches_per_cg_iteration,
+            self.gpu_total.dispatches_gated,
+            self.gpu_total.submits,
+            self.gpu_total.readbacks,
+            self.gpu_total.bytes as f64 / 1e9,
+            self.projected.seconds,
+            self.projected.dispatch_s * 1e6,
+            self.projected.bytes_per_s / 1e12
+        );
+        let _ = writeln!(
+            out,
+            "  verdict      {}",
+            if self.pass { "PASS" } else { "FAIL" }
+        );
+        out
+    }
+}
+
 /// A projected CG time: `dispatches · dispatch_s + bytes / bandwidth` (launch-bound and
 /// bandwidth-bound parts added; defaults 5 µs a dispatch, 2.5 TB/s, to be replaced by
 /// measured values).

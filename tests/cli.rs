@@ -469,6 +469,37 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
         }
         Err(e) => eprintln!("skipping gpu-cost.py: no python3 ({e})"),
     }
+    // `unfold probe` measures the cost model's figures; scripts/h100-table.py turns a probe
+    // and compare reports into the device run's table.
+    let pj = unfold()
+        .args(["probe", "--json", "--mib", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        pj.status.success(),
+        "{}",
+        String::from_utf8_lossy(&pj.stderr)
+    );
+    let pv: serde_json::Value = serde_json::from_slice(&pj.stdout).unwrap();
+    for k in ["dispatch_s", "empty_dispatch_s", "bytes_per_s"] {
+        assert!(pv["probe"][k].as_f64().unwrap() > 0.0, "{pv}");
+    }
+    let probe_json = d.path().join("probe.json");
+    std::fs::write(&probe_json, &pj.stdout).unwrap();
+    let named = d.path().join("gc_cat_head.x0.multigrid.json");
+    std::fs::write(&named, &probe.stdout).unwrap();
+    let table = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/h100-table.py");
+    if let Ok(o) = std::process::Command::new("python3")
+        .arg(table)
+        .arg(&probe_json)
+        .arg(&named)
+        .output()
+    {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let t = String::from_utf8_lossy(&o.stdout);
+        assert!(t.contains("| gc_cat_head.x0 | 248 | multigrid |"), "{t}");
+        assert!(t.contains("dependent dispatch"), "{t}");
+    }
     // --backend cpu names the CPU.
     let a = unfold()
         .arg("param")

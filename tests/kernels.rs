@@ -857,3 +857,63 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
         eprintln!("{pre:?}: {:?}", a.solves()[0]);
     }
 }
+
+#[test]
+fn the_probe_kernels_match_their_mirrors_and_measure_finite_figures() {
+    use unfold::gpu::buffers;
+    use unfold::gpu::probe::{self, ProbeKernel, ProbeOptions};
+    let _g = GPU_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(ctx) = gpu() else {
+        return;
+    };
+    let mut rng = Rng(11);
+    let n = 1000;
+    let mut quad = || [rng.f(), rng.f(), rng.f(), rng.f()];
+    let x: Vec<[f32; 4]> = (0..n).map(|_| quad()).collect();
+    let y0: Vec<[f32; 4]> = (0..n).map(|_| quad()).collect();
+    let a = 0.75f32;
+    let k = ProbeKernel::new(ctx, &x, &y0, a).unwrap();
+    k.timed(ctx, |p| k.encode_triad(p, 3)).unwrap();
+    let got = buffers::read::<[f32; 4]>(ctx, &k.y, n).unwrap();
+    let mut want = y0.clone();
+    for _ in 0..3 {
+        probe::mirror_triad(a, &x, &mut want);
+    }
+    // Three multiply-adds a lane, fused on the device or not: the two differ by at most one
+    // rounding of each product, 2⁻²⁴ |a x| a pass, plus the sums' own roundings.
+    for i in 0..n {
+        for c in 0..4 {
+            let bound = 4.0 * f32::EPSILON * (want[i][c].abs() + 3.0 * (a * x[i][c]).abs());
+            assert!(
+                (got[i][c] - want[i][c]).abs() <= bound,
+                "lane {i}.{c}: {} against {}",
+                got[i][c],
+                want[i][c]
+            );
+        }
+    }
+    // Touches add one each, in order (50 is exact in f32); empty dispatches run nothing.
+    let zero = vec![[0.0f32; 4]; 4];
+    let t = ProbeKernel::new(ctx, &zero, &zero, 1.0).unwrap();
+    t.timed(ctx, |p| t.encode_touch(p, 50, false)).unwrap();
+    t.timed(ctx, |p| t.encode_touch(p, 20, true)).unwrap();
+    let got = buffers::read::<[f32; 4]>(ctx, &t.y, 4).unwrap();
+    let mut want = zero.clone();
+    probe::mirror_touch(50, &mut want);
+    assert_eq!(got, want);
+    // The measurement itself: finite positive figures (their size is a benchmark's business).
+    let m = probe::measure(
+        ctx,
+        &ProbeOptions {
+            dispatches: 50,
+            bytes: 1 << 20,
+            passes: 2,
+            repeats: 1,
+        },
+    )
+    .unwrap();
+    for v in [m.dispatch_s, m.empty_dispatch_s, m.bytes_per_s] {
+        assert!(v.is_finite() && v > 0.0, "{m:?}");
+    }
+    assert_eq!(m.triad_array_bytes, 1 << 20);
+}

@@ -14,6 +14,7 @@ pub mod fixed;
 pub mod gate;
 pub mod local_step;
 pub mod pcg;
+pub mod probe;
 pub mod program;
 pub mod residual;
 pub mod rhs;
@@ -33,6 +34,7 @@ pub use device::{GpuContext, software_allowed};
 pub const SHADERS: &[(&str, &str)] = &[
     ("local_step.wgsl", local_step::SHADER),
     ("pcg.wgsl", pcg::SHADER),
+    ("probe.wgsl", probe::SHADER),
     ("residual.wgsl", residual::SHADER),
     ("rhs.wgsl", rhs::SHADER),
     ("spmv.wgsl", spmv::SHADER),
@@ -46,6 +48,7 @@ pub const SHADERS: &[(&str, &str)] = &[
 pub const KERNELS: &[&program::Kernel] = &[
     &local_step::KERNEL,
     &pcg::KERNEL,
+    &probe::KERNEL,
     &residual::KERNEL,
     &rhs::KERNEL,
     &spmv::KERNEL,
