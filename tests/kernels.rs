@@ -822,19 +822,26 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
         let mut a = Arap::on_backend(&p, &start, opts, Backend::Gpu).unwrap();
         a.solve(5, |_, _| true).unwrap();
         assert_eq!(a.solves().len(), 5);
-        for s in a.solves() {
+        for (i, s) in a.solves().iter().enumerate() {
             let c = s.counters;
             assert_eq!(c.cg_iterations as usize, s.iterations);
-            // Iterations are recorded `batch` per submit (16 with Jacobi, 4 with the V-cycle),
-            // each submit followed by one readback.
+            // Iterations are recorded as many in the first submit as the previous solve's
+            // first round ran (`batch` in the first solve), then `batch` per submit (16 with
+            // Jacobi, 4 with the V-cycle), each submit followed by one readback.
             let k = if pre == Preconditioner::Jacobi { 16 } else { 4 };
             assert_eq!(c.batch, k);
-            assert_eq!(c.iterations_recorded % k, 0);
+            if i == 0 {
+                assert_eq!(c.first_batch, k, "{c:?}");
+            }
+            assert!(c.first_batch >= 1 && c.first_batch <= c.iterations_recorded);
+            let rest = c.iterations_recorded - c.first_batch;
+            assert_eq!(rest % k, 0, "{c:?}");
             assert!(c.cg_iterations <= c.iterations_recorded);
-            let restarts = c.readbacks - 1 - c.iterations_recorded / k;
+            let batches = 1 + rest / k;
+            let restarts = c.readbacks - 1 - batches;
             // Submits: the start, the iteration batches, one update of u per round and one
             // restart between rounds; readbacks: the start's, each batch's, each restart's.
-            let applies = c.submits - 1 - c.iterations_recorded / k - restarts;
+            let applies = c.submits - 1 - batches - restarts;
             assert!(applies == restarts || applies == restarts + 1, "{c:?}");
             if pre == Preconditioner::Jacobi {
                 // One CSR range: SpMV + 5 a CG iteration; the start is the residual, two

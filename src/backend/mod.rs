@@ -31,7 +31,7 @@ pub enum Preconditioner {
 /// (from the array sizes).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolveCounters {
-    /// CG iterations recorded per submit (one status readback each).
+    /// CG iterations recorded per submit after the first (one status readback each).
     pub batch: u64,
     pub cg_iterations: u64,
     pub iterations_recorded: u64,
@@ -42,6 +42,10 @@ pub struct SolveCounters {
     /// Dispatches recorded after the solve converged, launched with no workgroups.
     #[serde(default)]
     pub dispatches_gated: u64,
+    /// CG iterations recorded in the first submit (the previous solve's first round, or
+    /// `batch`).
+    #[serde(default)]
+    pub first_batch: u64,
 }
 
 impl SolveCounters {
@@ -54,6 +58,7 @@ impl SolveCounters {
         self.readbacks += o.readbacks;
         self.bytes += o.bytes;
         self.dispatches_gated += o.dispatches_gated;
+        self.first_batch = self.first_batch.max(o.first_batch);
     }
 }
 

@@ -142,6 +142,10 @@ pub struct Pcg {
     mail: wgpu::Buffer,
     csr_ranges: usize,
     bytes_iter: u64,
+    /// Iterations the last solve's first round ran: the next solve's first submit records as
+    /// many (successive ARAP steps need about the same), the rest [`ITERATIONS_PER_SUBMIT`]
+    /// or [`MULTIGRID_ITERATIONS_PER_SUBMIT`] a submit.
+    hint: std::cell::Cell<u32>,
     _keep: Vec<wgpu::Buffer>,
 }
 
@@ -280,6 +284,7 @@ impl Pcg {
                 let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
                 spmv + 10 * 8 * n + mg.map_or(0, |h| h.bytes_per_cycle())
             },
+            hint: std::cell::Cell::new(0),
             _keep: keep,
         })
     }
@@ -450,13 +455,22 @@ impl Pcg {
         let mut total = 0u32;
         let mut restarts = 0;
         loop {
+            let mut k = match self.hint.get() {
+                h if restarts == 0 && h > 0 => h.min(MAX_ITER),
+                _ => batch,
+            };
             while mail.done == 0 {
+                if c.first_batch == 0 {
+                    c.first_batch = k as u64;
+                }
                 program::submit(ctx, "pcg iterations", |pass| {
-                    self.encode_iterations(pass, batch)
+                    self.encode_iterations(pass, k)
                 })?;
                 let before = mail.iters as u64;
                 mail = self.read_mail(ctx)?;
-                let k = batch as u64;
+                let k_run = k;
+                k = batch;
+                let k = k_run as u64;
                 if mail.done != 0 {
                     let (idle, tail) = self.dispatches_shut();
                     let run = mail.iters as u64 - before;
@@ -472,6 +486,9 @@ impl Pcg {
                 }
             }
             total += mail.iters;
+            if restarts == 0 {
+                self.hint.set(mail.iters);
+            }
             // u += d in fixed point. The f32 recurrence residual drifts from the true one on
             // ill-conditioned systems: recompute r = b − A u and solve for a further correction
             // until the true residual meets the target (iterative refinement).
