@@ -45,6 +45,7 @@ fn main() -> unfold::Result<()> {
                 theta: env("MG_THETA", 0.08),
                 sweeps: env("MG_SWEEPS", 2.0) as usize,
                 coarse_size: env("MG_COARSE", 400.0) as usize,
+                prolongator_steps: env("MG_PSTEPS", 2.0) as usize,
             };
             let mg = Multigrid::new(a.as_ref(), opts)?;
             let setup = t.elapsed().as_secs_f64();

@@ -8,8 +8,10 @@
 //! angles, never strong); greedy aggregation in breadth-first order (a node whose strong
 //! neighbours are all free starts an aggregate with them, the rest join the neighbour aggregate
 //! they are most strongly tied to); the tentative prolongation `P̂` (one column per
-//! aggregate, constant over it), smoothed by one damped Jacobi step `P = (I − ω D⁻¹A) P̂`,
-//! `ω = 4 / (3 ρ(D⁻¹A))`; the Galerkin product `A_c = Pᵀ A P`; repeated until a level is small
+//! aggregate, constant over it), smoothed by damped Jacobi steps `P = (I − ω D⁻¹A)ᵏ P̂`,
+//! `ω = 4 / (3 ρ(D⁻¹A))`, `k = 2` by default (a smoother of higher degree for aggregates of
+//! diameter ~3h keeps the two-level rate from degrading as the mesh is refined; Vaněk,
+//! Brezina and Mandel 2001); the Galerkin product `A_c = Pᵀ A P`; repeated until a level is small
 //! enough to factor. Apply: a symmetric V-cycle, `ν` damped-Jacobi sweeps before and after
 //! (the same smoother both ways, restriction `Pᵀ`), the coarsest level solved exactly.
 
@@ -188,6 +190,8 @@ pub struct MultigridOptions {
     pub sweeps: usize,
     /// Levels of at most this many unknowns are factored.
     pub coarse_size: usize,
+    /// Damped-Jacobi steps smoothing the tentative prolongation, `P = Sᵏ P̂`.
+    pub prolongator_steps: usize,
 }
 
 impl Default for MultigridOptions {
@@ -196,6 +200,7 @@ impl Default for MultigridOptions {
             theta: 0.08,
             sweeps: 2,
             coarse_size: 400,
+            prolongator_steps: 2,
         }
     }
 }
@@ -365,7 +370,7 @@ impl Multigrid {
                     .map(|&g| 1.0 / (size[g as usize] as f64).sqrt())
                     .collect(),
             };
-            // P = (I − ω D⁻¹ A) P̂, ω = 4 / (3ρ).
+            // P = (I − ω D⁻¹ A)ᵏ P̂, ω = 4 / (3ρ).
             let w = 4.0 / (3.0 * rho);
             let mut s = a.clone();
             for i in 0..s.n {
@@ -376,7 +381,10 @@ impl Multigrid {
                     }
                 }
             }
-            let p = matmul(&s, &tentative, nc);
+            let mut p = matmul(&s, &tentative, nc);
+            for _ in 1..opts.prolongator_steps {
+                p = matmul(&s, &p, nc);
+            }
             let r = transpose(&p, nc);
             let coarse = matmul(&r, &matmul(&a, &p, nc), nc);
             let omega = 2.0 / (rho * (1.0 + 1.0 / 3.0));
