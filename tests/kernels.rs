@@ -825,19 +825,19 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
         for (i, s) in a.solves().iter().enumerate() {
             let c = s.counters;
             assert_eq!(c.cg_iterations as usize, s.iterations);
-            // Iterations are recorded as many in the first submit as the previous solve's
-            // first round ran (`batch` in the first solve), then `batch` per submit (16 with
-            // Jacobi, 4 with the V-cycle), each submit followed by one readback.
+            // The first submit of each round records as many iterations as that round ran in
+            // the previous solve (none in the first solve), the others `batch` (16 with Jacobi,
+            // 4 with the V-cycle), each submit followed by one readback.
             let k = if pre == Preconditioner::Jacobi { 16 } else { 4 };
             assert_eq!(c.batch, k);
             if i == 0 {
-                assert_eq!(c.first_batch, k, "{c:?}");
+                assert_eq!(c.hinted_submits, 0, "{c:?}");
             }
-            assert!(c.first_batch >= 1 && c.first_batch <= c.iterations_recorded);
-            let rest = c.iterations_recorded - c.first_batch;
+            assert!(c.hinted_iterations <= c.iterations_recorded, "{c:?}");
+            let rest = c.iterations_recorded - c.hinted_iterations;
             assert_eq!(rest % k, 0, "{c:?}");
             assert!(c.cg_iterations <= c.iterations_recorded);
-            let batches = 1 + rest / k;
+            let batches = c.hinted_submits + rest / k;
             let restarts = c.readbacks - 1 - batches;
             // Submits: the start, the iteration batches, one update of u per round and one
             // restart between rounds; readbacks: the start's, each batch's, each restart's.

@@ -42,10 +42,12 @@ pub struct SolveCounters {
     /// Dispatches recorded after the solve converged, launched with no workgroups.
     #[serde(default)]
     pub dispatches_gated: u64,
-    /// CG iterations recorded in the first submit (the previous solve's first round, or
-    /// `batch`).
+    /// Submits that recorded as many iterations as the same round of the previous solve ran
+    /// (the first of each round from the second solve on), and those iterations.
     #[serde(default)]
-    pub first_batch: u64,
+    pub hinted_submits: u64,
+    #[serde(default)]
+    pub hinted_iterations: u64,
 }
 
 impl SolveCounters {
@@ -58,7 +60,8 @@ impl SolveCounters {
         self.readbacks += o.readbacks;
         self.bytes += o.bytes;
         self.dispatches_gated += o.dispatches_gated;
-        self.first_batch = self.first_batch.max(o.first_batch);
+        self.hinted_submits += o.hinted_submits;
+        self.hinted_iterations += o.hinted_iterations;
     }
 }
 

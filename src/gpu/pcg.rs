@@ -142,10 +142,10 @@ pub struct Pcg {
     mail: wgpu::Buffer,
     csr_ranges: usize,
     bytes_iter: u64,
-    /// Iterations the last solve's first round ran: the next solve's first submit records as
-    /// many (successive ARAP steps need about the same), the rest [`ITERATIONS_PER_SUBMIT`]
-    /// or [`MULTIGRID_ITERATIONS_PER_SUBMIT`] a submit.
-    hint: std::cell::Cell<u32>,
+    /// Iterations each round of the last solve ran: the next solve's first submit of each
+    /// round records as many (successive ARAP steps need about the same), the rest
+    /// [`ITERATIONS_PER_SUBMIT`] or [`MULTIGRID_ITERATIONS_PER_SUBMIT`] a submit.
+    hint: std::cell::Cell<[u32; MAX_RESTARTS as usize + 1]>,
     _keep: Vec<wgpu::Buffer>,
 }
 
@@ -284,7 +284,7 @@ impl Pcg {
                 let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
                 spmv + 10 * 8 * n + mg.map_or(0, |h| h.bytes_per_cycle())
             },
-            hint: std::cell::Cell::new(0),
+            hint: std::cell::Cell::new([0; MAX_RESTARTS as usize + 1]),
             _keep: keep,
         })
     }
@@ -455,13 +455,14 @@ impl Pcg {
         let mut total = 0u32;
         let mut restarts = 0;
         loop {
-            let mut k = match self.hint.get() {
-                h if restarts == 0 && h > 0 => h.min(MAX_ITER),
-                _ => batch,
-            };
+            let hint = self.hint.get()[restarts as usize].min(MAX_ITER);
+            let mut k = if hint > 0 { hint } else { batch };
+            let mut hinted = hint > 0;
             while mail.done == 0 {
-                if c.first_batch == 0 {
-                    c.first_batch = k as u64;
+                if hinted {
+                    c.hinted_submits += 1;
+                    c.hinted_iterations += k as u64;
+                    hinted = false;
                 }
                 program::submit(ctx, "pcg iterations", |pass| {
                     self.encode_iterations(pass, k)
@@ -486,9 +487,9 @@ impl Pcg {
                 }
             }
             total += mail.iters;
-            if restarts == 0 {
-                self.hint.set(mail.iters);
-            }
+            let mut h = self.hint.get();
+            h[restarts as usize] = mail.iters;
+            self.hint.set(h);
             // u += d in fixed point. The f32 recurrence residual drifts from the true one on
             // ill-conditioned systems: recompute r = b − A u and solve for a further correction
             // until the true residual meets the target (iterative refinement).
