@@ -303,6 +303,18 @@ struct Vectors {
 }
 
 impl Vectors {
+    /// Every level's four vectors, zero.
+    fn zeros(h: &Hierarchy) -> Vectors {
+        Vectors {
+            v: (0..=h.levels.len())
+                .map(|l| {
+                    let n = h.n(l);
+                    std::array::from_fn(|_| vec![[0.0f32; 2]; n])
+                })
+                .collect(),
+        }
+    }
+
     fn slot(v: Vector) -> (usize, usize) {
         match v {
             Vector::B(l) => (l, 0),
@@ -373,14 +385,7 @@ pub fn mirror_step(h: &Hierarchy, s: &Step, x: &[[f32; 2]], b: &[[f32; 2]]) -> V
 
 /// The CPU mirror of one V-cycle: [`plan`]'s steps through [`mirror_step`].
 pub fn mirror(h: &Hierarchy, r: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    let mut vs = Vectors {
-        v: (0..=h.levels.len())
-            .map(|l| {
-                let n = h.n(l);
-                std::array::from_fn(|_| vec![[0.0f32; 2]; n])
-            })
-            .collect(),
-    };
+    let mut vs = Vectors::zeros(h);
     vs.v[0][0] = r.to_vec();
     for s in plan(h) {
         let y = mirror_step(h, &s, vs.get(s.x), vs.get(s.b));
@@ -487,14 +492,7 @@ fn tail_offset(t: &Tail, v: Vector) -> u32 {
 /// [`mirror`] with the levels of `t` run by the tail's mirror instead of step by step (the
 /// same bits: each row is summed the same way).
 pub fn mirror_with_tail(h: &Hierarchy, r: &[[f32; 2]], t: &Tail) -> Vec<[f32; 2]> {
-    let mut vs = Vectors {
-        v: (0..=h.levels.len())
-            .map(|l| {
-                let n = h.n(l);
-                std::array::from_fn(|_| vec![[0.0f32; 2]; n])
-            })
-            .collect(),
-    };
+    let mut vs = Vectors::zeros(h);
     let mut pool = vec![[0.0f32; 2]; t.pool_len];
     let mut ran = false;
     vs.v[0][0] = r.to_vec();
