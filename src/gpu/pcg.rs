@@ -1,8 +1,10 @@
-//! Host side of `shaders/pcg.wgsl`: the on-GPU Jacobi-preconditioned conjugate gradient
-//! (Hestenes and Stiefel 1952) of the ARAP global step, [`Pcg`]: its buffers, its dispatch
-//! sequence with `spmv.wgsl` and `residual.wgsl` (start, K iterations per submit, then one
-//! 64-byte status readback; restarts from the true residual), and its f32 CPU mirror.
-//! Imports only `gpu::` siblings below `arap`, and `error`.
+//! Host side of `shaders/pcg.wgsl`: the on-GPU conjugate gradient (Hestenes and Stiefel
+//! 1952) of the ARAP global step, preconditioned by Jacobi or by a multigrid V-cycle (flexible
+//! CG), [`Pcg`]: its buffers, its dispatch sequence with `spmv.wgsl`, `residual.wgsl` and
+//! `vcycle.wgsl` (start; K iterations per submit, the first submit of a round as many as that
+//! round ran last time, each followed by one status readback; the iterations after
+//! convergence dispatched through a [`Gate`] with no workgroups; restarts from the true
+//! residual), and its f32 CPU mirror. Imports only `gpu::` siblings below `arap`, and `error`.
 
 use super::GpuContext;
 use super::buffers;
