@@ -85,6 +85,9 @@ pub struct CompareReport {
     pub dispatches_per_cg_iteration: usize,
     /// Bytes one CG iteration reads and writes (from the array sizes).
     pub bytes_per_cg_iteration: u64,
+    /// The same by kernel: `spmv`, `cg vectors` (the updates and reductions), and each
+    /// V-cycle step by entry and level (`vcycle jacobi L0`, ...); they sum to the above.
+    pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
     /// The GPU run's global steps, each: CG iterations (every refinement round), iterations
     /// recorded, dispatches, submits, status readbacks, bytes.
     pub gpu_steps: Vec<crate::gpu::pcg::Counters>,
@@ -370,6 +373,7 @@ pub fn compare(
     let dispatches_per_cg_iteration = g.dispatches_per_cg_iteration();
     let preconditioner = g.preconditioner();
     let bytes_per_cg_iteration = g.bytes_per_cg_iteration();
+    let bytes_per_kernel = crate::backend::LocalGlobal::bytes_by_kernel(&g);
     let gpu_steps = g.step_counters().to_vec();
     let mut gpu_total = crate::gpu::pcg::Counters::default();
     gpu_steps.iter().for_each(|c| gpu_total.add(c));
@@ -424,6 +428,7 @@ pub fn compare(
         preconditioner,
         dispatches_per_cg_iteration,
         bytes_per_cg_iteration,
+        bytes_per_kernel,
         projected: Projection::of(&gpu_total, 5e-6, 2.5e12),
         gpu_steps,
         gpu_total,

@@ -53,6 +53,9 @@ pub struct ComponentResult {
     /// readbacks, bytes); absent on the CPU.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub global_steps: Vec<crate::backend::SolveInfo>,
+    /// GPU ARAP: bytes one CG iteration moves, by kernel (from the array sizes).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
 }
 
 /// The result of [`unwrap()`].
@@ -283,6 +286,7 @@ pub fn unwrap(
             pins: None,
             clamped_triangles: p.cot.clamped,
             global_steps: out.global_steps,
+            bytes_per_kernel: out.bytes_per_kernel,
         };
         match out.detail {
             Detail::None => {}

@@ -397,6 +397,11 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     assert!(v["uv_deviation"].as_f64().unwrap() < 1e-3);
     assert!(v["cpu_f32_start_deviation"].as_f64().unwrap() < 1e-3);
     assert_eq!(v["gpu_splits"]["triangle_ranges"], 1);
+    // Bytes a CG iteration moves, by kernel, add up to the total.
+    let by_kernel = v["bytes_per_kernel"].as_array().unwrap();
+    let sum: u64 = by_kernel.iter().map(|k| k["bytes"].as_u64().unwrap()).sum();
+    assert_eq!(sum, v["bytes_per_cg_iteration"].as_u64().unwrap());
+    assert_eq!(by_kernel[0]["kernel"], "spmv");
     // A binding limit below the per-triangle arrays (248 triangles × 24 bytes) but above the
     // vertex vectors splits the dispatches and gives the same energies, bit for bit.
     let split = unfold()
@@ -439,6 +444,21 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let steps = r["components"][0]["global_steps"].as_array().unwrap();
     assert_eq!(steps.len(), 10);
+    // Each step's bytes are its CG iterations times the bytes a CG iteration's kernels move.
+    let per: u64 = r["components"][0]["bytes_per_kernel"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["bytes"].as_u64().unwrap())
+        .sum();
+    for s in steps {
+        let c = &s["counters"];
+        assert_eq!(
+            c["bytes"].as_u64().unwrap(),
+            c["cg_iterations"].as_u64().unwrap() * per,
+            "{c}"
+        );
+    }
     assert!(
         steps
             .iter()

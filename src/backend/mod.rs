@@ -90,4 +90,16 @@ pub trait LocalGlobal {
     fn read_uv(&mut self, out: &mut [[f64; 2]]) -> Result<()>;
     /// One line naming the backend (and adapter).
     fn name(&self) -> String;
+    /// Bytes one iteration of an iterative global solve reads and writes, by kernel (from the
+    /// array sizes); empty for a direct solve.
+    fn bytes_by_kernel(&self) -> Vec<KernelBytes> {
+        Vec::new()
+    }
+}
+
+/// Bytes one CG iteration's kernel reads and writes, from the array sizes.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KernelBytes {
+    pub kernel: String,
+    pub bytes: u64,
 }

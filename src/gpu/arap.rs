@@ -247,6 +247,19 @@ impl GpuArap {
 }
 
 impl LocalGlobal for GpuArap {
+    /// `spmv`, `cg vectors` (the updates and reductions), each V-cycle step by entry and
+    /// level (`vcycle jacobi L0`, ...).
+    fn bytes_by_kernel(&self) -> Vec<crate::backend::KernelBytes> {
+        self.pcg
+            .bytes_by_kernel()
+            .iter()
+            .map(|(kernel, bytes)| crate::backend::KernelBytes {
+                kernel: kernel.clone(),
+                bytes: *bytes,
+            })
+            .collect()
+    }
+
     fn local_step(&mut self) -> Result<f64> {
         let t = std::time::Instant::now();
         program::submit(self.ctx, "local step", |pass| {

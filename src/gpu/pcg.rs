@@ -144,6 +144,7 @@ pub struct Pcg {
     mail: wgpu::Buffer,
     csr_ranges: usize,
     bytes_iter: u64,
+    kernel_bytes: Vec<(String, u64)>,
     /// Iterations each round of the last solve ran: the next solve's first submit of each
     /// round records as many (successive ARAP steps need about the same), the rest
     /// [`ITERATIONS_PER_SUBMIT`] or [`MULTIGRID_ITERATIONS_PER_SUBMIT`] a submit.
@@ -254,6 +255,25 @@ impl Pcg {
                 .chain(vcycle.iter().flat_map(|v| v.workgroups())),
         )?;
         let stand_in = buffers::storage_zeroed::<[u32; 4]>(ctx, "gate stand-in", 2)?;
+        // Bytes a CG iteration reads and writes, by kernel: the SpMV (row pointers, entries'
+        // column, value and gathered x, the diagonal, x, y), the vector updates and reductions
+        // (about ten n-vectors of 8 bytes), and each step of the V-cycle.
+        let kernel_bytes: Vec<(String, u64)> = {
+            let (n, nnz) = (nf as u64, a.col.len() as u64);
+            let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
+            let mut k = vec![
+                ("spmv".to_string(), spmv),
+                ("cg vectors".to_string(), 80 * n),
+            ];
+            if let Some(h) = mg {
+                k.extend(
+                    h.bytes_by_step()
+                        .into_iter()
+                        .map(|(s, b)| (format!("vcycle {s}"), b)),
+                );
+            }
+            k
+        };
         let bound = [&params, b, &d, &r, &p, &ap, &z, &invd, &partials, &mail];
         let group = program.bind(ctx, &[&bound[..], &[&stand_in]].concat())?;
         let group_gate = program.bind(ctx, &[&bound[..], &[&gate.buffer]].concat())?;
@@ -281,11 +301,8 @@ impl Pcg {
             apply_g,
             mail,
             csr_ranges: csr_ranges.len(),
-            bytes_iter: {
-                let (n, nnz) = (nf as u64, a.col.len() as u64);
-                let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
-                spmv + 10 * 8 * n + mg.map_or(0, |h| h.bytes_per_cycle())
-            },
+            bytes_iter: kernel_bytes.iter().map(|k| k.1).sum(),
+            kernel_bytes,
             hint: std::cell::Cell::new([0; MAX_RESTARTS as usize + 1]),
             _keep: keep,
         })
@@ -410,6 +427,11 @@ impl Pcg {
     /// 8 bytes), and the V-cycle's own (`Hierarchy::bytes_per_cycle`).
     pub fn bytes_per_iteration(&self) -> u64 {
         self.bytes_iter
+    }
+
+    /// [`Pcg::bytes_per_iteration`] by kernel: `spmv`, `cg vectors`, `vcycle ENTRY Llevel`.
+    pub fn bytes_by_kernel(&self) -> &[(String, u64)] {
+        &self.kernel_bytes
     }
 
     /// Records `u += d`.

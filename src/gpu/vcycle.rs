@@ -146,6 +146,21 @@ impl Hierarchy {
         plan(self).iter().map(|s| self.step_bytes(s)).sum()
     }
 
+    /// [`Hierarchy::bytes_per_cycle`] by kernel entry and level (`jacobi L0`, ...), in plan
+    /// order of first use.
+    pub fn bytes_by_step(&self) -> Vec<(String, u64)> {
+        let mut out: Vec<(String, u64)> = Vec::new();
+        for s in plan(self) {
+            let name = format!("{} L{}", s.entry.name(), s.level);
+            let b = self.step_bytes(&s);
+            match out.iter_mut().find(|(n, _)| *n == name) {
+                Some(e) => e.1 += b,
+                None => out.push((name, b)),
+            }
+        }
+        out
+    }
+
     fn step_bytes(&self, s: &Step) -> u64 {
         let n = self.n(s.level) as u64;
         let rows = |m: &Rows| 8 * m.col.len() as u64 + 4 * m.row_ptr.len() as u64;

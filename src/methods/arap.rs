@@ -103,6 +103,11 @@ impl Arap {
     pub fn backend_name(&self) -> String {
         self.backend.name()
     }
+
+    /// Bytes one CG iteration moves, by kernel (GPU; empty on the CPU).
+    pub fn bytes_by_kernel(&self) -> Vec<crate::backend::KernelBytes> {
+        self.backend.bytes_by_kernel()
+    }
     /// The current UVs.
     pub fn uv(&mut self) -> Result<Vec<[f64; 2]>> {
         let mut out = vec![[0.0; 2]; self.n];
@@ -217,6 +222,7 @@ impl MethodSpec for ArapMethod {
             } else {
                 Vec::new()
             },
+            bytes_per_kernel: arap.bytes_by_kernel(),
         })
     }
 }

@@ -70,6 +70,8 @@ pub struct MethodOutput {
     /// Each global step's solve on the GPU (CG iterations, dispatches, submits, readbacks,
     /// bytes); empty on the CPU.
     pub global_steps: Vec<crate::backend::SolveInfo>,
+    /// Bytes one CG iteration of the GPU solve moves, by kernel; empty on the CPU.
+    pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
 }
 
 /// Progress of an iterative method, given to the callback.
