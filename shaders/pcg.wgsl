@@ -8,7 +8,7 @@
 // tree inside each 256-wide workgroup, then one workgroup sums the partials in a fixed order.
 //
 // One iteration: spmv (ap = A p, spmv.wgsl), dot_pap, reduce_pap, update_xr, reduce_rz,
-// update_p. Start: residual.wgsl (r = b - A x in difference form, and its rounding scale S,
+// update_p; spmv and dot_pap are one dispatch (spmv_dot_pap) where the matrix binds whole. Start: residual.wgsl (r = b - A x in difference form, and its rounding scale S,
 // written into `ap`), dot_bb, reduce_bb, init_residual, reduce_init; a restart from the true
 // residual repeats residual, init_residual, reduce_init.
 // Stops when, for both columns c, |r_c|^2 <= tol2 |b_c|^2 or the residual is at the rounding
@@ -53,7 +53,7 @@ struct Mail {
 @group(0) @binding(2) var<storage, read_write> x: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read_write> r: array<vec2<f32>>;
 @group(0) @binding(4) var<storage, read_write> p: array<vec2<f32>>;
-@group(0) @binding(5) var<storage, read> ap: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read_write> ap: array<vec2<f32>>;
 @group(0) @binding(6) var<storage, read_write> z: array<vec2<f32>>;
 @group(0) @binding(7) var<storage, read> inv_diag: array<f32>;
 @group(0) @binding(8) var<storage, read_write> partials: array<vec4<f32>>;
@@ -62,6 +62,12 @@ struct Mail {
 // the full sizes. Bound only where this entry shuts or opens it (reduce_init, reduce_rz,
 // reduce_rr); the other entries, dispatched from it, see a stand-in.
 @group(0) @binding(10) var<storage, read_write> gate: array<vec4<u32>>;
+// The reduced Laplacian as spmv.wgsl reads it (gather-CSR, the diagonal apart), for the
+// fused spmv_dot_pap; stand-ins where its entries are split over several bindings.
+@group(0) @binding(11) var<storage, read> row_ptr: array<u32>;
+@group(0) @binding(12) var<storage, read> col: array<u32>;
+@group(0) @binding(13) var<storage, read> val: array<f32>;
+@group(0) @binding(14) var<storage, read> diag: array<f32>;
 
 const WG: u32 = 256u;
 var<workgroup> sh: array<vec4<f32>, 256>;
@@ -154,6 +160,25 @@ fn dot_pap(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocat
     var c = vec4<f32>(0.0);
     if (i < params.n) {
         c = vec4<f32>(p[i] * ap[i], 0.0, 0.0);
+    }
+    write_partial(lid, wid, c);
+}
+
+// ap = A p, each row summed as spmv.wgsl sums it (the diagonal term, then the stored entries
+// in order), and the partials of (p.Ap, 0, 0): the SpMV and dot_pap in one pass.
+@compute @workgroup_size(256)
+fn spmv_dot_pap(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32,
+                @builtin(workgroup_id) wid: vec3<u32>) {
+    let i = row(gid);
+    var c = vec4<f32>(0.0);
+    if (i < params.n) {
+        let pi = p[i];
+        var acc = diag[i] * pi;
+        for (var e = row_ptr[i]; e < row_ptr[i + 1u]; e++) {
+            acc += val[e] * p[col[e]];
+        }
+        ap[i] = acc;
+        c = vec4<f32>(pi * acc, 0.0, 0.0);
     }
     write_partial(lid, wid, c);
 }

@@ -844,13 +844,14 @@ fn every_global_step_reports_its_dispatches_submits_and_readbacks() {
             let applies = c.submits - 1 - batches - restarts;
             assert!(applies == restarts || applies == restarts + 1, "{c:?}");
             if pre == Preconditioner::Jacobi {
-                // One CSR range: SpMV + 5 a CG iteration; the start is the residual, two
-                // reductions of b, init, reduce; a restart three; an update one.
-                let want = 5 + 6 * c.iterations_recorded + applies + 3 * restarts;
+                // One CSR range: the SpMV fused with its dot product, then 4 a CG iteration;
+                // the start is the residual, two reductions of b, init, reduce; a restart
+                // three; an update one.
+                let want = 5 + 5 * c.iterations_recorded + applies + 3 * restarts;
                 assert_eq!(c.dispatches, want, "{c:?}");
                 // After convergence the gate shuts all but reduce_rz of each iteration, and
                 // update_p of the converged one, once per round that iterated.
-                let idle = 5 * (c.iterations_recorded - c.cg_iterations);
+                let idle = 4 * (c.iterations_recorded - c.cg_iterations);
                 let tails = c.dispatches_gated - idle;
                 assert!(c.dispatches_gated > idle && tails <= restarts + 1, "{c:?}");
             } else {

@@ -50,7 +50,8 @@ pub struct Params {
     pub max_iter: u32,
 }
 
-/// Bindings: params, b, x, r, p, ap, z, inv_diag, partials, mail, gate.
+/// Bindings: params, b, x, r, p, ap, z, inv_diag, partials, mail, gate, and the matrix for
+/// `spmv_dot_pap`: row_ptr, col, val, diag.
 pub const KERNEL: Kernel = Kernel {
     label: "pcg",
     source: SHADER,
@@ -60,12 +61,16 @@ pub const KERNEL: Kernel = Kernel {
         Bind::ReadWrite,
         Bind::ReadWrite,
         Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
         Bind::Read,
         Bind::ReadWrite,
+        Bind::ReadWrite,
+        Bind::ReadWrite,
         Bind::Read,
-        Bind::ReadWrite,
-        Bind::ReadWrite,
-        Bind::ReadWrite,
+        Bind::Read,
+        Bind::Read,
+        Bind::Read,
     ],
     entries: &[
         "init_residual",
@@ -83,6 +88,7 @@ pub const KERNEL: Kernel = Kernel {
         "dot_rz",
         "reduce_rz_flexible",
         "update_p_flexible",
+        "spmv_dot_pap",
     ],
     workgroup_size: WG,
     params_size: std::mem::size_of::<Params>(),
@@ -143,6 +149,8 @@ pub struct Pcg {
     apply_g: (wgpu::BindGroup, (u32, u32)),
     mail: wgpu::Buffer,
     csr_ranges: usize,
+    /// The SpMV and `dot_pap` as one dispatch (`spmv_dot_pap`; one CSR row range).
+    fused: bool,
     bytes_iter: u64,
     kernel_bytes: Vec<(String, u64)>,
     /// Iterations each round of the last solve ran: the next solve's first submit of each
@@ -258,13 +266,22 @@ impl Pcg {
         // Bytes a CG iteration reads and writes, by kernel: the SpMV (row pointers, entries'
         // column, value and gathered x, the diagonal, x, y), the vector updates and reductions
         // (about ten n-vectors of 8 bytes), and each step of the V-cycle.
+        // Fused with the SpMV, dot_pap reads nothing of its own (p and Ap are in registers).
+        let fused = csr_ranges.len() == 1;
         let kernel_bytes: Vec<(String, u64)> = {
             let (n, nnz) = (nf as u64, a.col.len() as u64);
             let spmv = 4 * (n + 1) + 16 * nnz + 4 * n + 8 * n + 8 * n;
-            let mut k = vec![
-                ("spmv".to_string(), spmv),
-                ("cg vectors".to_string(), 80 * n),
-            ];
+            let mut k = if fused {
+                vec![
+                    ("spmv_dot_pap".to_string(), spmv),
+                    ("cg vectors".to_string(), 64 * n),
+                ]
+            } else {
+                vec![
+                    ("spmv".to_string(), spmv),
+                    ("cg vectors".to_string(), 80 * n),
+                ]
+            };
             if let Some(h) = mg {
                 k.extend(
                     h.bytes_by_step()
@@ -274,9 +291,16 @@ impl Pcg {
             }
             k
         };
+        // The SpMV and its dot product fuse where the matrix binds whole (one row range).
+        let no_matrix = buffers::storage_zeroed::<u32>(ctx, "matrix stand-in", 4)?;
+        let matrix: [&wgpu::Buffer; 4] = if fused {
+            [&m.row_ptr, &m.col, &m.val, &m.diag]
+        } else {
+            [&no_matrix; 4]
+        };
         let bound = [&params, b, &d, &r, &p, &ap, &z, &invd, &partials, &mail];
-        let group = program.bind(ctx, &[&bound[..], &[&stand_in]].concat())?;
-        let group_gate = program.bind(ctx, &[&bound[..], &[&gate.buffer]].concat())?;
+        let group = program.bind(ctx, &[&bound[..], &[&stand_in], &matrix[..]].concat())?;
+        let group_gate = program.bind(ctx, &[&bound[..], &[&gate.buffer], &matrix[..]].concat())?;
         let CsrBuffers {
             row_ptr,
             col,
@@ -286,6 +310,7 @@ impl Pcg {
         } = m;
         keep.extend([
             params, row_ptr, col, val, diag, row_sum, d, r, p, ap, z, invd, partials, stand_in,
+            no_matrix,
         ]);
         Ok(Pcg {
             program,
@@ -301,6 +326,7 @@ impl Pcg {
             apply_g,
             mail,
             csr_ranges: csr_ranges.len(),
+            fused,
             bytes_iter: kernel_bytes.iter().map(|k| k.1).sum(),
             kernel_bytes,
             hint: std::cell::Cell::new([0; MAX_RESTARTS as usize + 1]),
@@ -372,21 +398,20 @@ impl Pcg {
     /// rest run no workgroups.
     pub fn encode_iterations(&self, pass: &mut wgpu::ComputePass<'_>, k: u32) {
         for _ in 0..k {
-            self.spmv.encode_gated(pass, &self.spmv_g, &self.gate);
+            if self.fused {
+                self.gated(pass, "spmv_dot_pap");
+            } else {
+                self.spmv.encode_gated(pass, &self.spmv_g, &self.gate);
+                self.gated(pass, "dot_pap");
+            }
             match &self.vcycle {
                 None => {
-                    for e in [
-                        "dot_pap",
-                        "reduce_pap",
-                        "update_xr",
-                        "reduce_rz",
-                        "update_p",
-                    ] {
+                    for e in ["reduce_pap", "update_xr", "reduce_rz", "update_p"] {
                         self.gated(pass, e);
                     }
                 }
                 Some(v) => {
-                    for e in ["dot_pap", "reduce_pap", "update_xr_flexible", "reduce_rr"] {
+                    for e in ["reduce_pap", "update_xr_flexible", "reduce_rr"] {
                         self.gated(pass, e);
                     }
                     v.encode_gated(pass, Some(&self.gate));
@@ -411,9 +436,10 @@ impl Pcg {
 
     /// Dispatches of one CG iteration.
     pub fn dispatches_per_iteration(&self) -> usize {
+        let spmv = if self.fused { 0 } else { self.csr_ranges };
         match &self.vcycle {
-            None => self.csr_ranges + 5,
-            Some(v) => self.csr_ranges + 7 + v.dispatches(),
+            None => spmv + 5,
+            Some(v) => spmv + 7 + v.dispatches(),
         }
     }
 
