@@ -401,7 +401,8 @@ fn compare_certifies_the_gpu_and_backend_gpu_runs() {
     let by_kernel = v["bytes_per_kernel"].as_array().unwrap();
     let sum: u64 = by_kernel.iter().map(|k| k["bytes"].as_u64().unwrap()).sum();
     assert_eq!(sum, v["bytes_per_cg_iteration"].as_u64().unwrap());
-    assert_eq!(by_kernel[0]["kernel"], "spmv");
+    // One CSR range: the SpMV runs fused with its dot product.
+    assert_eq!(by_kernel[0]["kernel"], "spmv_dot_pap");
     // A binding limit below the per-triangle arrays (248 triangles × 24 bytes) but above the
     // vertex vectors splits the dispatches and gives the same energies, bit for bit.
     let split = unfold()
