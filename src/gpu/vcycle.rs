@@ -600,8 +600,8 @@ impl VCycle {
             }
             Ok([
                 buffers::storage(ctx, name, &m.row_ptr)?,
-                buffers::storage(ctx, name, &nonempty(&m.col))?,
-                buffers::storage(ctx, name, &nonempty(&m.val))?,
+                buffers::storage(ctx, name, &m.col)?,
+                buffers::storage(ctx, name, &m.val)?,
             ])
         };
         let mut levels = Vec::new();
@@ -633,7 +633,7 @@ impl VCycle {
                         a: [
                             buffers::storage(ctx, "mg none", &[0u32, 0])?,
                             buffers::storage(ctx, "mg none", &[0u32])?,
-                            buffers::storage(ctx, "mg inverse", &nonempty(&h.coarse_inv))?,
+                            buffers::storage(ctx, "mg inverse", &h.coarse_inv)?,
                         ],
                         p: None,
                         r: None,
@@ -753,15 +753,6 @@ impl VCycle {
     /// The workgroup count of each dispatch, in order.
     pub fn workgroups(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
         self.steps.iter().map(|s| s.2)
-    }
-}
-
-/// A storage buffer cannot be empty: one zero stands in.
-fn nonempty<T: bytemuck::Pod + bytemuck::Zeroable>(v: &[T]) -> Vec<T> {
-    if v.is_empty() {
-        vec![T::zeroed()]
-    } else {
-        v.to_vec()
     }
 }
 

@@ -172,13 +172,12 @@ impl TailKernel {
                 _pad: [0; 3],
             },
         )?;
-        let nonempty_u = |v: &[u32]| if v.is_empty() { vec![0] } else { v.to_vec() };
-        let nonempty_f = |v: &[f32]| if v.is_empty() { vec![0.0] } else { v.to_vec() };
+        // `buffers::storage` pads an empty array to 16 zero bytes, so every binding is valid.
         let steps = buffers::storage(ctx, "tail steps", &t.steps)?;
-        let row_ptr = buffers::storage(ctx, "tail row_ptr", &nonempty_u(&t.row_ptr))?;
-        let col = buffers::storage(ctx, "tail col", &nonempty_u(&t.col))?;
-        let val = buffers::storage(ctx, "tail val", &nonempty_f(&t.val))?;
-        let wdinv = buffers::storage(ctx, "tail wdinv", &nonempty_f(&t.wdinv))?;
+        let row_ptr = buffers::storage(ctx, "tail row_ptr", &t.row_ptr)?;
+        let col = buffers::storage(ctx, "tail col", &t.col)?;
+        let val = buffers::storage(ctx, "tail val", &t.val)?;
+        let wdinv = buffers::storage(ctx, "tail wdinv", &t.wdinv)?;
         let pool = buffers::storage_zeroed::<[f32; 2]>(ctx, "tail pool", t.pool_len)?;
         let group = program.bind(ctx, &[&params, &steps, &row_ptr, &col, &val, &wdinv, &pool])?;
         Ok(TailKernel {
