@@ -141,6 +141,9 @@ fn a_small_few_chart_atlas_keeps_the_wider_segmentation_where_it_packs_tighter()
     assert!(a.wide && !b.wide);
     assert!(a.charts.len() <= 4 && a.charts.len() < b.charts.len());
     assert!(a.efficiency > b.efficiency);
+    // xatlas (0.0.11, mesh scaled to mean face area 1, resolution 1024, padding 2) packs its
+    // 4 charts at 0.6975 (BENCHMARKS.md, judged by `unfold metrics --atlas`).
+    assert!(a.efficiency >= 0.6975, "efficiency {}", a.efficiency);
     // The second segmentation is the 90° one, exactly.
     let ninety = AtlasOptions {
         charts: unfold::atlas::charts::ChartOptions {

@@ -11,7 +11,9 @@
 //! page rows wins (then the earliest). The density is binary-searched (to 0.2%) so that
 //! everything fits one page; ranking by position alone is then tried from just above the
 //! density reached, and up to 16 charts are also packed in the order of their rectangles'
-//! longer side; the most efficient packing is kept. The turns run two at a time, with no
+//! longer side; the most efficient packing is kept. Up to 4 charts, every other order is
+//! then searched up from the density reached and kept where it is more efficient (the order
+//! decides the gaps a few charts leave). The turns run two at a time, with no
 //! hashing and fixed tie-breaks: the same input gives the same bytes whatever the threads.
 //!
 //! With [`PackOptions::texels_per_unit`] the density is that instead of searched, and charts
@@ -110,11 +112,17 @@ pub struct Packing {
 
 /// Packs `charts` on one page.
 pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
-    pack_turned(charts, opts, true)
+    pack_turned(charts, opts, true, true)
 }
 
-/// [`pack`], with eighth turns tried (up to [`FEW_CHARTS`] charts) or not.
-fn pack_turned(charts: &[ChartUv], opts: &PackOptions, eighths: bool) -> Result<Packing> {
+/// [`pack`], with eighth turns tried (up to [`FEW_CHARTS`] charts) or not, and every order
+/// (up to [`PERMUTED_CHARTS`]) or not.
+fn pack_turned(
+    charts: &[ChartUv],
+    opts: &PackOptions,
+    eighths: bool,
+    permute: bool,
+) -> Result<Packing> {
     validate(charts, opts)?;
     let (width, height) = page(opts);
     let angles: Vec<f64> = charts.iter().map(|c| min_area_angle(&c.uv)).collect();
@@ -196,7 +204,63 @@ fn pack_turned(charts: &[ChartUv], opts: &PackOptions, eighths: bool) -> Result<
             best = Some(p);
         }
     }
-    best.ok_or_else(|| Error::Invalid("no packing order".into()))
+    let best = best.ok_or_else(|| Error::Invalid("no packing order".into()))?;
+    if !permute || method != PackMethod::Raster || charts.len() > PERMUTED_CHARTS {
+        return Ok(best);
+    }
+    // A handful of charts: every other order too (quarter turns), each searched up from the
+    // density reached (so the density never drops), and kept where it is more efficient.
+    let rest: Vec<Vec<usize>> = permutations(&orders[0])
+        .into_iter()
+        .filter(|o| !orders.contains(o))
+        .collect();
+    let found: Vec<Option<Packing>> = rest
+        .into_par_iter()
+        .map(|order| {
+            let job = Job {
+                charts,
+                angles: angles.clone(),
+                order,
+                width,
+                height,
+                padding: opts.padding,
+                method,
+                rank: Rank::Rows,
+                turns: 4,
+            };
+            search(&job, total, opts, Some(best.density))
+        })
+        .collect::<Result<_>>()?;
+    let mut best = best;
+    for p in found.into_iter().flatten() {
+        if p.efficiency > best.efficiency {
+            best = p;
+        }
+    }
+    Ok(best)
+}
+
+/// Up to this many charts raster placement tries every order of them.
+const PERMUTED_CHARTS: usize = 4;
+
+/// Every order of `v`'s items, `v` first, then lexicographic in the positions of `v`.
+fn permutations(v: &[usize]) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    let mut all = vec![v.to_vec()];
+    // Next permutation (Narayana Pandita): the longest non-increasing suffix, swap its
+    // predecessor with the last larger item, reverse the suffix.
+    loop {
+        let Some(i) = (1..idx.len()).rev().find(|&i| idx[i - 1] < idx[i]) else {
+            return all;
+        };
+        let j = (i..idx.len())
+            .rev()
+            .find(|&j| idx[j] > idx[i - 1])
+            .unwrap_or(i);
+        idx.swap(i - 1, j);
+        idx[i..].reverse();
+        all.push(idx.iter().map(|&k| v[k]).collect());
+    }
 }
 
 /// Raster placement tries a second chart order, and eighth turns, up to this many charts.
@@ -339,12 +403,18 @@ fn search(
             (None, None) => d_bad = a,
         }
     }
+    Ok(Some(packing_at(job, d_ok, &placed)))
+}
+
+/// The packing of `job` at density `d` with each chart's orientation and texel `placed`.
+fn packing_at(job: &Job<'_>, d: f64, placed: &[(u32, [u32; 2])]) -> Packing {
+    let (charts, width, height) = (job.charts, job.width, job.height);
     let side = width.max(height) as f64;
     let mut uv = Vec::with_capacity(charts.len());
     let mut placements = Vec::with_capacity(charts.len());
-    for (i, (c, &(k, texel))) in charts.iter().zip(&placed).enumerate() {
+    for (i, (c, &(k, texel))) in charts.iter().zip(placed).enumerate() {
         let angle = job.angle(i, k);
-        let t = job.transform(i, d_ok, k);
+        let t = job.transform(i, d, k);
         uv.push(
             c.uv.iter()
                 .map(|&p| {
@@ -363,16 +433,16 @@ fn search(
         });
     }
     let efficiency = packing_efficiency(charts, &uv);
-    Ok(Some(Packing {
+    Packing {
         uv,
         placements,
         width,
         height,
-        density: d_ok,
+        density: d,
         efficiency,
         method: job.method,
         pages: 1,
-    }))
+    }
 }
 
 /// [`pack`] at the fixed density `d` onto as many pages as it takes (`pages`).
@@ -711,7 +781,7 @@ mod tests {
             ..Default::default()
         };
         let p = pack(&charts, &opts).unwrap();
-        let q = pack_turned(&charts, &opts, false).unwrap();
+        let q = pack_turned(&charts, &opts, false, true).unwrap();
         assert_placed_apart(&charts, &p, 256.0, 2.0);
         // Some chart sits at an eighth turn of its minimum-area angle, and the packing kept is
         // more efficient than the best of quarter turns alone.
@@ -734,6 +804,60 @@ mod tests {
 
     /// Axis-aligned bounding boxes of the packed charts: inside the unit page and pairwise at
     /// least `pad` apart.
+    #[test]
+    fn every_order_of_a_few_charts_is_tried_and_the_density_kept() {
+        // Four random triangles whose packing their order decides: of seeds 1 to 15, every
+        // order gains on 5 (here 0.6870 against 0.6480, and 0.5115 against 0.4123) and loses
+        // on none.
+        for seed in [7, 13] {
+            let mut rnd = uniform(seed);
+            let charts: Vec<ChartUv> = (0..4)
+                .map(|_| ChartUv {
+                    uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
+                    tris: vec![[0, 1, 2]],
+                })
+                .map(|mut c| {
+                    if orient(c.uv[0], c.uv[1], c.uv[2]) < 0.0 {
+                        c.uv.swap(1, 2);
+                    }
+                    c
+                })
+                .collect();
+            let opts = PackOptions {
+                resolution: 256,
+                padding: 2,
+                ..Default::default()
+            };
+            let p = pack(&charts, &opts).unwrap();
+            let q = pack_turned(&charts, &opts, true, false).unwrap();
+            assert_placed_apart(&charts, &p, 256.0, 2.0);
+            assert!(
+                p.efficiency > q.efficiency,
+                "seed {seed}: {} against {}",
+                p.efficiency,
+                q.efficiency
+            );
+            assert!(
+                p.density >= q.density,
+                "seed {seed}: density {} against {}",
+                p.density,
+                q.density
+            );
+        }
+        let all = permutations(&[3, 1, 2, 0]);
+        assert_eq!(all.len(), 24);
+        assert_eq!(all[0], vec![3, 1, 2, 0]);
+        let mut sorted = all.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 24);
+        assert!(all.iter().all(|o| {
+            let mut s = o.clone();
+            s.sort();
+            s == [0, 1, 2, 3]
+        }));
+    }
+
     fn boxes_apart_on_the_page(p: &Packing, pad: f64) {
         let bb: Vec<[f64; 4]> =
             p.uv.iter()
