@@ -13,7 +13,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use crate::distortion;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Shown};
 use crate::geometry::Frames;
 use crate::mesh::{Mesh, Topology, io};
 use crate::methods::DEFAULT_TOL;
@@ -44,7 +44,7 @@ pub const DEMO_MESH: &[u8] = include_bytes!("../assets/bff_spothead.obj");
     about = "Flatten triangle meshes to the plane (UV parameterization)."
 )]
 #[command(
-    after_help = "With no command, unwraps the bundled demo mesh with ARAP and writes unfold-demo.obj."
+    after_help = "With no command, unwraps the bundled demo mesh with ARAP and writes unfold-demo.obj and its preview unfold-demo.png."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -723,7 +723,7 @@ fn demo() -> Result<()> {
         init: InitArg::Lscm,
         pins: None,
         report: None,
-        preview: None,
+        preview: Some(PathBuf::from("unfold-demo.png")),
         in_place: false,
         uv_set: 0,
         quiet: true,
@@ -751,7 +751,12 @@ fn demo() -> Result<()> {
         res.timings.prepare + res.timings.setup,
         res.timings.solve
     );
-    println!("  wrote      unfold-demo.obj");
+    let here = std::env::current_dir().unwrap_or_default();
+    println!("  wrote      {}", Shown(&here.join("unfold-demo.obj")));
+    println!(
+        "  preview    {} (the UV layout, coloured by L2 stretch)",
+        Shown(&here.join("unfold-demo.png"))
+    );
     Ok(())
 }
 

@@ -328,6 +328,11 @@ fn demo_runs_without_arguments() {
         "{s}"
     );
     assert!(d.path().join("unfold-demo.obj").is_file());
+    // The preview beside it, and the output says where: a PNG (its signature) of the default
+    // preview size.
+    let png = std::fs::read(d.path().join("unfold-demo.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(s.contains("unfold-demo.png"), "{s}");
 }
 
 #[cfg(not(feature = "gpu"))]
