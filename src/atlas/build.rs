@@ -28,7 +28,9 @@ use super::chart::{FILL_SHARE, Piece, Why, signed_area, valid};
 use super::charts::ChartOptions;
 use super::charts::segment;
 use super::merge::{SMALL_SHARE, absorb_small};
-use super::pack::{ChartUv, pack};
+use super::pack::{ChartUv, pack_with};
+pub use super::progress::{AtlasProgress, Stage};
+use super::progress::{Poll, tell};
 use super::split::{bisect, bisect_normals, find_fault};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::limits::Job;
@@ -142,43 +144,10 @@ pub fn atlas(mesh: &Mesh, opts: &AtlasOptions) -> Result<Atlas> {
     atlas_with(mesh, opts, &|_| true)
 }
 
-/// A stage of [`atlas_with`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Stage {
-    /// Making the mesh manifold ([`crate::mesh::repair`]); only where it is not.
-    Repair,
-    Segment,
-    /// Flattening the segmented charts (and splitting those that are not valid).
-    Parameterize,
-    /// Joining small charts to a neighbour.
-    Absorb,
-    Pack,
-}
-
-impl Stage {
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Repair => "repair",
-            Stage::Segment => "segment",
-            Stage::Parameterize => "parameterize",
-            Stage::Absorb => "absorb",
-            Stage::Pack => "pack",
-        }
-    }
-}
-
-/// Where [`atlas_with`] is: `done` of `total` units of `stage` (charts while parameterizing,
-/// else 0 of 1 at the start of a stage and 1 of 1 at its end).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct AtlasProgress {
-    pub stage: Stage,
-    pub done: usize,
-    pub total: usize,
-}
-
-/// [`atlas`] with a progress callback, called from the atlas's threads (hence `Sync`);
-/// returning `false` cancels: the atlas stops at the next chart and returns
+/// [`atlas`] with a progress callback, called from the atlas's threads (hence `Sync`) at every
+/// stage's start and end, every chart flattened, and at least every
+/// [`super::progress::HEARTBEAT`] while charts are flattened; returning `false` cancels: the
+/// atlas stops at the next step of a chart (an ARAP iteration, a cut, a map) and returns
 /// [`Error::Cancelled`].
 pub fn atlas_with(
     mesh: &Mesh,
@@ -194,20 +163,6 @@ pub fn atlas_with(
     {
         Ok(pool) => pool.install(|| atlas_in_pool(mesh, opts, progress)),
         Err(_) => atlas_in_pool(mesh, opts, progress),
-    }
-}
-
-/// Reports `stage` at `done` of `total`; `Err(Cancelled)` once the callback said stop.
-fn tell(
-    progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
-    stage: Stage,
-    done: usize,
-    total: usize,
-) -> Result<()> {
-    if progress(&AtlasProgress { stage, done, total }) {
-        Ok(())
-    } else {
-        Err(Error::Cancelled)
     }
 }
 
@@ -405,20 +360,14 @@ fn atlas_once(
         memo: Default::default(),
     };
     // Every region flattened counts once (twice where the plain variant runs too); a `false`
-    // from the callback stops the regions not yet started.
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let stop = std::sync::atomic::AtomicBool::new(false);
+    // from the callback stops the regions not yet started, and the charts being flattened at
+    // their next step (`Poll`).
     let total = regions.len();
+    let poll = Poll::new(progress, Stage::Parameterize, total);
     let run = |r: &Vec<u32>, compact: bool| {
-        use std::sync::atomic::Ordering::Relaxed;
-        if stop.load(Relaxed) {
-            return Err(Error::Cancelled);
-        }
-        let u = unwrap_region(&faces, r.clone(), opts, compact);
-        let d = done.fetch_add(1, Relaxed) + 1;
-        if tell(progress, Stage::Parameterize, d.min(total), total).is_err() {
-            stop.store(true, Relaxed);
-        }
+        poll.check()?;
+        let u = unwrap_region(&faces, r.clone(), opts, compact, &poll);
+        poll.chart_done();
         u
     };
     tell(progress, Stage::Parameterize, 0, total)?;
@@ -438,7 +387,7 @@ fn atlas_once(
     if !rerun {
         faces.memo_clear();
     }
-    done.store(0, std::sync::atomic::Ordering::Relaxed);
+    poll.restart();
     let plain: Vec<Option<Unwrapped>> = regions
         .par_iter()
         .zip(&first)
@@ -450,7 +399,7 @@ fn atlas_once(
             }
         })
         .collect::<Result<_>>()?;
-    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+    if poll.stopped() {
         return Err(Error::Cancelled);
     }
     faces.memo_clear();
@@ -472,6 +421,7 @@ fn atlas_once(
         (all, splits)
     };
     // A chart in which most of the area is reversed (see `mirrored`) is packed mirrored.
+    let pack_poll = Poll::new(progress, Stage::Pack, 1);
     let pack_all = |all: &[Piece]| {
         let flip = mirrored(all, reversed, &tri_area);
         let charts: Vec<ChartUv> = all
@@ -486,7 +436,7 @@ fn atlas_once(
                 tris: p.local.clone(),
             })
             .collect();
-        pack(&charts, &opts.pack)
+        pack_with(&charts, &opts.pack, &|| pack_poll.go())
     };
     // Small charts join a neighbour where the union is a valid chart (super::merge).
     let absorb =
@@ -676,7 +626,9 @@ fn unwrap_region(
     region: Vec<u32>,
     opts: &AtlasOptions,
     compact: bool,
+    poll: &Poll,
 ) -> Result<Unwrapped> {
+    poll.check()?;
     let Sub {
         mesh: sub,
         xref,
@@ -704,7 +656,7 @@ fn unwrap_region(
     let each = |parts: Vec<Vec<u32>>, splits: usize| -> Result<Unwrapped> {
         let done: Vec<Unwrapped> = parts
             .into_par_iter()
-            .map(|p| unwrap_region(faces, p, opts, compact))
+            .map(|p| unwrap_region(faces, p, opts, compact, poll))
             .collect::<Result<_>>()?;
         let mut u = Unwrapped {
             pieces: Vec::new(),
@@ -737,8 +689,10 @@ fn unwrap_region(
     };
     let outcome = match memo {
         Some(o) => o,
-        None => flatten(&sub, &topo, opts, faces.area, compact)?,
+        None => flatten(&sub, &topo, opts, faces.area, compact, poll)?,
     };
+    // A map cut short is not an outcome.
+    poll.check()?;
     if compact && !matches!(outcome, Outcome::Compact(_)) {
         faces.memo().insert(region.clone(), outcome.clone());
     }
@@ -808,6 +762,7 @@ fn flatten(
     opts: &AtlasOptions,
     total: f64,
     compact: bool,
+    poll: &Poll,
 ) -> Result<Outcome> {
     if sub.num_triangles() == 1 {
         let f = single_face(sub);
@@ -833,7 +788,7 @@ fn flatten(
     {
         let p = Prepared::new(sub.clone());
         let xref: Vec<u32> = (0..sub.num_vertices() as u32).collect();
-        if let Outcome::Flat(f) = map_chart(&p, &xref, opts, total) {
+        if let Outcome::Flat(f) = map_chart(&p, &xref, opts, total, poll) {
             return Ok(Outcome::Compact(f));
         }
     }
@@ -848,6 +803,7 @@ fn flatten(
     };
     let mut first = None;
     for &method in methods {
+        poll.check()?;
         let cut = crate::mesh::cut::cut_to_disk_with(sub, topo, method)?;
         let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
         let p = Prepared::new(cm);
@@ -862,7 +818,7 @@ fn flatten(
                 p.topo.components.len(),
             ));
         }
-        match map_chart(&p, &cut.xref, opts, total) {
+        match map_chart(&p, &cut.xref, opts, total, poll) {
             Outcome::Flat(f) if method == CutMethod::Short => return Ok(Outcome::Compact(f)),
             Outcome::Flat(f) => return Ok(Outcome::Flat(f)),
             o => {
@@ -888,18 +844,21 @@ fn flatten(
 /// can bring the boundary into contact, so it is tried after all iterations, then halfway,
 /// then BFF itself; where none is valid the chart is split at the fault, which on large charts
 /// costs less than LSCM's start (measurements in BENCHMARKS.md).
-fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64) -> Outcome {
+fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64, poll: &Poll) -> Outcome {
+    if !poll.go() {
+        return Outcome::Invalid(None);
+    }
     if opts.method == ChartMethod::Arap
         && p.mesh.num_vertices() >= BFF_START_VERTICES
         && p.topo.boundary_loops.len() == 1
         && let Ok(b) = bff(p, None)
     {
-        return from_start(p, xref, opts, total, b.uv, ChartMethod::Bff);
+        return from_start(p, xref, opts, total, b.uv, ChartMethod::Bff, poll);
     }
     let Ok(l) = lscm(p, None) else {
         return Outcome::Invalid(None);
     };
-    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm)
+    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm, poll)
 }
 
 /// Disks of at least this many vertices start ARAP from BFF ([`map_chart`]).
@@ -914,8 +873,13 @@ fn from_start(
     total: f64,
     start: Vec<[f64; 2]>,
     method: ChartMethod,
+    poll: &Poll,
 ) -> Outcome {
     let mut candidates = Vec::with_capacity(3);
+    // Cancelled: the caller discards what comes back.
+    if !poll.go() {
+        return Outcome::Invalid(None);
+    }
     if opts.method == ChartMethod::Arap
         && let Ok(mut a) = Arap::new(
             p,
@@ -934,10 +898,11 @@ fn from_start(
             0
         };
         let mut early = None;
-        if half > 0 && a.solve(half, |_, _| true).is_ok() {
+        if half > 0 && a.solve(half, |_, _| poll.go()).is_ok() {
             early = a.uv().ok();
         }
-        if a.solve(opts.arap_iterations - half, |_, _| true).is_ok()
+        if a.solve(opts.arap_iterations - half, |_, _| poll.go())
+            .is_ok()
             && let Ok(uv) = a.uv()
         {
             // Converged by halfway, the two maps are one: it is checked once.
@@ -954,6 +919,9 @@ fn from_start(
     let mut fault = None;
     let mut why = None;
     for (uv, method) in candidates {
+        if !poll.go() {
+            return Outcome::Invalid(None);
+        }
         let (uv, stretch) = match valid(
             &p.mesh,
             &p.mesh.triangles,
@@ -1067,6 +1035,22 @@ fn single_face(sub: &Mesh) -> Flat {
 mod tests {
     use super::*;
 
+    /// A cancellation point that never cancels.
+    fn going() -> Poll<'static> {
+        Poll::new(&|_| true, Stage::Parameterize, 1)
+    }
+
+    #[test]
+    fn a_cancelled_poll_stops_a_chart_before_its_map() {
+        let mesh = annulus(4, 24);
+        let topo = Topology::new(&mesh);
+        let area = crate::geometry::Frames::new(&mesh).area.iter().sum();
+        let stop = Poll::new(&|_| false, Stage::Parameterize, 1);
+        stop.chart_done();
+        let r = flatten(&mesh, &topo, &AtlasOptions::default(), area, false, &stop);
+        assert!(matches!(r, Err(Error::Cancelled)));
+    }
+
     /// A planar annulus: `rings` + 1 circles from radius 1 to 2, `seg` vertices each.
     fn annulus(rings: usize, seg: usize) -> Mesh {
         let mut pos = Vec::new();
@@ -1115,11 +1099,13 @@ mod tests {
         };
         let total = p.total_area();
         let xref: Vec<u32> = (0..p.mesh.num_vertices() as u32).collect();
-        let Outcome::Flat(b) = map_chart(&p, &xref, &opts, total) else {
+        let Outcome::Flat(b) = map_chart(&p, &xref, &opts, total, &going()) else {
             panic!("no valid map from BFF");
         };
         let l = lscm(&p, None).unwrap();
-        let Outcome::Flat(a) = from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm) else {
+        let Outcome::Flat(a) =
+            from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm, &going())
+        else {
             panic!("no valid map from LSCM");
         };
         assert_eq!((a.method, b.method), (ChartMethod::Arap, ChartMethod::Arap));
@@ -1138,7 +1124,7 @@ mod tests {
         let topo = Topology::new(&mesh);
         let opts = AtlasOptions::default();
         let area: f64 = crate::geometry::Frames::new(&mesh).area.iter().sum();
-        let Ok(Outcome::Compact(f)) = flatten(&mesh, &topo, &opts, area, true) else {
+        let Ok(Outcome::Compact(f)) = flatten(&mesh, &topo, &opts, area, true, &going()) else {
             panic!("a planar annulus has a valid map without a cut");
         };
         // Every vertex once (no seam), and the map a similarity of the plane (LSCM and ARAP
@@ -1157,7 +1143,7 @@ mod tests {
         }
         assert!((f.stretch - 1.0).abs() < 1e-9);
         // Cut open instead, the ring gets seams (more UV vertices than input vertices).
-        match flatten(&mesh, &topo, &opts, area, false) {
+        match flatten(&mesh, &topo, &opts, area, false, &going()) {
             Ok(Outcome::Flat(c)) => assert!(c.uv.len() > mesh.num_vertices()),
             Ok(Outcome::Invalid(_)) => {}
             _ => panic!("unexpected outcome cut open"),

@@ -1,16 +1,18 @@
 //! Texture atlases: segmentation into charts ([`charts`]), the chart and its validity test
 //! ([`chart`]), splitting (`split`) and merging (`merge`) of charts, the pipeline that
-//! cuts, flattens, splits and packs them ([`build`]), and the packer ([`pack`]).
+//! cuts, flattens, splits and packs them ([`build`]), its progress callback ([`progress`]), and
+//! the packer ([`pack`]).
 //!
 //! Imports nothing itself; re-exports the public face of [`build`]. Inside `atlas`, `build` imports
 //! the other files and none of them imports `build`; `chart` imports only `charts` and `pack`;
-//! `charts`, `pack` and `quality` import nothing of `atlas`.
+//! `charts`, `pack`, `progress` and `quality` import nothing of `atlas`.
 
 pub mod build;
 pub mod chart;
 pub mod charts;
 mod merge;
 pub mod pack;
+pub mod progress;
 pub mod quality;
 mod split;
 

@@ -112,7 +112,17 @@ pub struct Packing {
 
 /// Packs `charts` on one page.
 pub fn pack(charts: &[ChartUv], opts: &PackOptions) -> Result<Packing> {
-    pack_turned(charts, opts, true, true)
+    pack_with(charts, opts, &|| true)
+}
+
+/// [`pack`], polling `go` before every density step (from any thread): once it says `false`
+/// the packing stops with [`Error::Cancelled`].
+pub fn pack_with(
+    charts: &[ChartUv],
+    opts: &PackOptions,
+    go: &(dyn Fn() -> bool + Sync),
+) -> Result<Packing> {
+    pack_turned(charts, opts, true, true, go)
 }
 
 /// [`pack`], with eighth turns tried (up to [`FEW_CHARTS`] charts) or not, and every order
@@ -122,6 +132,7 @@ fn pack_turned(
     opts: &PackOptions,
     eighths: bool,
     permute: bool,
+    go: &(dyn Fn() -> bool + Sync),
 ) -> Result<Packing> {
     validate(charts, opts)?;
     let (width, height) = page(opts);
@@ -137,7 +148,7 @@ fn pack_turned(
         opts.method
     };
     if let Some(d) = opts.texels_per_unit {
-        return pack_pages(charts, opts, &angles, order, method, d);
+        return pack_pages(charts, opts, &angles, order, method, d, go);
     }
     let mut orders = vec![order];
     let mut turns = vec![4];
@@ -182,14 +193,14 @@ fn pack_turned(
                 rank: Rank::Rows,
                 turns,
             };
-            let mut p = search(&job, total, opts, None)?.ok_or_else(|| {
+            let mut p = search(&job, total, opts, None, go)?.ok_or_else(|| {
                 Error::Invalid("internal: the density search found nothing".into())
             })?;
             // Ranking by scanline position alone sometimes packs denser: searched from just
             // above the density reached, so it costs one pass where it does not.
             if method == PackMethod::Raster {
                 job.rank = Rank::Scanline;
-                if let Some(q) = search(&job, total, opts, Some(p.density * 1.0025))?
+                if let Some(q) = search(&job, total, opts, Some(p.density * 1.0025), go)?
                     && q.efficiency > p.efficiency
                 {
                     p = q;
@@ -228,7 +239,7 @@ fn pack_turned(
                 rank: Rank::Rows,
                 turns: 4,
             };
-            search(&job, total, opts, Some(best.density))
+            search(&job, total, opts, Some(best.density), go)
         })
         .collect::<Result<_>>()?;
     let mut best = best;
@@ -277,7 +288,9 @@ fn search(
     total: f64,
     opts: &PackOptions,
     above: Option<f64>,
+    go: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<Packing>> {
+    let go = || if go() { Ok(()) } else { Err(Error::Cancelled) };
     let (charts, width, height) = (job.charts, job.width, job.height);
     // Density bounds: at `hi` the charts alone would cover the page; `lo` is searched down.
     let hi = if total > 0.0 {
@@ -294,6 +307,7 @@ fn search(
             let mut p = None;
             let mut next = (d, d * 1.02);
             for _ in 0..opts.search_steps {
+                go()?;
                 let (a, b) = next;
                 if a >= bad {
                     break;
@@ -331,6 +345,7 @@ fn search(
             let mut bad = hi * 1.0001;
             let mut best = None;
             for _ in 0..20 {
+                go()?;
                 match two(lo, 0.5 * lo) {
                     (Some(p), _) => best = Some((lo, p)),
                     (None, Some(p)) => {
@@ -359,6 +374,7 @@ fn search(
             // it beside, while `f` is under 0.9, it narrows the bracket in a few rounds
             // instead of searching from a factor of 2.
             for _ in 0..4 {
+                go()?;
                 let f = job.rows_used(d, &p) as f64 / height as f64;
                 // Near a full page the guess gains little over the search, and can cost steps.
                 if f >= 0.9 {
@@ -391,6 +407,7 @@ fn search(
         }
     };
     for _ in 0..opts.search_steps {
+        go()?;
         // Down to 0.5% of the density (1% of the efficiency), in thirds.
         if d_bad <= d_ok * 1.005 {
             break;
@@ -453,6 +470,7 @@ fn pack_pages(
     order: Vec<usize>,
     method: PackMethod,
     d: f64,
+    go: &(dyn Fn() -> bool + Sync),
 ) -> Result<Packing> {
     let (width, height, placed) = if opts.resolution == 0 {
         // The smallest square page (to 4%) that holds every chart: from the charts' texel
@@ -464,6 +482,9 @@ fn pack_pages(
         let longest = sizes.iter().map(|s| s[0].max(s[1])).max().unwrap_or(1);
         let mut r = ((area / 0.8).sqrt().ceil() as u32).max(longest).max(1);
         loop {
+            if !go() {
+                return Err(Error::Cancelled);
+            }
             if r > MAX_RESOLUTION {
                 return Err(Error::Invalid(format!(
                     "the charts need a page over {MAX_RESOLUTION} texels wide at {d} texels                      per unit: lower --texels-per-unit"
@@ -781,7 +802,7 @@ mod tests {
             ..Default::default()
         };
         let p = pack(&charts, &opts).unwrap();
-        let q = pack_turned(&charts, &opts, false, true).unwrap();
+        let q = pack_turned(&charts, &opts, false, true, &|| true).unwrap();
         assert_placed_apart(&charts, &p, 256.0, 2.0);
         // Some chart sits at an eighth turn of its minimum-area angle, and the packing kept is
         // more efficient than the best of quarter turns alone.
@@ -829,7 +850,7 @@ mod tests {
                 ..Default::default()
             };
             let p = pack(&charts, &opts).unwrap();
-            let q = pack_turned(&charts, &opts, true, false).unwrap();
+            let q = pack_turned(&charts, &opts, true, false, &|| true).unwrap();
             assert_placed_apart(&charts, &p, 256.0, 2.0);
             assert!(
                 p.efficiency > q.efficiency,
@@ -844,6 +865,23 @@ mod tests {
                 q.density
             );
         }
+        // A `false` from the poll stops the packing, at a fixed density too.
+        let charts = vec![square(0.0, 0.0, 1.0, 0.0), square(0.0, 0.0, 2.0, 0.3)];
+        let opts = PackOptions::default();
+        assert!(matches!(
+            pack_with(&charts, &opts, &|| false),
+            Err(Error::Cancelled)
+        ));
+        let fixed = PackOptions {
+            texels_per_unit: Some(50.0),
+            resolution: 0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            pack_with(&charts, &fixed, &|| false),
+            Err(Error::Cancelled)
+        ));
+        assert!(pack_with(&charts, &fixed, &|| true).is_ok());
         let all = permutations(&[3, 1, 2, 0]);
         assert_eq!(all.len(), 24);
         assert_eq!(all[0], vec![3, 1, 2, 0]);
