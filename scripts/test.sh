@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs what the tests need (software Vulkan: Mesa lavapipe) and runs every test.
 # Usage: scripts/test.sh [extra cargo test args]
+# Then the Python package (python/): a virtual environment in python/.venv, the wheel built
+# into python/target, and python/tests under pytest (UNFOLD_SKIP_PYTHON=1 skips that part).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -36,3 +38,18 @@ cargo test --doc "$@"
 # crate compiles in seconds; only the dependencies whose features wgpu widened are rebuilt.
 CARGO_PROFILE_DEV_OPT_LEVEL=0 CARGO_PROFILE_DEV_DEBUG=false \
   cargo test --no-default-features --test cli without_the_gpu_feature
+
+# The Python package: built from this crate by maturin into python/target (not target/: its
+# own workspace), installed into python/.venv with what its tests compare against.
+if [ "${UNFOLD_SKIP_PYTHON:-0}" != 1 ]; then
+  venv=python/.venv
+  [ -x "$venv/bin/python" ] || "${PYTHON:-python3}" -m venv "$venv"
+  # maturin's build hook runs the `maturin` the venv installs.
+  export PATH="$PWD/$venv/bin:$PATH"
+  "$venv/bin/python" -m pip install -q "maturin>=1.16,<1.17" numpy pytest trimesh "xatlas==0.0.11" "ray[data]"
+  t0=$SECONDS
+  "$venv/bin/python" -m pip install -q --no-build-isolation --force-reinstall --no-deps ./python
+  echo "test.sh: pip install ./python took $((SECONDS - t0)) s"
+  # From the root, so that `unfold_uv` is the installed package, not python/unfold_uv.
+  "$venv/bin/pytest" -q -p no:cacheprovider python/tests
+fi
