@@ -19,9 +19,7 @@ use crate::mesh::{Mesh, Topology, io};
 use crate::methods::DEFAULT_TOL;
 use crate::methods::registry;
 use crate::methods::tutte::TutteWeights;
-use crate::report::{
-    AtlasReport, AtlasReportTimings, MeshCounts, Page, ParamReport, ParamTimings, SCHEMA_VERSION,
-};
+use crate::report::{AtlasReport, MeshCounts, ParamReport, ParamTimings, SCHEMA_VERSION};
 mod files;
 mod info;
 use files::write_output;
@@ -966,61 +964,18 @@ pub fn atlas_cmd(a: &AtlasArgs) -> Result<()> {
     if a.quiet && a.report.is_none() {
         return Ok(());
     }
-    let tri_uv: Vec<[[f64; 2]; 3]> = at
-        .triangles
-        .iter()
-        .map(|t| t.map(|v| at.uv[v as usize]))
-        .collect();
-    let side = at.width.max(at.height) as f64;
-    let q = crate::atlas::quality::evaluate(&mesh, &tri_uv, opts.pack.padding as f64 / side);
+    let q = crate::report::atlas_quality(&mesh, &at, opts.pack.padding);
     if let Some(r) = &a.report {
-        let report = AtlasReport {
-            schema_version: SCHEMA_VERSION,
-            input: a.input.clone(),
-            output: a.output.clone(),
-            method: opts.method,
-            resolution: at.width.max(at.height),
-            padding: opts.pack.padding,
-            max_stretch: opts.max_stretch,
-            max_angle_degrees: if at.wide {
-                crate::atlas::build::WIDE_ANGLE
-            } else {
-                a.max_angle.unwrap_or(crate::atlas::charts::MAX_ANGLE)
-            },
-            wide_segmentation: at.wide,
-            mesh: MeshCounts {
-                vertices: mesh.num_vertices(),
-                faces: mesh.num_faces(),
-                triangles: mesh.num_triangles(),
-                components: None,
-                uv_vertices: at.uv.len(),
-            },
-            page: Page {
-                width: at.width,
-                height: at.height,
-            },
-            texels_per_unit: opts.pack.texels_per_unit,
-            pages: at.pages,
-            segmented_charts: at.segmented,
-            variant: at.variant,
-            splits: at.splits,
-            absorbed: at.absorbed,
-            repair: at.repair.clone(),
-            charts: at.charts.clone(),
-            xref: at.xref.clone(),
-            triangle_chart: at.triangle_chart.clone(),
-            timings: AtlasReportTimings {
-                load,
-                repair: at.timings.repair,
-                segment: at.timings.segment,
-                parameterize: at.timings.parameterize,
-                absorb: at.timings.absorb,
-                pack: at.timings.pack,
-                atlas: at.timings.total,
-                write,
-            },
-            quality: q.clone(),
-        };
+        let files = (a.input.clone(), a.output.clone());
+        let report = AtlasReport::new(
+            &mesh,
+            &at,
+            &opts,
+            a.max_angle,
+            q.clone(),
+            files,
+            (load, write),
+        );
         write_json(r, &report)?;
     }
     if !a.quiet {

@@ -11,8 +11,9 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::atlas::quality::Quality;
-use crate::atlas::{ChartInfo, ChartMethod};
+use crate::atlas::{Atlas, AtlasOptions, ChartInfo, ChartMethod};
 use crate::distortion::Metrics;
+use crate::mesh::Mesh;
 use crate::mesh::validate::Validation;
 use crate::unwrap::{ComponentResult, UnwrapOptions};
 
@@ -125,6 +126,79 @@ pub struct AtlasReport {
     pub triangle_chart: Vec<u32>,
     pub timings: AtlasReportTimings,
     pub quality: Quality,
+}
+
+impl AtlasReport {
+    /// The report of `at`, the atlas of `mesh` built with `opts` (`max_angle`: the cone asked
+    /// for, `None` for the default), judged `quality` ([`atlas_quality`]); `files` are the
+    /// input and output, `seconds` the load and write times.
+    pub fn new(
+        mesh: &Mesh,
+        at: &Atlas,
+        opts: &AtlasOptions,
+        max_angle: Option<f64>,
+        quality: Quality,
+        files: (PathBuf, PathBuf),
+        seconds: (f64, f64),
+    ) -> AtlasReport {
+        AtlasReport {
+            schema_version: SCHEMA_VERSION,
+            input: files.0,
+            output: files.1,
+            method: opts.method,
+            resolution: at.width.max(at.height),
+            padding: opts.pack.padding,
+            max_stretch: opts.max_stretch,
+            max_angle_degrees: if at.wide {
+                crate::atlas::build::WIDE_ANGLE
+            } else {
+                max_angle.unwrap_or(crate::atlas::charts::MAX_ANGLE)
+            },
+            wide_segmentation: at.wide,
+            mesh: MeshCounts {
+                vertices: mesh.num_vertices(),
+                faces: mesh.num_faces(),
+                triangles: mesh.num_triangles(),
+                components: None,
+                uv_vertices: at.uv.len(),
+            },
+            page: Page {
+                width: at.width,
+                height: at.height,
+            },
+            texels_per_unit: opts.pack.texels_per_unit,
+            pages: at.pages,
+            segmented_charts: at.segmented,
+            variant: at.variant,
+            splits: at.splits,
+            absorbed: at.absorbed,
+            repair: at.repair.clone(),
+            charts: at.charts.clone(),
+            xref: at.xref.clone(),
+            triangle_chart: at.triangle_chart.clone(),
+            timings: AtlasReportTimings {
+                load: seconds.0,
+                repair: at.timings.repair,
+                segment: at.timings.segment,
+                parameterize: at.timings.parameterize,
+                absorb: at.timings.absorb,
+                pack: at.timings.pack,
+                atlas: at.timings.total,
+                write: seconds.1,
+            },
+            quality,
+        }
+    }
+}
+
+/// The atlas `at` of `mesh` judged from its UVs alone ([`crate::atlas::quality::evaluate`]),
+/// charts nearer than `padding` texels counted as too close.
+pub fn atlas_quality(mesh: &Mesh, at: &Atlas, padding: u32) -> Quality {
+    let tri_uv: Vec<[[f64; 2]; 3]> = (at.triangles.iter())
+        .map(|t| t.map(|v| at.uv[v as usize]))
+        .collect();
+    let side = at.width.max(at.height) as f64;
+    crate::atlas::quality::evaluate(mesh, &tri_uv, padding as f64 / side)
 }
 
 /// The energies and flip count a summary reads from `metrics` (param) or `quality` (atlas).

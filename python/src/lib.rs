@@ -17,9 +17,7 @@ use unfold::cli::{
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
 use unfold::methods::registry;
-use unfold::report::{
-    AtlasReport, AtlasReportTimings, MeshCounts, Page, ParamReport, ParamTimings, SCHEMA_VERSION,
-};
+use unfold::report::{AtlasReport, MeshCounts, ParamReport, ParamTimings, SCHEMA_VERSION};
 use unfold::{Mesh, Topology};
 
 mod arrays;
@@ -389,60 +387,9 @@ fn atlas<'py>(
     })?;
     let json = if report {
         // As `unfold atlas --report` judges it: from the UVs alone.
-        let q = py.detach(|| {
-            let tri_uv: Vec<[[f64; 2]; 3]> = (at.triangles.iter())
-                .map(|t| t.map(|v| at.uv[v as usize]))
-                .collect();
-            let side = at.width.max(at.height) as f64;
-            unfold::atlas::quality::evaluate(&mesh, &tri_uv, opts.pack.padding as f64 / side)
-        });
-        let r = AtlasReport {
-            schema_version: SCHEMA_VERSION,
-            input: PathBuf::new(),
-            output: PathBuf::new(),
-            method: opts.method,
-            resolution: at.width.max(at.height),
-            padding: opts.pack.padding,
-            max_stretch: opts.max_stretch,
-            max_angle_degrees: if at.wide {
-                unfold::atlas::build::WIDE_ANGLE
-            } else {
-                max_angle.unwrap_or(unfold::atlas::charts::MAX_ANGLE)
-            },
-            wide_segmentation: at.wide,
-            mesh: MeshCounts {
-                vertices: mesh.num_vertices(),
-                faces: mesh.num_faces(),
-                triangles: mesh.num_triangles(),
-                components: None,
-                uv_vertices: at.uv.len(),
-            },
-            page: Page {
-                width: at.width,
-                height: at.height,
-            },
-            texels_per_unit: opts.pack.texels_per_unit,
-            pages: at.pages,
-            segmented_charts: at.segmented,
-            variant: at.variant,
-            splits: at.splits,
-            absorbed: at.absorbed,
-            repair: at.repair.clone(),
-            charts: at.charts.clone(),
-            xref: at.xref.clone(),
-            triangle_chart: at.triangle_chart.clone(),
-            timings: AtlasReportTimings {
-                load: 0.0,
-                repair: at.timings.repair,
-                segment: at.timings.segment,
-                parameterize: at.timings.parameterize,
-                absorb: at.timings.absorb,
-                pack: at.timings.pack,
-                atlas: at.timings.total,
-                write: 0.0,
-            },
-            quality: q,
-        };
+        let q = py.detach(|| unfold::report::atlas_quality(&mesh, &at, opts.pack.padding));
+        let files = (PathBuf::new(), PathBuf::new());
+        let r = AtlasReport::new(&mesh, &at, &opts, max_angle, q, files, (0.0, 0.0));
         Some(report_json(&r, input.as_deref(), output.as_deref()))
     } else {
         None
