@@ -19,7 +19,7 @@ use crate::mesh::{Mesh, Topology, io};
 use crate::methods::DEFAULT_TOL;
 use crate::methods::registry;
 use crate::methods::tutte::TutteWeights;
-use crate::report::{AtlasReport, MeshCounts, ParamReport, ParamTimings, SCHEMA_VERSION};
+use crate::report::{AtlasReport, ParamReport};
 mod files;
 mod info;
 use files::write_output;
@@ -599,35 +599,17 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metri
     }
     if let Some(r) = &a.report {
         let areas = component_areas(uv_mesh, &topo, &frames);
-        let report = ParamReport {
-            schema_version: SCHEMA_VERSION,
-            input: a.input.clone(),
-            output: a.output.clone(),
-            method: a.method.clone(),
-            options: opts.clone(),
-            backend: res.backend.clone(),
-            mesh: MeshCounts {
-                vertices: mesh.num_vertices(),
-                faces: mesh.num_faces(),
-                triangles: mesh.num_triangles(),
-                components: Some(res.components.len()),
-                uv_vertices: res.uv.len(),
-            },
-            xref: res.xref.clone(),
-            validation: res.validation.clone(),
-            repair: res.repair.clone(),
-            timings: ParamTimings {
-                load,
-                prepare: res.timings.prepare,
-                setup: res.timings.setup,
-                solve: res.timings.solve,
-                write,
-            },
-            iterations: res.iterations(),
-            energies: res.energies(&areas),
-            components: res.components.clone(),
-            metrics: m.clone(),
-        };
+        let files = (a.input.clone(), a.output.clone());
+        let report = ParamReport::new(
+            &mesh,
+            &a.method,
+            &opts,
+            &res,
+            m.clone(),
+            &areas,
+            files,
+            (load, write),
+        );
         write_json(r, &report)?;
     }
     if !a.quiet && opts.method == Method::Slim {

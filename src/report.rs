@@ -15,7 +15,7 @@ use crate::atlas::{Atlas, AtlasOptions, ChartInfo, ChartMethod};
 use crate::distortion::Metrics;
 use crate::mesh::Mesh;
 use crate::mesh::validate::Validation;
-use crate::unwrap::{ComponentResult, UnwrapOptions};
+use crate::unwrap::{ComponentResult, UnwrapOptions, UnwrapResult};
 
 /// The reports' schema version: 1 is the first typed one (the key paths of the untyped reports,
 /// plus `schema_version`).
@@ -126,6 +126,53 @@ pub struct AtlasReport {
     pub triangle_chart: Vec<u32>,
     pub timings: AtlasReportTimings,
     pub quality: Quality,
+}
+
+impl ParamReport {
+    /// The report of `res`, the unwrap of `mesh` by `method` (its CLI name as given) with
+    /// `opts`, judged `metrics` on the UV mesh whose components have 3D areas `areas`; `files`
+    /// are the input and output, `seconds` the load and write times.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        mesh: &Mesh,
+        method: &str,
+        opts: &UnwrapOptions,
+        res: &UnwrapResult,
+        metrics: Metrics,
+        areas: &[f64],
+        files: (PathBuf, PathBuf),
+        seconds: (f64, f64),
+    ) -> ParamReport {
+        ParamReport {
+            schema_version: SCHEMA_VERSION,
+            input: files.0,
+            output: files.1,
+            method: method.to_string(),
+            options: opts.clone(),
+            backend: res.backend.clone(),
+            mesh: MeshCounts {
+                vertices: mesh.num_vertices(),
+                faces: mesh.num_faces(),
+                triangles: mesh.num_triangles(),
+                components: Some(res.components.len()),
+                uv_vertices: res.uv.len(),
+            },
+            xref: res.xref.clone(),
+            validation: res.validation.clone(),
+            repair: res.repair.clone(),
+            timings: ParamTimings {
+                load: seconds.0,
+                prepare: res.timings.prepare,
+                setup: res.timings.setup,
+                solve: res.timings.solve,
+                write: seconds.1,
+            },
+            iterations: res.iterations(),
+            energies: res.energies(areas),
+            components: res.components.clone(),
+            metrics,
+        }
+    }
 }
 
 impl AtlasReport {

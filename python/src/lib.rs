@@ -17,7 +17,7 @@ use unfold::cli::{
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
 use unfold::methods::registry;
-use unfold::report::{AtlasReport, MeshCounts, ParamReport, ParamTimings, SCHEMA_VERSION};
+use unfold::report::{AtlasReport, ParamReport, SCHEMA_VERSION};
 use unfold::{Mesh, Topology};
 
 mod arrays;
@@ -468,35 +468,8 @@ fn param<'py>(
             }
             (m, a)
         });
-        let r = ParamReport {
-            schema_version: SCHEMA_VERSION,
-            input: PathBuf::new(),
-            output: PathBuf::new(),
-            method: method.to_string(),
-            options: opts.clone(),
-            backend: res.backend.clone(),
-            mesh: MeshCounts {
-                vertices: mesh.num_vertices(),
-                faces: mesh.num_faces(),
-                triangles: mesh.num_triangles(),
-                components: Some(res.components.len()),
-                uv_vertices: res.uv.len(),
-            },
-            xref: res.xref.clone(),
-            validation: res.validation.clone(),
-            repair: res.repair.clone(),
-            timings: ParamTimings {
-                load: 0.0,
-                prepare: res.timings.prepare,
-                setup: res.timings.setup,
-                solve: res.timings.solve,
-                write: 0.0,
-            },
-            iterations: res.iterations(),
-            energies: res.energies(&areas),
-            components: res.components.clone(),
-            metrics: m,
-        };
+        let files = (PathBuf::new(), PathBuf::new());
+        let r = ParamReport::new(&mesh, method, &opts, &res, m, &areas, files, (0.0, 0.0));
         Some(report_json(&r, input.as_deref(), output.as_deref()))
     } else {
         None
