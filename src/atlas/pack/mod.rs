@@ -707,6 +707,23 @@ mod tests {
 
     /// Every packed chart inside the unit page, its shape kept (area scaled by the density
     /// squared, never mirrored), and no two nearer than `padding` texels of a `side` page.
+    /// `n` positive triangles with corners uniform in `[0, 10]²` (seeded).
+    fn random_triangles(seed: u64, n: usize) -> Vec<ChartUv> {
+        let mut rnd = uniform(seed);
+        (0..n)
+            .map(|_| ChartUv {
+                uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
+                tris: vec![[0, 1, 2]],
+            })
+            .map(|mut c| {
+                if orient(c.uv[0], c.uv[1], c.uv[2]) < 0.0 {
+                    c.uv.swap(1, 2);
+                }
+                c
+            })
+            .collect()
+    }
+
     fn assert_placed_apart(charts: &[ChartUv], p: &Packing, side: f64, padding: f64) {
         let pad = padding / side;
         for (i, u) in p.uv.iter().enumerate() {
@@ -783,19 +800,7 @@ mod tests {
     fn eighth_turns_pack_a_few_triangles_tighter_and_still_apart() {
         // Twelve random triangles where an eighth turn nests some in the gaps the others leave
         // (of seeds 1 to 8, it gains on 6 and 8; here 0.710 against 0.619).
-        let mut rnd = uniform(8);
-        let charts: Vec<ChartUv> = (0..12)
-            .map(|_| ChartUv {
-                uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
-                tris: vec![[0, 1, 2]],
-            })
-            .map(|mut c| {
-                if orient(c.uv[0], c.uv[1], c.uv[2]) < 0.0 {
-                    c.uv.swap(1, 2);
-                }
-                c
-            })
-            .collect();
+        let charts = random_triangles(8, 12);
         let opts = PackOptions {
             resolution: 256,
             padding: 2,
@@ -831,19 +836,7 @@ mod tests {
         // order gains on 5 (here 0.6870 against 0.6480, and 0.5115 against 0.4123) and loses
         // on none.
         for seed in [7, 13] {
-            let mut rnd = uniform(seed);
-            let charts: Vec<ChartUv> = (0..4)
-                .map(|_| ChartUv {
-                    uv: (0..3).map(|_| [10.0 * rnd(), 10.0 * rnd()]).collect(),
-                    tris: vec![[0, 1, 2]],
-                })
-                .map(|mut c| {
-                    if orient(c.uv[0], c.uv[1], c.uv[2]) < 0.0 {
-                        c.uv.swap(1, 2);
-                    }
-                    c
-                })
-                .collect();
+            let charts = random_triangles(seed, 4);
             let opts = PackOptions {
                 resolution: 256,
                 padding: 2,
