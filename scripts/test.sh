@@ -43,7 +43,14 @@ CARGO_PROFILE_DEV_OPT_LEVEL=0 CARGO_PROFILE_DEV_DEBUG=false \
 # own workspace), installed into python/.venv with what its tests compare against.
 if [ "${UNFOLD_SKIP_PYTHON:-0}" != 1 ]; then
   venv=python/.venv
-  [ -x "$venv/bin/python" ] || "${PYTHON:-python3}" -m venv "$venv"
+  py="${PYTHON:-python3}"
+  # Debian's own python3 keeps venv (ensurepip) in a package of its own.
+  if ! "$py" -c "import ensurepip, venv" >/dev/null 2>&1; then
+    echo "test.sh: installing python3-venv"
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq python3-venv >/dev/null
+  fi
+  [ -x "$venv/bin/python" ] || "$py" -m venv "$venv"
   # maturin's build hook runs the `maturin` the venv installs.
   export PATH="$PWD/$venv/bin:$PATH"
   "$venv/bin/python" -m pip install -q "maturin>=1.16,<1.17" numpy pytest trimesh "xatlas==0.0.11" "ray[data]"
