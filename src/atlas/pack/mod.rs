@@ -177,22 +177,24 @@ fn pack_turned(
         .iter()
         .flat_map(|&t| orders.iter().map(move |o| (o.clone(), t)))
         .collect();
+    // One order and set of turns, ranked by rows.
+    let job_of = |order: Vec<usize>, turns: u32| Job {
+        charts,
+        angles: angles.clone(),
+        order,
+        width,
+        height,
+        padding: opts.padding,
+        method,
+        rank: Rank::Rows,
+        turns,
+    };
     // The candidates are packed side by side; the first most efficient is kept, as in
     // sequence.
     let packed: Vec<Packing> = jobs
         .into_par_iter()
         .map(|(order, turns)| -> Result<Packing> {
-            let mut job = Job {
-                charts,
-                angles: angles.clone(),
-                order,
-                width,
-                height,
-                padding: opts.padding,
-                method,
-                rank: Rank::Rows,
-                turns,
-            };
+            let mut job = job_of(order, turns);
             let mut p = search(&job, total, opts, None, go)?.ok_or_else(|| {
                 Error::Invalid("internal: the density search found nothing".into())
             })?;
@@ -227,20 +229,7 @@ fn pack_turned(
         .collect();
     let found: Vec<Option<Packing>> = rest
         .into_par_iter()
-        .map(|order| {
-            let job = Job {
-                charts,
-                angles: angles.clone(),
-                order,
-                width,
-                height,
-                padding: opts.padding,
-                method,
-                rank: Rank::Rows,
-                turns: 4,
-            };
-            search(&job, total, opts, Some(best.density), go)
-        })
+        .map(|order| search(&job_of(order, 4), total, opts, Some(best.density), go))
         .collect::<Result<_>>()?;
     let mut best = best;
     for p in found.into_iter().flatten() {
