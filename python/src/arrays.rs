@@ -104,18 +104,25 @@ pub fn check_size(
         .py(py)
 }
 
-/// An `(N, 3)` float32 or float64 array as positions, every coordinate finite.
-pub fn positions(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
-    let (arr, _) = matrix(py, name, obj, ("N", 3))?;
-    let rows = |v: ArrayView2<'_, f64>| -> Vec<[f64; 3]> {
-        v.axis_iter(Axis(0)).map(|r| [r[0], r[1], r[2]]).collect()
-    };
-    let out = if is::<f64>(py, arr) {
-        view::<f64, _>(obj, |v| Ok(rows(v)))?
+/// The rows of `obj` (`arr`, `C` columns), float32 or float64, as f64, every value finite;
+/// `what` names a value in messages.
+fn float_rows<const C: usize>(
+    py: Python<'_>,
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    arr: &Bound<'_, PyUntypedArray>,
+    what: &str,
+) -> PyResult<Vec<[f64; C]>> {
+    let out: Vec<[f64; C]> = if is::<f64>(py, arr) {
+        view::<f64, _>(obj, |v| {
+            Ok(v.axis_iter(Axis(0))
+                .map(|r| std::array::from_fn(|k| r[k]))
+                .collect())
+        })?
     } else if is::<f32>(py, arr) {
         view::<f32, _>(obj, |v| {
             Ok(v.axis_iter(Axis(0))
-                .map(|r| [r[0] as f64, r[1] as f64, r[2] as f64])
+                .map(|r| std::array::from_fn(|k| r[k] as f64))
                 .collect())
         })?
     } else {
@@ -130,13 +137,16 @@ pub fn positions(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult
     if let Some(i) = out.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
         return Err(invalid(
             py,
-            format!(
-                "{name}: row {i} has a NaN or infinite coordinate {:?}",
-                out[i]
-            ),
+            format!("{name}: row {i} has a NaN or infinite {what} {:?}", out[i]),
         ));
     }
     Ok(out)
+}
+
+/// An `(N, 3)` float32 or float64 array as positions, every coordinate finite.
+pub fn positions(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    let (arr, _) = matrix(py, name, obj, ("N", 3))?;
+    float_rows(py, name, obj, arr, "coordinate")
 }
 
 /// The row count of an `(N, 3)` array, checked as [`positions`] checks it (before copying).
@@ -165,32 +175,7 @@ pub fn uvs(
             format!("{name}: expected {want} rows (one per {what}), got {n}"),
         ));
     }
-    let out: Vec<[f64; 2]> = if is::<f64>(py, arr) {
-        view::<f64, _>(obj, |v| {
-            Ok(v.axis_iter(Axis(0)).map(|r| [r[0], r[1]]).collect())
-        })?
-    } else if is::<f32>(py, arr) {
-        view::<f32, _>(obj, |v| {
-            Ok(v.axis_iter(Axis(0))
-                .map(|r| [r[0] as f64, r[1] as f64])
-                .collect())
-        })?
-    } else {
-        return Err(invalid(
-            py,
-            format!(
-                "{name}: expected dtype float32 or float64, got {}",
-                dtype_text(arr)
-            ),
-        ));
-    };
-    if let Some(i) = out.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
-        return Err(invalid(
-            py,
-            format!("{name}: row {i} has a NaN or infinite value {:?}", out[i]),
-        ));
-    }
-    Ok(out)
+    float_rows(py, name, obj, arr, "value")
 }
 
 /// An `(F, 3)` integer array (int32, int64, uint32 or uint64) of indices into `count` rows of
