@@ -287,6 +287,7 @@ pub enum InitArg {
     TutteCotan,
     TutteMvc,
     TutteFloater,
+    TutteRelaxed,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -405,6 +406,7 @@ fn tutte_of(m: InitArg) -> Option<TutteWeights> {
         InitArg::TutteCotan => Some(TutteWeights::Cotan),
         InitArg::TutteMvc => Some(TutteWeights::MeanValue),
         InitArg::TutteFloater => Some(TutteWeights::Floater),
+        InitArg::TutteRelaxed => Some(TutteWeights::Relaxed),
     }
 }
 
@@ -630,9 +632,11 @@ pub fn run_param(a: &ParamArgs) -> Result<(Mesh, UnwrapResult, distortion::Metri
             #[cfg(not(feature = "gpu"))]
             eprintln!("unfold: note: auto chose the CPU: built without the `gpu` feature");
         }
-        if let Some(f) = &res.fallback {
-            eprintln!("unfold: note: {f}");
-        }
+    }
+    if !a.quiet
+        && let Some(f) = &res.fallback
+    {
+        eprintln!("unfold: note: {f}");
     }
     if !a.quiet {
         let iters = res.iterations();

@@ -17,11 +17,12 @@ pub struct Method {
 }
 
 /// The Tutte methods' CLI names with their weights.
-const TUTTE: [(&str, TutteWeights); 4] = [
+const TUTTE: [(&str, TutteWeights); 5] = [
     ("tutte-uniform", TutteWeights::Uniform),
     ("tutte-cotan", TutteWeights::Cotan),
     ("tutte-mvc", TutteWeights::MeanValue),
     ("tutte-floater", TutteWeights::Floater),
+    ("tutte-relaxed", TutteWeights::Relaxed),
 ];
 
 #[allow(non_upper_case_globals, non_snake_case)]
@@ -91,6 +92,9 @@ pub enum TutteWeights {
     MeanValue,
     /// Shape-preserving (Floater 1997).
     Floater,
+    /// Uniform weights reweighted by the area ratio until no triangle is squeezed
+    /// ([`super::tutte::relaxed`]); positive, so flip-free.
+    Relaxed,
 }
 
 /// The convex curve the boundary is fixed on.

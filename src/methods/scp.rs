@@ -405,7 +405,10 @@ pub fn scp(p: &Prepared, opts: &ScpOptions) -> Result<Scp> {
         }
         let delta = pr.b_dot(&d0, &d0).sqrt();
         let settled = delta <= opts.tol || (delta <= opts.tol.sqrt() && delta > 0.5 * delta_prev);
-        if residual <= opts.tol && settled {
+        // At the iteration cap a residual within tolerance is accepted however large the
+        // correction: the backward error is small, and where the two lowest eigenvalues nearly
+        // coincide (near-degenerate strips) the eigenvector itself is ill-conditioned.
+        if residual <= opts.tol && (settled || iterations >= opts.max_iterations) {
             break (x, theta[0], residual, delta);
         }
         if iterations >= opts.max_iterations {
@@ -525,6 +528,10 @@ impl MethodSpec for ScpMethod {
     }
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Conformal
+    }
+    /// Free-boundary conformal too.
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(super::options::Method::Lscm)
     }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
         let s = scp(p, &ScpOptions::default())?;

@@ -43,7 +43,7 @@ pub use super::iterative::{DEFAULT_TOL, Iterative, Stop};
 pub use super::options::SlimOptions;
 use super::options::UnwrapOptions;
 use super::spec::{Ctx, Detail, MethodOutput, MethodSpec, Needs, ReportedEnergy};
-use super::tutte::{Boundary, TutteWeights, tutte};
+use super::tutte::{Boundary, TutteWeights, min_area_ratio, relaxed, tutte};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
 
@@ -52,6 +52,10 @@ pub const STEP_FRACTION: f64 = 0.8;
 
 /// Halvings of the step before an iteration gives up (libigl's 12).
 pub const MAX_HALVINGS: usize = 12;
+
+/// The proximal weight `ρ` of `ρ ‖x − x_k‖²` added to the proxy when its matrix does not
+/// factor (libigl's `proximal_p`); then `10⁻⁸` and `10⁻⁴` of the largest diagonal entry.
+pub const PROXIMAL: f64 = 1e-4;
 
 /// What one iteration did.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -77,38 +81,59 @@ pub struct Start {
     pub weights: TutteWeights,
 }
 
+/// Smallest area ratio ([`min_area_ratio`]) a harmonic or uniform start may have. Below it the
+/// SLIM weights (`w² ≈ s⁻³`, `s ≈ √r`, so about `3 · 10¹³` at `r = 10⁻⁹`) approach what an f64
+/// Cholesky factorisation of the proxy survives (it fails near `r = 10⁻¹¹`), and the start is
+/// relaxed. The most squeezed corpus disk start, gp_bunny_tutte's, has `r = 5 · 10⁻⁹`.
+pub const START_MIN_RATIO: f64 = 1e-9;
+
 /// Cotangent-harmonic map of the boundary (arc length on the unit circle), or the uniform Tutte
 /// map when that flips a triangle (Tutte 1963: convex boundary and positive weights give an
-/// embedding), scaled to the 3D area. An error if even that has a triangle of non-positive area.
+/// embedding), as libigl's tutorial; where either squeezes a triangle below
+/// [`START_MIN_RATIO`] (long closed protrusions), the [`relaxed`] Tutte map instead. Scaled to
+/// the 3D area. An error if none is free of flipped triangles.
 pub fn start_map(p: &Prepared) -> Result<Start> {
     for w in [TutteWeights::Cotan, TutteWeights::Uniform] {
-        let mut uv = tutte(p, w, Boundary::Circle)?;
-        if flipped(&p.mesh.triangles, &uv).is_none() {
-            let a: f64 = p
-                .mesh
-                .triangles
-                .iter()
-                .map(|t| 0.5 * cross_uv(&uv, t))
-                .sum();
-            let s = (p.total_area() / a).sqrt();
-            if s.is_finite() && s > 0.0 {
-                for x in &mut uv {
-                    x[0] *= s;
-                    x[1] *= s;
-                }
-            }
-            return Ok(Start { uv, weights: w });
+        let uv = tutte(p, w, Boundary::Circle)?;
+        if flipped(&p.mesh.triangles, &uv).is_none() && min_area_ratio(p, &uv) >= START_MIN_RATIO {
+            return Ok(Start { uv: scaled(p, uv), weights: w });
         }
     }
-    let t = flipped(
-        &p.mesh.triangles,
-        &tutte(p, TutteWeights::Uniform, Boundary::Circle)?,
-    )
-    .unwrap_or(0);
-    Err(Error::Solver(format!(
-        "SLIM needs a flip-free start, but even the uniform Tutte map has a degenerate triangle (face {})",
-        p.mesh.tri_face.get(t).copied().unwrap_or(t as u32)
-    )))
+    match relaxed(p, Boundary::Circle) {
+        Ok(r) if flipped(&p.mesh.triangles, &r.uv).is_none() => Ok(Start {
+            uv: scaled(p, r.uv),
+            weights: TutteWeights::Relaxed,
+        }),
+        _ => {
+            let t = flipped(
+                &p.mesh.triangles,
+                &tutte(p, TutteWeights::Uniform, Boundary::Circle)?,
+            )
+            .unwrap_or(0);
+            Err(Error::Solver(format!(
+                "SLIM needs a flip-free start, but even the relaxed Tutte map has a degenerate triangle (face {})",
+                p.mesh.tri_face.get(t).copied().unwrap_or(t as u32)
+            )))
+        }
+    }
+}
+
+/// `uv` scaled uniformly so that its area equals the 3D area.
+fn scaled(p: &Prepared, mut uv: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    let a: f64 = p
+        .mesh
+        .triangles
+        .iter()
+        .map(|t| 0.5 * cross_uv(&uv, t))
+        .sum();
+    let s = (p.total_area() / a).sqrt();
+    if s.is_finite() && s > 0.0 {
+        for x in &mut uv {
+            x[0] *= s;
+            x[1] *= s;
+        }
+    }
+    uv
 }
 
 /// `(uv1 − uv0) × (uv2 − uv0)`: twice the signed UV area of a triangle.
@@ -235,6 +260,10 @@ pub struct Slim {
     /// (`usize::MAX` where one is held).
     slots: Vec<[usize; 21]>,
     chol: Option<Cholesky>,
+    /// Value slot of each free unknown's diagonal entry.
+    diag: Vec<usize>,
+    /// Iterations that needed the proximal term.
+    proximal_steps: usize,
     rhs: Mat<f64>,
     dir: Vec<[f64; 2]>,
     trial: Vec<[f64; 2]>,
@@ -323,7 +352,16 @@ impl Slim {
                 })
                 .collect()
         };
+        let diag = {
+            let sym = matrix.symbolic();
+            let (col_ptr, rows) = (sym.col_ptr(), sym.row_idx());
+            (0..layout.free)
+                .map(|c| col_ptr[c] + rows[col_ptr[c]..col_ptr[c + 1]].partition_point(|&r| r < c))
+                .collect()
+        };
         let mut slim = Slim {
+            diag,
+            proximal_steps: 0,
             area: p.frames.area.clone(),
             total_area: p.frames.total_area(),
             grad,
@@ -411,6 +449,22 @@ impl Slim {
     pub fn uv(&self) -> &[[f64; 2]] {
         &self.uv
     }
+
+    /// Iterations whose proxy matrix needed the proximal term to factor.
+    pub fn proximal_steps(&self) -> usize {
+        self.proximal_steps
+    }
+
+    /// Numeric factorisation of the assembled proxy (symbolic analysis the first time).
+    fn factor(&mut self) -> Result<()> {
+        match &mut self.chol {
+            Some(c) => c.refactor(self.matrix.as_ref()),
+            None => {
+                self.chol = Some(Cholesky::new(self.matrix.as_ref())?);
+                Ok(())
+            }
+        }
+    }
 }
 
 impl Iterative for Slim {
@@ -423,9 +477,37 @@ impl Iterative for Slim {
         }
         let before = self.history.energy();
         self.assemble();
-        match &mut self.chol {
-            Some(c) => c.refactor(self.matrix.as_ref())?,
-            None => self.chol = Some(Cholesky::new(self.matrix.as_ref())?),
+        if let Err(first) = self.factor() {
+            // The proximal term `ρ ‖x − x_k‖²`: `ρ I` on the diagonal, `ρ x_k` on the right.
+            let dmax = self.diag.iter().map(|&d| self.matrix.val()[d]).fold(0.0, f64::max);
+            let mut added = 0.0;
+            let mut ok = false;
+            for rho in [PROXIMAL, 1e-8 * dmax, 1e-4 * dmax] {
+                if !(rho > added) {
+                    continue;
+                }
+                let extra = rho - added;
+                for i in 0..self.uv.len() {
+                    for o in 0..2 {
+                        if let Some(r) = self.layout.get(2 * i + o) {
+                            self.matrix.val_mut()[self.diag[r]] += extra;
+                            self.rhs[(r, 0)] += extra * self.uv[i][o];
+                        }
+                    }
+                }
+                added = rho;
+                if self.factor().is_ok() {
+                    ok = true;
+                    break;
+                }
+            }
+            if !ok {
+                return Err(Error::Solver(format!(
+                    "SLIM iteration {}: the proxy system does not factor even with a proximal term ({first})",
+                    self.history.iterations() + 1
+                )));
+            }
+            self.proximal_steps += 1;
         }
         if let Some(c) = &self.chol {
             c.solve_in_place(self.rhs.as_mut());
@@ -510,6 +592,10 @@ impl MethodSpec for SlimMethod {
     }
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Own
+    }
+    /// A flip-free map: the relaxed Tutte map SLIM starts from.
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(super::options::Method::Tutte(super::options::TutteWeights::Relaxed))
     }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
         let start = start_map(p)?;

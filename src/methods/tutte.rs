@@ -120,8 +120,164 @@ pub fn single_loop(p: &Prepared) -> Result<&[u32]> {
     }
 }
 
+/// Rounds of reweighting [`relaxed`] runs at most.
+pub const RELAX_ROUNDS: usize = 40;
+
+/// [`relaxed`] stops once every triangle's area ratio is at least this.
+pub const RELAX_TARGET: f64 = 1e-3;
+
+/// Largest factor `1 / r_t` one round divides a weight by (a flipped or collapsed triangle
+/// counts as squeezed by this much).
+const RELAX_CAP: f64 = 1e24;
+
+/// A relaxed Tutte map and how it was reached.
+#[derive(Debug, Clone)]
+pub struct Relaxed {
+    pub uv: Vec<[f64; 2]>,
+    /// Rounds of reweighting behind `uv` (0: the uniform map).
+    pub rounds: usize,
+    /// [`min_area_ratio`] of `uv`.
+    pub min_ratio: f64,
+}
+
+/// The smallest area ratio `r_t = (A_t^uv / Σ A^uv) / (A_t / Σ A)` over the triangles: 1 for
+/// an area-preserving map, at most 0 where a triangle is flipped or collapsed.
+pub fn min_area_ratio(p: &Prepared, uv: &[[f64; 2]]) -> f64 {
+    let areas = uv_areas(p, uv);
+    let total: f64 = areas.iter().sum();
+    let scale = p.frames.total_area() / total;
+    let r = areas
+        .iter()
+        .zip(&p.frames.area)
+        .map(|(a, a3)| a * scale / a3)
+        .fold(f64::INFINITY, f64::min);
+    if r.is_nan() || !scale.is_finite() { f64::NEG_INFINITY } else { r }
+}
+
+/// Signed UV area of every triangle.
+fn uv_areas(p: &Prepared, uv: &[[f64; 2]]) -> Vec<f64> {
+    p.mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| uv[v as usize]);
+            0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+        })
+        .collect()
+}
+
+/// A Tutte embedding relaxed towards equal areas: from uniform weights, each round divides the
+/// weight of every edge by the mean of `1 / r_t` (capped) over its triangles, `r_t` the area
+/// ratio of the last map, and re-solves. Squeezed triangles (`r_t ≪ 1`) lose weight towards
+/// their side, so the next map widens them; harmonic and uniform maps shrink a closed protrusion
+/// (a finger of a glove) by about `exp(−4π · length / circumference)`, far below f64's
+/// resolution, and this undoes it a factor of up to 10²⁴ a round. Yoshizawa, Belyaev and Seidel
+/// (2004) divide by the stretch; dividing by its square, the area, needs fewer rounds. Every
+/// round's weights are positive, so every map is a bijection onto the convex boundary (Floater
+/// 2003) up to rounding; the result is the round with the largest [`min_area_ratio`] among
+/// those with no flipped triangle, after [`RELAX_TARGET`] is reached, [`RELAX_ROUNDS`] are run
+/// or 5 rounds bring no improvement.
+pub fn relaxed(p: &Prepared, curve: Boundary) -> Result<Relaxed> {
+    let bl = single_loop(p)?;
+    let n = p.mesh.num_vertices();
+    let bpos = boundary_positions(p, bl, curve);
+    let mut uv = vec![[0.0; 2]; n];
+    for (k, &v) in bl.iter().enumerate() {
+        uv[v as usize] = bpos[k];
+    }
+    let layout = Layout::new(n, bl.iter().map(|&v| v as usize));
+    let none = crate::mesh::topology::NONE;
+    // Each edge once, with its one or two triangles.
+    let mut edges: Vec<(u32, u32, u32, u32)> = Vec::with_capacity(3 * p.mesh.num_triangles() / 2 + 1);
+    for h in 0..3 * p.mesh.num_triangles() {
+        let tw = p.topo.twin[h];
+        if tw != none && (tw as usize) < h {
+            continue;
+        }
+        let t2 = if tw == none { none } else { tw / 3 };
+        edges.push((p.topo.from(h), p.topo.to(h), (h / 3) as u32, t2));
+    }
+    let mut w = vec![1.0f64; edges.len()];
+    let mut chol: Option<Cholesky> = None;
+    let mut best: Option<Relaxed> = None;
+    let mut stale = 0;
+    for round in 0..=RELAX_ROUNDS {
+        let mut x = uv.clone();
+        if layout.free > 0 {
+            let mut trip = Triplets::new(true);
+            let mut rhs = Mat::<f64>::zeros(layout.free, 2);
+            for (&(a, b, _, _), &we) in edges.iter().zip(&w) {
+                for (i, j) in [(a, b), (b, a)] {
+                    let Some(r) = layout.get(i as usize) else {
+                        continue;
+                    };
+                    trip.push(r, r, we);
+                    match layout.get(j as usize) {
+                        Some(c) => trip.push(r, c, -we),
+                        None => {
+                            rhs[(r, 0)] += we * uv[j as usize][0];
+                            rhs[(r, 1)] += we * uv[j as usize][1];
+                        }
+                    }
+                }
+            }
+            let a = trip.build(layout.free)?;
+            match &mut chol {
+                Some(c) => c.refactor(a.as_ref())?,
+                None => chol = Some(Cholesky::new(a.as_ref())?),
+            }
+            if let Some(c) = &chol {
+                c.solve_in_place(rhs.as_mut());
+            }
+            for (i, q) in x.iter_mut().enumerate() {
+                if let Some(r) = layout.get(i) {
+                    *q = [rhs[(r, 0)], rhs[(r, 1)]];
+                }
+            }
+        }
+        let areas = uv_areas(p, &x);
+        let total: f64 = areas.iter().sum();
+        let scale = p.frames.total_area() / total;
+        let ratio: Vec<f64> = areas.iter().zip(&p.frames.area).map(|(a, a3)| a * scale / a3).collect();
+        let min = ratio.iter().copied().fold(f64::INFINITY, f64::min);
+        let finite = scale.is_finite() && x.iter().all(|q| q[0].is_finite() && q[1].is_finite());
+        if finite && min > 0.0 && best.as_ref().is_none_or(|b| min > b.min_ratio) {
+            best = Some(Relaxed { uv: x, rounds: round, min_ratio: min });
+            stale = 0;
+        } else {
+            stale += 1;
+        }
+        if best.as_ref().is_some_and(|b| b.min_ratio >= RELAX_TARGET) || stale >= 5 || !finite {
+            break;
+        }
+        // Reweight, then rescale to a geometric mean of 1 so the weights stay in range.
+        let squeeze = |t: u32| {
+            let r = ratio[t as usize];
+            if r > 0.0 { (1.0 / r).min(RELAX_CAP) } else { RELAX_CAP }
+        };
+        let mut log_sum = 0.0;
+        for (we, &(_, _, t1, t2)) in w.iter_mut().zip(&edges) {
+            let f = if t2 == none { squeeze(t1) } else { 0.5 * (squeeze(t1) + squeeze(t2)) };
+            *we /= f;
+            log_sum += we.ln();
+        }
+        let g = (log_sum / w.len().max(1) as f64).exp();
+        if g.is_finite() && g > 0.0 {
+            for we in &mut w {
+                *we /= g;
+            }
+        }
+    }
+    best.ok_or_else(|| {
+        crate::Error::Solver("relaxed Tutte: no round gave a map without flipped triangles".into())
+    })
+}
+
 /// Tutte embedding of a disk: boundary on `curve`, interior from the weighted-average system.
 pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec<[f64; 2]>> {
+    if weights == TutteWeights::Relaxed {
+        return relaxed(p, curve).map(|r| r.uv);
+    }
     let bl = single_loop(p)?;
     let n = p.mesh.num_vertices();
     let bpos = boundary_positions(p, bl, curve);
@@ -165,6 +321,7 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
         }
         TutteWeights::MeanValue => mean_value_weights(&p.mesh),
         TutteWeights::Floater => floater_weights(&p.mesh, &p.topo),
+        TutteWeights::Relaxed => unreachable!("handled above"),
     };
     let symmetric = matches!(weights, TutteWeights::Uniform | TutteWeights::Cotan);
     let mut trip = Triplets::new(symmetric);
@@ -223,6 +380,7 @@ pub static TUTTE_UNIFORM: TutteMethod = TutteMethod(TutteWeights::Uniform);
 pub static TUTTE_COTAN: TutteMethod = TutteMethod(TutteWeights::Cotan);
 pub static TUTTE_MVC: TutteMethod = TutteMethod(TutteWeights::MeanValue);
 pub static TUTTE_FLOATER: TutteMethod = TutteMethod(TutteWeights::Floater);
+pub static TUTTE_RELAXED: TutteMethod = TutteMethod(TutteWeights::Relaxed);
 
 impl MethodSpec for TutteMethod {
     fn name(&self) -> &'static str {
@@ -234,6 +392,9 @@ impl MethodSpec for TutteMethod {
             TutteWeights::Cotan => "Tutte embedding, cotangent weights (harmonic; may flip)",
             TutteWeights::MeanValue => "Tutte embedding, mean value weights (Floater 2003)",
             TutteWeights::Floater => "Tutte embedding, shape-preserving weights (Floater 1997)",
+            TutteWeights::Relaxed => {
+                "Tutte embedding, weights relaxed towards equal areas (flip-free, no squeezed triangles)"
+            }
         }
     }
     fn label(&self) -> &'static str {
