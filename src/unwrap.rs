@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use crate::error::{Error, MeshErrorKind, Result};
+use crate::error::{Error, MeshError, MeshErrorKind, Result};
 use crate::geometry::Prepared;
 use crate::limits::Job;
 use crate::mesh::repair::{RepairOptions, RepairReport, repair};
@@ -56,6 +56,23 @@ pub struct ComponentResult {
     /// GPU ARAP: bytes one CG iteration moves, by kernel (from the array sizes).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
+    /// Set when the requested method failed on this component and a nearer one ran instead
+    /// ([`crate::methods::MethodSpec::fallback`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<MethodFallback>,
+    /// Set when the method's map had flipped triangles and they were repaired
+    /// ([`crate::methods::untangle`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flip_repair: Option<crate::methods::untangle::Untangled>,
+}
+
+/// The method that ran instead of the requested one, and why.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct MethodFallback {
+    /// The method whose map this component has (a `--method` name).
+    pub method: String,
+    /// The failure of each method tried before it, in order.
+    pub reason: String,
 }
 
 /// The result of [`unwrap()`].
@@ -265,7 +282,42 @@ pub fn unwrap(
             timings: &mut timings,
             clock,
         };
-        let out = spec.run(&p, &mut ctx)?;
+        // A method that cannot map this disk hands over to its nearest fallback, saying so.
+        let mut chosen = spec;
+        let mut failures: Vec<String> = Vec::new();
+        let out = loop {
+            match chosen.run(&p, &mut ctx) {
+                Ok(o) => break o,
+                // A solver's failure, or angles collapsing (ABF++ on sharp cones): not the
+                // input's fault, so the next method may succeed.
+                Err(
+                    e @ (Error::Solver(_)
+                    | Error::Mesh(MeshError {
+                        kind: MeshErrorKind::AngleCollapse { .. },
+                        ..
+                    })),
+                ) => {
+                    let next = chosen.fallback().and_then(|m| registry::spec(m).ok());
+                    match next {
+                        Some(n) if failures.len() < 4 => {
+                            failures.push(format!("{} failed: {e}", chosen.name()));
+                            chosen = n;
+                        }
+                        _ => return Err(e),
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        };
+        let method_fallback = (!failures.is_empty()).then(|| MethodFallback {
+            method: chosen.name().to_string(),
+            reason: failures.join("; "),
+        });
+        if let Some(f) = &method_fallback {
+            fallback.get_or_insert_with(|| {
+                format!("component {ci}: {}; fell back to {}", f.reason, f.method)
+            });
+        }
         if let Some(b) = out.backend {
             backend = b;
         }
@@ -287,6 +339,8 @@ pub fn unwrap(
             clamped_triangles: p.cot.clamped,
             global_steps: out.global_steps,
             bytes_per_kernel: out.bytes_per_kernel,
+            fallback: method_fallback,
+            flip_repair: out.flip_repair,
         };
         match out.detail {
             Detail::None => {}

@@ -748,14 +748,24 @@ impl MethodSpec for AbfMethod {
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Conformal
     }
+    /// ABF++ hands over to linear ABF, linear ABF to LSCM (both angle-preserving).
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(if self.linear { super::options::Method::Lscm } else { super::options::Method::LinearAbf })
+    }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
-        let a = if self.linear {
+        let mut a = if self.linear {
             linear_abf(p)?
         } else {
             abf_plus_plus(p, &AbfOptions::default())?
         };
+        // Where the reconstruction flips triangles (angles far from the 3D ones, as on sharp
+        // cones), untangle towards the 3D triangles (the solved angles there are often at
+        // their clamp, so their triangles are slivers, no target to aim at).
+        let targets = super::untangle::targets_3d(p);
+        let repair = super::untangle::untangle(p, &mut a.uv, &targets)?;
         ctx.solve_done();
         Ok(MethodOutput {
+            flip_repair: (repair.flipped_before > 0).then_some(repair),
             uv: a.uv,
             iterations: a.iterations,
             energies: vec![a.energy],

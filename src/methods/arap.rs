@@ -170,6 +170,10 @@ impl MethodSpec for ArapMethod {
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Own
     }
+    /// The flip-free distortion minimiser.
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(super::options::Method::Slim)
+    }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
         let opts = ctx.opts;
         let mut detail = Detail::None;
@@ -223,6 +227,7 @@ impl MethodSpec for ArapMethod {
                 Vec::new()
             },
             bytes_per_kernel: arap.bytes_by_kernel(),
+            flip_repair: None,
         })
     }
 }

@@ -270,6 +270,10 @@ impl MethodSpec for BffMethod {
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Conformal
     }
+    /// Free-boundary conformal too.
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(super::options::Method::Lscm)
+    }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
         let b = bff(p, None)?;
         ctx.solve_done();

@@ -210,6 +210,10 @@ impl MethodSpec for LscmMethod {
     fn reported_energy(&self) -> ReportedEnergy {
         ReportedEnergy::Conformal
     }
+    /// The relaxed Tutte map: positive weights, one solve.
+    fn fallback(&self) -> Option<super::options::Method> {
+        Some(super::options::Method::Tutte(super::options::TutteWeights::Relaxed))
+    }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
         let l = lscm(p, ctx.pins)?;
         ctx.solve_done();

@@ -3,8 +3,9 @@
 //! Each works on one connected component; [`crate::unwrap()`] validates, splits meshes into
 //! components, runs the method on each and lays them out.
 //!
-//! Below the method files: [`options`] (every method's options), [`spec`] (the method shape) and
-//! [`iterative`] (the solver loop ARAP and SLIM share).
+//! Below the method files: [`options`] (every method's options), [`spec`] (the method shape),
+//! [`iterative`] (the solver loop ARAP and SLIM share) and [`untangle`] (the flip repair the
+//! angle-based methods use).
 //!
 //! Imports `geometry` only (and declares the method files); the method files import `geometry`,
 //! `solve`, `backend`, `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
@@ -13,6 +14,7 @@ pub mod iterative;
 pub mod options;
 pub mod registry;
 pub mod spec;
+pub mod untangle;
 
 /// Declares each method file as a module and lists its entries in [`METHODS`], in CLI order.
 macro_rules! methods {
@@ -27,7 +29,7 @@ macro_rules! methods {
 methods! {
     pub arap => [ARAP],
     pub lscm => [LSCM],
-    pub tutte => [TUTTE_UNIFORM, TUTTE_COTAN, TUTTE_MVC, TUTTE_FLOATER],
+    pub tutte => [TUTTE_UNIFORM, TUTTE_COTAN, TUTTE_MVC, TUTTE_FLOATER, TUTTE_RELAXED],
     pub slim => [SLIM],
     pub abf => [ABF, LINEAR_ABF],
     pub scp => [SCP],

@@ -9,7 +9,7 @@
 use std::time::Instant;
 
 use super::iterative::Stop;
-use super::options::{TutteWeights, UnwrapOptions};
+use super::options::{Method, TutteWeights, UnwrapOptions};
 use crate::error::Result;
 use crate::geometry::Prepared;
 
@@ -72,6 +72,8 @@ pub struct MethodOutput {
     pub global_steps: Vec<crate::backend::SolveInfo>,
     /// Bytes one CG iteration of the GPU solve moves, by kernel; empty on the CPU.
     pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
+    /// Set when the method's map had flipped triangles and [`super::untangle`] repaired them.
+    pub flip_repair: Option<super::untangle::Untangled>,
 }
 
 /// Progress of an iterative method, given to the callback.
@@ -157,4 +159,9 @@ pub trait MethodSpec: Sync {
     fn reported_energy(&self) -> ReportedEnergy;
     /// Runs on one prepared component.
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput>;
+    /// The nearest method to run where this one fails with a solver error on a valid disk
+    /// (reported as the component's `fallback`); `None` for the last resort.
+    fn fallback(&self) -> Option<Method> {
+        None
+    }
 }
