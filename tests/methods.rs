@@ -286,3 +286,221 @@ fn the_caller_drives_cancels_and_warm_starts_arap() {
         c.energy()
     );
 }
+
+// --- hard disks (tests/common/hard_disks.rs) ---------------------------------------------------
+
+#[path = "common/hard_disks.rs"]
+mod hard_disks;
+
+use unfold::methods::options::{Method, UnwrapOptions};
+use unfold::methods::slim::{Slim, SlimOptions};
+
+/// Triangles of non-positive signed UV area, counted here from the UVs alone.
+fn flips(t: &[[u32; 3]], uv: &[[f64; 2]]) -> usize {
+    t.iter()
+        .filter(|f| {
+            let [a, b, c] = f.map(|v| uv[v as usize]);
+            let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            area2.is_nan() || area2 <= 0.0
+        })
+        .count()
+}
+
+/// Smallest `(A_uv / ΣA_uv) / (A_3d / ΣA_3d)` over the triangles, from positions and UVs.
+fn min_area_ratio(p: &[[f64; 3]], t: &[[u32; 3]], uv: &[[f64; 2]]) -> f64 {
+    let a3: Vec<f64> = t
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .collect();
+    let a2: Vec<f64> = t
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|v| uv[v as usize]);
+            0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+        })
+        .collect();
+    let (s3, s2): (f64, f64) = (a3.iter().sum(), a2.iter().sum());
+    a2.iter()
+        .zip(&a3)
+        .map(|(x, y)| (x / s2) / (y / s3))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn run(name: &str, (p, t): &hard_disks::Tris, method: &str) -> unfold::UnwrapResult {
+    let mesh = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    let opts = UnwrapOptions {
+        method: unfold::methods::registry::method(method).unwrap(),
+        backend: unfold::methods::options::Backend::Cpu,
+        ..Default::default()
+    };
+    unfold::unwrap(&mesh, &opts, &mut |_| true).unwrap_or_else(|e| panic!("{name} {method}: {e}"))
+}
+
+/// Every method returns a map on every hard disk (protrusions of aspect 20–100, closed
+/// fingers, spirals, slivers, C-shapes, caps, spikes), falling back where it must, and the
+/// flip-free methods have no flipped triangle (counted here).
+#[test]
+fn every_method_maps_every_hard_disk() {
+    let methods = [
+        "tutte-relaxed",
+        "lscm",
+        "scp",
+        "abf",
+        "linear-abf",
+        "arap",
+        "slim",
+        "bff",
+    ];
+    for (name, m) in hard_disks::all() {
+        // The largest two are benchmark meshes; the shapes are covered by their smaller kin.
+        if m.1.len() > 9000 {
+            continue;
+        }
+        for method in methods {
+            let r = run(&name, &m, method);
+            let f = flips(&m.1, &r.uv);
+            if ["tutte-relaxed", "slim", "abf", "linear-abf"].contains(&method) {
+                assert_eq!(f, 0, "{name} {method}: {f} flipped triangles");
+            }
+            assert!(
+                r.uv.iter().all(|q| q[0].is_finite() && q[1].is_finite()),
+                "{name} {method}"
+            );
+        }
+    }
+}
+
+/// On a glove whose fingers are closed tubes, harmonic and uniform Tutte maps squeeze the
+/// fingertips below `10⁻¹⁰` of their area share; the relaxed map reaches its target, SLIM
+/// starts from it and ends at or below libigl's SLIM energy from the harmonic start (15.713 on
+/// this mesh, 100 iterations, `benches/slim_ref.py`).
+#[test]
+fn slim_survives_squeezed_protrusions() {
+    let (p, t) = hard_disks::glove(24, 4, 5);
+    let mesh = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    let prep = Prepared::new(mesh.clone());
+    for w in [TutteWeights::Uniform, TutteWeights::Cotan] {
+        let uv = tutte(&prep, w, Boundary::Circle).unwrap();
+        assert!(min_area_ratio(&p, &t, &uv) < 1e-10, "{w:?}");
+    }
+    let relaxed = unfold::methods::tutte::relaxed(&prep, Boundary::Circle).unwrap();
+    assert_eq!(flips(&t, &relaxed.uv), 0);
+    assert!(min_area_ratio(&p, &t, &relaxed.uv) >= unfold::methods::tutte::RELAX_TARGET);
+    let r = run("glove", &(p.clone(), t.clone()), "slim");
+    assert_eq!(r.components[0].start_weights, Some(TutteWeights::Relaxed));
+    assert_eq!(flips(&t, &r.uv), 0);
+    let e = *r.components[0].energies.last().unwrap();
+    assert!(e <= 15.72, "SLIM energy {e}");
+    // From the squeezed harmonic start itself the proxy matrix does not factor (a negative
+    // pivot); the proximal term lets SLIM go on, flip-free, with a lower energy.
+    let cot = tutte(&prep, TutteWeights::Cotan, Boundary::Circle).unwrap();
+    let mut slim = Slim::new(&prep, &cot, SlimOptions::default()).unwrap();
+    let e0 = slim.energies()[0];
+    for _ in 0..10 {
+        slim.step().unwrap();
+    }
+    assert!(slim.proximal_steps() > 0);
+    assert_eq!(flips(&t, slim.uv()), 0);
+    assert!(*slim.energies().last().unwrap() < e0);
+}
+
+/// ABF++ collapses angles at sharp cone tips and hands over to linear ABF, whose flipped
+/// triangles are untangled; the report says both.
+#[test]
+fn abf_on_spikes_falls_back_and_repairs_flips() {
+    let (p, t) = hard_disks::spikes(5, 1.0);
+    let r = run("spikes", &(p, t.clone()), "abf");
+    let c = &r.components[0];
+    let fb = c.fallback.as_ref().expect("a fallback");
+    assert_eq!(fb.method, Method::LinearAbf.name());
+    assert!(fb.reason.contains("abf failed"), "{}", fb.reason);
+    assert!(r.fallback.is_some());
+    let fr = c.flip_repair.expect("a flip repair");
+    assert!(fr.flipped_before > 0 && fr.flipped_after == 0);
+    assert_eq!(flips(&t, &r.uv), 0);
+}
+
+/// The gradient of `E_C = Σ_t A_t ((a − d)² + (b + c)²) / 2` in the UVs (pins' rows zeroed),
+/// computed here from the triangles' own isometric frames, and `E_C`.
+fn conformal_gradient(
+    p: &[[f64; 3]],
+    t: &[[u32; 3]],
+    uv: &[[f64; 2]],
+    pins: (u32, u32),
+) -> (f64, Vec<[f64; 2]>) {
+    let mut g = vec![[0.0; 2]; uv.len()];
+    let mut e = 0.0;
+    for f in t {
+        let [p0, p1, p2] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        let n = e1.cross(e2);
+        let area = 0.5 * n.length();
+        let x = e1.normalize();
+        let y = n.normalize().cross(x);
+        // X = [[e1·x, e2·x], [e1·y, e2·y]] (columns the edges), J = U X⁻¹.
+        let (a, b, c, d) = (e1.dot(x), e2.dot(x), e1.dot(y), e2.dot(y));
+        let det = a * d - b * c;
+        let xi = [[d / det, -b / det], [-c / det, a / det]];
+        let [u0, u1, u2] = f.map(|v| uv[v as usize]);
+        let u = [
+            [u1[0] - u0[0], u2[0] - u0[0]],
+            [u1[1] - u0[1], u2[1] - u0[1]],
+        ];
+        let j = |r: usize, s: usize| u[r][0] * xi[0][s] + u[r][1] * xi[1][s];
+        let (j00, j01, j10, j11) = (j(0, 0), j(0, 1), j(1, 0), j(1, 1));
+        e += area * ((j00 - j11).powi(2) + (j01 + j10).powi(2)) / 2.0;
+        // ∂E/∂J, then ∂E/∂U = ∂E/∂J X⁻ᵀ (columns: u1 − u0, u2 − u0).
+        let gj = [
+            [area * (j00 - j11), area * (j01 + j10)],
+            [area * (j01 + j10), -area * (j00 - j11)],
+        ];
+        let gu = |r: usize, s: usize| gj[r][0] * xi[s][0] + gj[r][1] * xi[s][1];
+        let (d1, d2) = ([gu(0, 0), gu(1, 0)], [gu(0, 1), gu(1, 1)]);
+        for r in 0..2 {
+            g[f[1] as usize][r] += d1[r];
+            g[f[2] as usize][r] += d2[r];
+            g[f[0] as usize][r] -= d1[r] + d2[r];
+        }
+    }
+    g[pins.0 as usize] = [0.0; 2];
+    g[pins.1 as usize] = [0.0; 2];
+    (e, g)
+}
+
+/// LSCM is at its minimum to 1e-9 relative on long-boundary disks (a spiral of 9608 boundary
+/// vertices, fingers of aspect 100) with libigl's tutorial pins (the boundary loop's first
+/// vertex and the one half a loop on): the exact line search along the gradient, computed here
+/// from the triangles, lowers the energy by at most `1e-9 E` (or `1e-18` absolute), so no
+/// solver with these pins, libigl's included, ends more than that below it.
+#[test]
+fn lscm_is_at_its_minimum_on_long_boundaries() {
+    for (name, (p, t)) in [
+        ("spiral_t40", hard_disks::spiral(40.0, 0.1, 0.0)),
+        ("spiral_t8", hard_disks::spiral(8.0, 0.5, 0.5)),
+        ("hand_p12_w2_a100", hard_disks::hand(12, 2, 100)),
+        ("sliver_1e-5", hard_disks::sliver(1e-5)),
+    ] {
+        let mesh = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+        let prep = Prepared::new(mesh);
+        let bl = &prep.topo.boundary_loops[0];
+        let pins = (bl[0], bl[bl.len() / 2]);
+        let uv = lscm(&prep, Some(pins)).unwrap().uv;
+        let (e, g) = conformal_gradient(&p, &t, &uv, pins);
+        // E is a quadratic form in all the UVs, E(x) = xᵀHx / 2, and g vanishes at the pins:
+        // along −g the exact line search lowers E by (gᵀg)² / (2 gᵀHg), gᵀHg = 2 E(g).
+        let gg: f64 = g.iter().map(|q| q[0] * q[0] + q[1] * q[1]).sum();
+        let vhv = 2.0 * conformal_gradient(&p, &t, &g, pins).0;
+        let drop = if vhv > 0.0 {
+            gg * gg / (2.0 * vhv)
+        } else {
+            0.0
+        };
+        assert!(
+            drop <= 1e-9 * e || drop <= 1e-18,
+            "{name}: E {e:e}, a gradient step lowers it by {drop:e}"
+        );
+    }
+}
