@@ -291,6 +291,12 @@ pub enum InitArg {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum CutArg {
     /// Components must be disks already.
     None,
@@ -374,6 +380,10 @@ pub struct ParamArgs {
     /// Cut components that are not disks to disks first (seams duplicate UVs only).
     #[arg(long, value_enum, default_value_t = CutArg::None)]
     pub cut: CutArg,
+    /// ARAP: where the map flips a triangle or overlaps its boundary, minimise ARAP with a
+    /// vanishing barrier and a scaffold instead (bijective; `--injective` alone means on).
+    #[arg(long, value_enum, default_value_t = OnOff::Off, num_args = 0..=1, default_missing_value = "on")]
+    pub injective: OnOff,
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -427,6 +437,7 @@ impl ParamArgs {
                 tol: self.tol,
                 fixed_vertex: None,
                 preconditioner: self.preconditioner.into(),
+                injective: self.injective == OnOff::On,
             },
             slim: crate::methods::slim::SlimOptions {
                 iterations: self.iterations,
@@ -714,6 +725,7 @@ fn demo() -> Result<()> {
         backend: BackendArg::Auto,
         preconditioner: PreconditionerArg::Multigrid,
         cut: CutArg::None,
+        injective: OnOff::Off,
         input_args: InputArgs::default(),
     };
     let r = run_param(&args);

@@ -347,6 +347,7 @@ pub fn compare(
         tol: 0.0,
         fixed_vertex: Some(fixed),
         preconditioner: opts.preconditioner,
+        injective: false,
     };
     let t0 = Instant::now();
     let mut cpu = Arap::new(p, &start, opts)?;

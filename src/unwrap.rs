@@ -64,6 +64,10 @@ pub struct ComponentResult {
     /// ([`crate::methods::untangle`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flip_repair: Option<crate::methods::untangle::Untangled>,
+    /// ARAP with `--injective`: the ARAP map's flips and crossings and whether the barrier
+    /// iteration ran ([`crate::methods::bijective`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub injective: Option<crate::methods::bijective::InjectiveReport>,
 }
 
 /// The method that ran instead of the requested one, and why.
@@ -341,6 +345,7 @@ pub fn unwrap(
             bytes_per_kernel: out.bytes_per_kernel,
             fallback: method_fallback,
             flip_repair: out.flip_repair,
+            injective: out.injective,
         };
         match out.detail {
             Detail::None => {}

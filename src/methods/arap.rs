@@ -212,7 +212,17 @@ impl MethodSpec for ArapMethod {
         if stop == Stop::Cancelled {
             return Err(Error::Cancelled);
         }
+        let (uv, injective) = if opts.arap.injective {
+            let bo = super::bijective::BijectiveOptions::default();
+            let max = bo.iterations;
+            let (uv, r) = super::bijective::make_injective(p, uv, bo, |i, e| ctx.report(i, max, e))?;
+            ctx.solve_done();
+            (uv, Some(r))
+        } else {
+            (uv, None)
+        };
         Ok(MethodOutput {
+            injective,
             uv,
             iterations: arap.iterations(),
             energies: arap.energies().to_vec(),

@@ -128,6 +128,9 @@ pub struct ArapOptions {
     pub fixed_vertex: Option<u32>,
     /// The GPU CG's preconditioner (the CPU backend factors the system instead).
     pub preconditioner: crate::backend::Preconditioner,
+    /// Where the ARAP map flips a triangle or overlaps its boundary, minimise ARAP with a
+    /// vanishing barrier over the chart and a scaffold instead ([`super::bijective`]).
+    pub injective: bool,
 }
 
 impl Default for ArapOptions {
@@ -137,6 +140,7 @@ impl Default for ArapOptions {
             tol: DEFAULT_TOL,
             fixed_vertex: None,
             preconditioner: crate::backend::Preconditioner::Multigrid,
+            injective: false,
         }
     }
 }

@@ -199,7 +199,7 @@ pub fn max_step(tris: &[[u32; 3]], uv: &[[f64; 2]], d: &[[f64; 2]]) -> f64 {
 
 /// `J_t` of triangle `t` for `uv`, from edge differences (no cancellation at large offsets).
 #[inline]
-fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] {
+pub(crate) fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] {
     let [a, b, c] = tri.map(|v| uv[v as usize]);
     let (d1, d2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
     let [_, g1, g2] = *g;

@@ -74,6 +74,8 @@ pub struct MethodOutput {
     pub bytes_per_kernel: Vec<crate::backend::KernelBytes>,
     /// Set when the method's map had flipped triangles and [`super::untangle`] repaired them.
     pub flip_repair: Option<super::untangle::Untangled>,
+    /// ARAP with `--injective`: what the bijectivity stage found and did.
+    pub injective: Option<super::bijective::InjectiveReport>,
 }
 
 /// Progress of an iterative method, given to the callback.
