@@ -504,3 +504,132 @@ fn lscm_is_at_its_minimum_on_long_boundaries() {
         );
     }
 }
+
+/// Per triangle `(A, ‖J‖²_F, det J)` of the map `uv`, from isometric frames computed here.
+fn jacobian_norms(p: &[[f64; 3]], t: &[[u32; 3]], uv: &[[f64; 2]]) -> Vec<(f64, f64, f64)> {
+    t.iter()
+        .map(|f| {
+            let [p0, p1, p2] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let n = e1.cross(e2);
+            let x = e1.normalize();
+            let y = n.normalize().cross(x);
+            let (a, b, c, d) = (e1.dot(x), e2.dot(x), e1.dot(y), e2.dot(y));
+            let det = a * d - b * c;
+            let xi = [[d / det, -b / det], [-c / det, a / det]];
+            let [u0, u1, u2] = f.map(|v| uv[v as usize]);
+            let u = [
+                [u1[0] - u0[0], u2[0] - u0[0]],
+                [u1[1] - u0[1], u2[1] - u0[1]],
+            ];
+            let j = |r: usize, s: usize| u[r][0] * xi[0][s] + u[r][1] * xi[1][s];
+            let (j00, j01, j10, j11) = (j(0, 0), j(0, 1), j(1, 0), j(1, 1));
+            let fr = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
+            (0.5 * n.length(), fr, j00 * j11 - j01 * j10)
+        })
+        .collect()
+}
+
+/// ARAP energy `Σ A ((k s1 − 1)² + (k s2 − 1)²) / Σ A` at the best uniform scale `k`, from
+/// `s1 + s2 = √(‖J‖² + 2 det)` and `s1² + s2² = ‖J‖²` (flip-free maps).
+fn arap_best_scale(p: &[[f64; 3]], t: &[[u32; 3]], uv: &[[f64; 2]]) -> f64 {
+    let js = jacobian_norms(p, t, uv);
+    let sum = |f: &dyn Fn(&(f64, f64, f64)) -> f64| js.iter().map(f).sum::<f64>();
+    let area = sum(&|j| j.0);
+    let k = sum(&|j| j.0 * (j.1 + 2.0 * j.2).sqrt()) / sum(&|j| j.0 * j.1);
+    sum(&|j| j.0 * (k * k * j.1 - 2.0 * k * (j.1 + 2.0 * j.2).sqrt() + 2.0)) / area
+}
+
+/// Pairs of boundary edges without a common vertex that cross, by the orientation test.
+fn crossings(t: &[[u32; 3]], uv: &[[f64; 2]]) -> usize {
+    let mut count = std::collections::HashMap::new();
+    for f in t {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let edges: Vec<(u32, u32)> = count
+        .into_iter()
+        .filter(|&(_, c)| c == 1)
+        .map(|(e, _)| e)
+        .collect();
+    let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).signum()
+    };
+    let mut n = 0;
+    for (i, &(a, b)) in edges.iter().enumerate() {
+        for &(c, d) in &edges[i + 1..] {
+            if a == c || a == d || b == c || b == d {
+                continue;
+            }
+            let (pa, pb, pc, pd) = (
+                uv[a as usize],
+                uv[b as usize],
+                uv[c as usize],
+                uv[d as usize],
+            );
+            if orient(pa, pb, pc) * orient(pa, pb, pd) < 0.0
+                && orient(pc, pd, pa) * orient(pc, pd, pb) < 0.0
+            {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+fn run_injective(name: &str, (p, t): &hard_disks::Tris, injective: bool) -> unfold::UnwrapResult {
+    let mesh = Mesh::from_triangles(p.clone(), t.clone()).unwrap();
+    let mut opts = UnwrapOptions {
+        method: Method::Arap,
+        backend: unfold::methods::options::Backend::Cpu,
+        ..Default::default()
+    };
+    opts.arap.injective = injective;
+    unfold::unwrap(&mesh, &opts, &mut |_| true).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Where ARAP flips triangles (a closed finger, a cap of 175°, sharp cones) or overlaps its
+/// boundary (a C-shape whose saddle closes the gap), `--injective` gives a map with neither
+/// (both counted here) and a lower ARAP energy (at the best scale, computed here) than SLIM's
+/// flip-free map.
+#[test]
+fn injective_arap_neither_flips_nor_overlaps() {
+    for (name, m) in [
+        ("glove", hard_disks::glove(24, 4, 2)),
+        ("cap_175", hard_disks::cap(175f64.to_radians())),
+        ("c_shape", hard_disks::c_shape(0.05, 0.15)),
+    ] {
+        let (p, t) = &m;
+        let plain = run_injective(name, &m, false);
+        assert!(
+            flips(t, &plain.uv) > 0 || crossings(t, &plain.uv) > 0,
+            "{name}: ARAP is bijective already"
+        );
+        let r = run_injective(name, &m, true);
+        let rep = r.components[0].injective.expect("an injective report");
+        assert!(rep.barrier);
+        assert_eq!((flips(t, &r.uv), crossings(t, &r.uv)), (0, 0), "{name}");
+        let slim = run(name, &m, "slim");
+        let (e, e_slim) = (
+            arap_best_scale(p, t, &r.uv),
+            arap_best_scale(p, t, &slim.uv),
+        );
+        assert!(
+            e < e_slim,
+            "{name}: bijective ARAP {e} against SLIM's {e_slim}"
+        );
+    }
+}
+
+/// Where the ARAP map has no flip and no boundary crossing it is the answer, bit for bit.
+#[test]
+fn injective_arap_keeps_a_bijective_arap_map() {
+    let m = hard_disks::cap(150f64.to_radians());
+    let plain = run_injective("cap_150", &m, false);
+    assert_eq!((flips(&m.1, &plain.uv), crossings(&m.1, &plain.uv)), (0, 0));
+    let r = run_injective("cap_150", &m, true);
+    assert!(!r.components[0].injective.unwrap().barrier);
+    assert_eq!(r.uv, plain.uv);
+}
