@@ -11,8 +11,8 @@ use clap::ValueEnum;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use unfold::cli::{
-    AtlasArgs, BackendArg, BoundaryArg, ChartMethodArg, CutArg, InitArg, InputArgs, ParamArgs,
-    PreconditionerArg,
+    AtlasArgs, BackendArg, BoundaryArg, ChartMethodArg, CutArg, InitArg, InputArgs, OnOff,
+    ParamArgs, PreconditionerArg,
 };
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
@@ -193,6 +193,7 @@ fn param_args(
     backend: &str,
     preconditioner: &str,
     cut: &str,
+    injective: bool,
     input_args: InputArgs,
 ) -> PyResult<ParamArgs> {
     // Also false for NaN.
@@ -213,6 +214,7 @@ fn param_args(
         backend: value::<BackendArg>(py, "backend", backend)?,
         preconditioner: value::<PreconditionerArg>(py, "preconditioner", preconditioner)?,
         cut: value::<CutArg>(py, "cut", cut)?,
+        injective: if injective { OnOff::On } else { OnOff::Off },
         report: None,
         preview: None,
         quiet: true,
@@ -225,8 +227,8 @@ fn param_args(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, report=None, method="arap", boundary="circle",
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
-    preconditioner="multigrid", cut="none", uv_set=0, allow_outside_paths=false, max_faces=None,
-    max_file_bytes=None, max_memory=None))]
+    preconditioner="multigrid", cut="none", injective=false, uv_set=0, allow_outside_paths=false,
+    max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
 fn param_file(
     py: Python<'_>,
@@ -242,6 +244,7 @@ fn param_file(
     backend: &str,
     preconditioner: &str,
     cut: &str,
+    injective: bool,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -261,6 +264,7 @@ fn param_file(
         backend,
         preconditioner,
         cut,
+        injective,
         ia,
     )?;
     args.input = input;
@@ -412,8 +416,8 @@ fn atlas<'py>(
 #[pyfunction]
 #[pyo3(signature = (vertices, faces, *, method="arap", boundary="circle", iterations=100,
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
-    preconditioner="multigrid", cut="none", max_faces=None, max_memory=None, progress=None,
-    report=true, input=None, output=None))]
+    preconditioner="multigrid", cut="none", injective=false, max_faces=None, max_memory=None,
+    progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
 fn param<'py>(
     py: Python<'py>,
@@ -428,6 +432,7 @@ fn param<'py>(
     backend: &str,
     preconditioner: &str,
     cut: &str,
+    injective: bool,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -446,6 +451,7 @@ fn param<'py>(
         backend,
         preconditioner,
         cut,
+        injective,
         input_args(max_faces, None, max_memory),
     )?;
     let opts = args.options().py(py)?;

@@ -13,12 +13,18 @@ import unfold_uv
 RUNS = [
     ("lscm", []),
     ("arap", ["--iterations", "10", "--backend", "cpu"]),
+    ("arap", ["--iterations", "10", "--backend", "cpu", "--injective", "on"]),
     ("tutte-cotan", ["--boundary", "square"]),
     ("slim", ["--iterations", "5"]),
     ("linear-abf", []),
 ]
 
-KW = {"--iterations": ("iterations", int), "--backend": ("backend", str), "--boundary": ("boundary", str)}
+KW = {
+    "--iterations": ("iterations", int),
+    "--backend": ("backend", str),
+    "--boundary": ("boundary", str),
+    "--injective": ("injective", lambda v: v == "on"),
+}
 
 
 def _kwargs(args):
@@ -50,7 +56,7 @@ def _strip(report):
     return r
 
 
-@pytest.mark.parametrize("method,args", RUNS, ids=[m for m, _ in RUNS])
+@pytest.mark.parametrize("method,args", RUNS, ids=[m + ("-injective" if "--injective" in a else "") for m, a in RUNS])
 def test_param_matches_the_cli(cli, shared, tmp_path, method, args):
     src = shared / "bff_face.obj"
     out, rep = tmp_path / "out.obj", tmp_path / "r.json"

@@ -595,6 +595,7 @@ def param(
     pins: Optional[Tuple[int, int]] = None,
     preconditioner: str = "multigrid",
     cut: str = "none",
+    injective: bool = False,
     progress: Optional[Progress] = None,
     report: bool = True,
     max_faces: Optional[int] = None,
@@ -608,7 +609,8 @@ def param(
     faces : (F, 3) int32 or int64; every component a disk unless ``cut="auto"``
     method : a name of :func:`methods` (``arap``, ``asap``, ``lscm``, ``scp``, ``bff``,
         ``abf``, ``linear-abf``, ``slim``, ``tutte-uniform``, ``tutte-cotan``, ``tutte-mvc``,
-        ``tutte-floater``)
+        ``tutte-floater``, ``tutte-relaxed``); a method that fails on a disk hands over to its
+        nearest (the report's ``components[i].fallback`` says which and why)
     backend : ``"cpu"``, ``"gpu"`` or ``"auto"`` (where ARAP's iterations run)
     iterations, tol : ARAP's and SLIM's iteration limit and stopping rule
     boundary : ``"circle"`` or ``"square"`` (Tutte maps)
@@ -616,6 +618,8 @@ def param(
     pins : LSCM pins ``(i, j)``: vertex i at (0, 0), j at (d, 0)
     preconditioner : the GPU CG's: ``"multigrid"`` or ``"jacobi"``
     cut : ``"none"`` or ``"auto"`` (cut closed, higher-genus and holed components to disks)
+    injective : ARAP: where its map flips or overlaps its boundary, the bijective ARAP
+        (a vanishing barrier over the chart and a scaffold) instead, as ``--injective on``
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -634,6 +638,7 @@ def param(
         backend=backend,
         preconditioner=preconditioner,
         cut=cut,
+        injective=injective,
         max_faces=max_faces,
         max_memory=max_memory,
         progress=progress,
