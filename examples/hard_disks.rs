@@ -7,7 +7,8 @@
 #[path = "../tests/common/hard_disks.rs"]
 mod hard_disks;
 
-use std::io::Write;
+#[path = "../tests/common/obj_out.rs"]
+mod obj_out;
 
 fn main() -> std::io::Result<()> {
     let out = std::path::PathBuf::from(
@@ -29,19 +30,7 @@ fn main() -> std::io::Result<()> {
         )];
     }
     for (name, (p, t)) in disks {
-        let path = out.join(format!("{name}.obj"));
-        let tmp = path.with_extension("obj.part");
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        for q in &p {
-            writeln!(w, "v {:.17e} {:.17e} {:.17e}", q[0], q[1], q[2])?;
-        }
-        for f in &t {
-            writeln!(w, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1)?;
-        }
-        w.flush()?;
-        drop(w);
-        std::fs::rename(&tmp, &path)?;
-        println!("{} {} faces", path.display(), t.len());
+        obj_out::write(&out, &name, &p, &t)?;
     }
     Ok(())
 }

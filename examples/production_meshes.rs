@@ -16,25 +16,13 @@
 #[path = "../tests/common/production.rs"]
 mod production;
 
-use std::io::Write;
+#[path = "../tests/common/obj_out.rs"]
+mod obj_out;
 
 type Tris = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
 fn write(out: &std::path::Path, kind: &str, (p, t): &Tris) -> std::io::Result<()> {
-    let path = out.join(format!("{kind}_{}.obj", t.len()));
-    let tmp = path.with_extension("obj.part");
-    let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    for q in p {
-        writeln!(w, "v {} {} {}", q[0], q[1], q[2])?;
-    }
-    for f in t {
-        writeln!(w, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1)?;
-    }
-    w.flush()?;
-    drop(w);
-    std::fs::rename(&tmp, &path)?;
-    println!("{} {} faces", path.display(), t.len());
-    Ok(())
+    obj_out::write(out, &format!("{kind}_{}", t.len()), p, t)
 }
 
 fn make(out: &std::path::Path, kind: &str, n: usize) -> std::io::Result<()> {

@@ -395,9 +395,16 @@ fn slim_survives_squeezed_protrusions() {
     assert_eq!(flips(&t, &r.uv), 0);
     // Symmetric Dirichlet with the UVs scaled to the 3D area, computed here.
     let js = jacobian_norms(&p, &t, &r.uv);
-    let (a3, a2): (f64, f64) = (js.iter().map(|j| j.0).sum(), js.iter().map(|j| j.0 * j.2).sum());
+    let (a3, a2): (f64, f64) = (
+        js.iter().map(|j| j.0).sum(),
+        js.iter().map(|j| j.0 * j.2).sum(),
+    );
     let k2 = a3 / a2;
-    let e = js.iter().map(|j| j.0 * j.1 * k2 * (1.0 + 1.0 / (j.2 * j.2 * k2 * k2))).sum::<f64>() / a3;
+    let e = js
+        .iter()
+        .map(|j| j.0 * j.1 * k2 * (1.0 + 1.0 / (j.2 * j.2 * k2 * k2)))
+        .sum::<f64>()
+        / a3;
     assert!(e <= 1.005 * 15.7134, "SLIM energy {e}");
     // From the squeezed harmonic start itself the proxy matrix does not factor (a negative
     // pivot); the proximal term lets SLIM go on, flip-free, with a lower energy.
@@ -428,6 +435,34 @@ fn abf_on_spikes_falls_back_and_repairs_flips() {
     assert_eq!(flips(&t, &r.uv), 0);
 }
 
+/// A triangle's area, `X⁻¹` (`X = [[e1·x, e2·x], [e1·y, e2·y]]` its edges in an isometric frame,
+/// `x` along `e1`) and the Jacobian `J = U X⁻¹` of the map `uv` on it.
+fn triangle_jacobian(
+    p: &[[f64; 3]],
+    f: &[u32; 3],
+    uv: &[[f64; 2]],
+) -> (f64, [[f64; 2]; 2], [[f64; 2]; 2]) {
+    let [p0, p1, p2] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let n = e1.cross(e2);
+    let x = e1.normalize();
+    let y = n.normalize().cross(x);
+    let (a, b, c, d) = (e1.dot(x), e2.dot(x), e1.dot(y), e2.dot(y));
+    let det = a * d - b * c;
+    let xi = [[d / det, -b / det], [-c / det, a / det]];
+    let [u0, u1, u2] = f.map(|v| uv[v as usize]);
+    let u = [
+        [u1[0] - u0[0], u2[0] - u0[0]],
+        [u1[1] - u0[1], u2[1] - u0[1]],
+    ];
+    let j = |r: usize, s: usize| u[r][0] * xi[0][s] + u[r][1] * xi[1][s];
+    (
+        0.5 * n.length(),
+        xi,
+        [[j(0, 0), j(0, 1)], [j(1, 0), j(1, 1)]],
+    )
+}
+
 /// The gradient of `E_C = Σ_t A_t ((a − d)² + (b + c)²) / 2` in the UVs (pins' rows zeroed),
 /// computed here from the triangles' own isometric frames, and `E_C`.
 fn conformal_gradient(
@@ -439,23 +474,7 @@ fn conformal_gradient(
     let mut g = vec![[0.0; 2]; uv.len()];
     let mut e = 0.0;
     for f in t {
-        let [p0, p1, p2] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
-        let (e1, e2) = (p1 - p0, p2 - p0);
-        let n = e1.cross(e2);
-        let area = 0.5 * n.length();
-        let x = e1.normalize();
-        let y = n.normalize().cross(x);
-        // X = [[e1·x, e2·x], [e1·y, e2·y]] (columns the edges), J = U X⁻¹.
-        let (a, b, c, d) = (e1.dot(x), e2.dot(x), e1.dot(y), e2.dot(y));
-        let det = a * d - b * c;
-        let xi = [[d / det, -b / det], [-c / det, a / det]];
-        let [u0, u1, u2] = f.map(|v| uv[v as usize]);
-        let u = [
-            [u1[0] - u0[0], u2[0] - u0[0]],
-            [u1[1] - u0[1], u2[1] - u0[1]],
-        ];
-        let j = |r: usize, s: usize| u[r][0] * xi[0][s] + u[r][1] * xi[1][s];
-        let (j00, j01, j10, j11) = (j(0, 0), j(0, 1), j(1, 0), j(1, 1));
+        let (area, xi, [[j00, j01], [j10, j11]]) = triangle_jacobian(p, f, uv);
         e += area * ((j00 - j11).powi(2) + (j01 + j10).powi(2)) / 2.0;
         // ∂E/∂J, then ∂E/∂U = ∂E/∂J X⁻ᵀ (columns: u1 − u0, u2 − u0).
         let gj = [
@@ -514,23 +533,9 @@ fn lscm_is_at_its_minimum_on_long_boundaries() {
 fn jacobian_norms(p: &[[f64; 3]], t: &[[u32; 3]], uv: &[[f64; 2]]) -> Vec<(f64, f64, f64)> {
     t.iter()
         .map(|f| {
-            let [p0, p1, p2] = f.map(|v| glam::DVec3::from_array(p[v as usize]));
-            let (e1, e2) = (p1 - p0, p2 - p0);
-            let n = e1.cross(e2);
-            let x = e1.normalize();
-            let y = n.normalize().cross(x);
-            let (a, b, c, d) = (e1.dot(x), e2.dot(x), e1.dot(y), e2.dot(y));
-            let det = a * d - b * c;
-            let xi = [[d / det, -b / det], [-c / det, a / det]];
-            let [u0, u1, u2] = f.map(|v| uv[v as usize]);
-            let u = [
-                [u1[0] - u0[0], u2[0] - u0[0]],
-                [u1[1] - u0[1], u2[1] - u0[1]],
-            ];
-            let j = |r: usize, s: usize| u[r][0] * xi[0][s] + u[r][1] * xi[1][s];
-            let (j00, j01, j10, j11) = (j(0, 0), j(0, 1), j(1, 0), j(1, 1));
+            let (area, _, [[j00, j01], [j10, j11]]) = triangle_jacobian(p, f, uv);
             let fr = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
-            (0.5 * n.length(), fr, j00 * j11 - j01 * j10)
+            (area, fr, j00 * j11 - j01 * j10)
         })
         .collect()
 }

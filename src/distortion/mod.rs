@@ -22,7 +22,7 @@ pub mod injectivity;
 pub mod metrics;
 pub mod svd2;
 #[cfg(test)]
-mod testutil;
+pub(crate) mod testutil;
 
 pub use energy::Energy;
 pub use injectivity::{

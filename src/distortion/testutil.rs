@@ -66,6 +66,19 @@ pub(super) fn grid(k: usize, jitter: f64, rng: &mut Rng) -> Mesh {
             p.push([i as f64 + dx, j as f64 + dy, 0.0]);
         }
     }
+    let mut it = p.into_iter();
+    grid_with(k, |_, _| it.next().unwrap_or([0.0; 3]))
+}
+
+/// A k×k grid of squares split along one diagonal, vertex `(i, j)` (row by row) at
+/// `lift(i, j)`.
+pub(crate) fn grid_with(k: usize, mut lift: impl FnMut(f64, f64) -> [f64; 3]) -> Mesh {
+    let mut p = Vec::new();
+    for j in 0..=k {
+        for i in 0..=k {
+            p.push(lift(i as f64, j as f64));
+        }
+    }
     let id = |i: usize, j: usize| (j * (k + 1) + i) as u32;
     let mut t = Vec::new();
     for j in 0..k {

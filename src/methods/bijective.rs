@@ -533,26 +533,12 @@ pub fn make_injective(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Mesh;
 
-    /// An annulus-free disk: a `m × m` grid, bent out of the plane.
+    /// A disk: an `m × m` grid on the unit square, bent out of the plane.
     fn grid(m: usize) -> Prepared {
-        let mut pos = Vec::new();
-        for j in 0..=m {
-            for i in 0..=m {
-                let (x, y) = (i as f64 / m as f64, j as f64 / m as f64);
-                pos.push([x, y, 0.3 * (3.0 * x).sin() * y]);
-            }
-        }
-        let v = |i: usize, j: usize| (j * (m + 1) + i) as u32;
-        let mut t = Vec::new();
-        for j in 0..m {
-            for i in 0..m {
-                t.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
-                t.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
-            }
-        }
-        Prepared::new(Mesh::from_triangles(pos, t).unwrap())
+        let h = 1.0 / m as f64;
+        let lift = |i: f64, j: f64| [i * h, j * h, 0.3 * (3.0 * i * h).sin() * j * h];
+        Prepared::new(crate::distortion::testutil::grid_with(m, lift))
     }
 
     /// The scaffold and the chart tile the box: their UV areas add up to the box's, and every

@@ -120,6 +120,46 @@ pub fn single_loop(p: &Prepared) -> Result<&[u32]> {
     }
 }
 
+/// The boundary loop placed on `curve` (other vertices at the origin) and the layout of the
+/// free (interior) vertices.
+fn held_boundary(p: &Prepared, curve: Boundary) -> Result<(Vec<[f64; 2]>, Layout)> {
+    let bl = single_loop(p)?;
+    let bpos = boundary_positions(p, bl, curve);
+    let mut uv = vec![[0.0; 2]; p.mesh.num_vertices()];
+    for (k, &v) in bl.iter().enumerate() {
+        uv[v as usize] = bpos[k];
+    }
+    let layout = Layout::new(uv.len(), bl.iter().map(|&v| v as usize));
+    Ok((uv, layout))
+}
+
+/// The rows `Σ_j w_ij (u_i − u_j) = 0` of the free vertices for the directed weights
+/// `(i, j, w_ij)`, the held vertices' terms moved to the right-hand side (two columns, u and v);
+/// `lower` keeps the lower triangle only (symmetric weights).
+fn weighted_system(
+    layout: &Layout,
+    directed: impl Iterator<Item = (u32, u32, f64)>,
+    uv: &[[f64; 2]],
+    lower: bool,
+) -> (Triplets, Mat<f64>) {
+    let mut trip = Triplets::new(lower);
+    let mut rhs = Mat::<f64>::zeros(layout.free, 2);
+    for (i, j, w) in directed {
+        let Some(r) = layout.get(i as usize) else {
+            continue;
+        };
+        trip.push(r, r, w);
+        match layout.get(j as usize) {
+            Some(c) => trip.push(r, c, -w),
+            None => {
+                rhs[(r, 0)] += w * uv[j as usize][0];
+                rhs[(r, 1)] += w * uv[j as usize][1];
+            }
+        }
+    }
+    (trip, rhs)
+}
+
 /// Rounds of reweighting [`relaxed`] runs at most.
 pub const RELAX_ROUNDS: usize = 40;
 
@@ -178,14 +218,7 @@ fn uv_areas(p: &Prepared, uv: &[[f64; 2]]) -> Vec<f64> {
 /// those with no flipped triangle, after [`RELAX_TARGET`] is reached, [`RELAX_ROUNDS`] are run
 /// or 5 rounds bring no improvement.
 pub fn relaxed(p: &Prepared, curve: Boundary) -> Result<Relaxed> {
-    let bl = single_loop(p)?;
-    let n = p.mesh.num_vertices();
-    let bpos = boundary_positions(p, bl, curve);
-    let mut uv = vec![[0.0; 2]; n];
-    for (k, &v) in bl.iter().enumerate() {
-        uv[v as usize] = bpos[k];
-    }
-    let layout = Layout::new(n, bl.iter().map(|&v| v as usize));
+    let (uv, layout) = held_boundary(p, curve)?;
     let none = crate::mesh::topology::NONE;
     // Each edge once, with its one or two triangles.
     let mut edges: Vec<(u32, u32, u32, u32)> = Vec::with_capacity(3 * p.mesh.num_triangles() / 2 + 1);
@@ -204,23 +237,11 @@ pub fn relaxed(p: &Prepared, curve: Boundary) -> Result<Relaxed> {
     for round in 0..=RELAX_ROUNDS {
         let mut x = uv.clone();
         if layout.free > 0 {
-            let mut trip = Triplets::new(true);
-            let mut rhs = Mat::<f64>::zeros(layout.free, 2);
-            for (&(a, b, _, _), &we) in edges.iter().zip(&w) {
-                for (i, j) in [(a, b), (b, a)] {
-                    let Some(r) = layout.get(i as usize) else {
-                        continue;
-                    };
-                    trip.push(r, r, we);
-                    match layout.get(j as usize) {
-                        Some(c) => trip.push(r, c, -we),
-                        None => {
-                            rhs[(r, 0)] += we * uv[j as usize][0];
-                            rhs[(r, 1)] += we * uv[j as usize][1];
-                        }
-                    }
-                }
-            }
+            let directed = edges
+                .iter()
+                .zip(&w)
+                .flat_map(|(&(a, b, _, _), &we)| [(a, b, we), (b, a, we)]);
+            let (trip, mut rhs) = weighted_system(&layout, directed, &uv, true);
             let a = trip.build(layout.free)?;
             match &mut chol {
                 Some(c) => c.refactor(a.as_ref())?,
@@ -278,14 +299,8 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
     if weights == TutteWeights::Relaxed {
         return relaxed(p, curve).map(|r| r.uv);
     }
-    let bl = single_loop(p)?;
+    let (mut uv, layout) = held_boundary(p, curve)?;
     let n = p.mesh.num_vertices();
-    let bpos = boundary_positions(p, bl, curve);
-    let mut uv = vec![[0.0; 2]; n];
-    for (k, &v) in bl.iter().enumerate() {
-        uv[v as usize] = bpos[k];
-    }
-    let layout = Layout::new(n, bl.iter().map(|&v| v as usize));
     if layout.free == 0 {
         return Ok(uv);
     }
@@ -324,21 +339,7 @@ pub fn tutte(p: &Prepared, weights: TutteWeights, curve: Boundary) -> Result<Vec
         TutteWeights::Relaxed => unreachable!("handled above"),
     };
     let symmetric = matches!(weights, TutteWeights::Uniform | TutteWeights::Cotan);
-    let mut trip = Triplets::new(symmetric);
-    let mut rhs = Mat::<f64>::zeros(layout.free, 2);
-    for &(i, j, w) in &directed {
-        let Some(r) = layout.get(i as usize) else {
-            continue;
-        };
-        trip.push(r, r, w);
-        match layout.get(j as usize) {
-            Some(c) => trip.push(r, c, -w),
-            None => {
-                rhs[(r, 0)] += w * uv[j as usize][0];
-                rhs[(r, 1)] += w * uv[j as usize][1];
-            }
-        }
-    }
+    let (trip, mut rhs) = weighted_system(&layout, directed.iter().copied(), &uv, symmetric);
     let mut a = trip.build(layout.free)?;
     if symmetric {
         match Cholesky::new_regularized(&mut a) {

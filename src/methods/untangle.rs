@@ -424,36 +424,16 @@ fn untangle_region(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Mesh;
 
     /// An `m × m` grid in a tilted plane, and its planar coordinates (an isometric map).
     fn grid(m: usize) -> (Prepared, Vec<[f64; 2]>) {
-        let mut pos = Vec::new();
-        let mut uv = Vec::new();
-        for j in 0..=m {
-            for i in 0..=m {
-                let (x, y) = (i as f64, j as f64);
-                let s = 1.0 / (1.0f64 + 0.09).sqrt();
-                // An isometric embedding: (x, y) ↦ x a + y b with a ⟂ b unit vectors.
-                let a = [s, 0.0, 0.3 * s];
-                let b = [0.0, 1.0, 0.0];
-                pos.push([
-                    x * a[0] + y * b[0],
-                    x * a[1] + y * b[1],
-                    x * a[2] + y * b[2],
-                ]);
-                uv.push([x, y]);
-            }
-        }
-        let v = |i: usize, j: usize| (j * (m + 1) + i) as u32;
-        let mut t = Vec::new();
-        for j in 0..m {
-            for i in 0..m {
-                t.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
-                t.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
-            }
-        }
-        (Prepared::new(Mesh::from_triangles(pos, t).unwrap()), uv)
+        // (x, y) ↦ x a + y b with a ⟂ b unit vectors.
+        let s = 1.0 / 1.09f64.sqrt();
+        let mesh = crate::distortion::testutil::grid_with(m, |x, y| [x * s, y, 0.3 * x * s]);
+        let uv = (0..=m)
+            .flat_map(|j| (0..=m).map(move |i| [i as f64, j as f64]))
+            .collect();
+        (Prepared::new(mesh), uv)
     }
 
     /// A vertex dragged across its neighbours flips its fan; the repair brings it back near
