@@ -3,7 +3,9 @@
 # unconstrained ARAP, bijective ARAP (`--injective on`) and SLIM, libigl's SLIM (100 iterations
 # from unfold's SLIM start map) and Blender's Minimum Stretch, in one run, single-threaded.
 # Every result is judged by benches/bijective_ref.py's own numpy code (ARAP energy at the best
-# uniform scale, symmetric Dirichlet, flips) and `unfold metrics` (boundary crossings).
+# uniform scale, symmetric Dirichlet, flips) and `unfold metrics` (boundary crossings). Seconds:
+# each tool's own compute time (unfold: prepare + setup + solve from its report; libigl: its
+# precompute + 100 iterations; Blender: the `bpy.ops.uv.unwrap` call).
 #
 # Usage: scripts/bijective-bench.sh OUT_DIR MESH.obj...
 #   UNFOLD=path/to/unfold (default target/release/unfold), PY=python with libigl and bpy
@@ -16,7 +18,6 @@ py=${PY:-python3}
 here=$(cd "$(dirname "$0")/.." && pwd)
 mkdir -p "$out"
 export RAYON_NUM_THREADS=1 IGL_NUM_THREADS=1 OMP_NUM_THREADS=1
-now() { date +%s.%N; }
 if [ -z "${TABLE_ONLY:-}" ]; then
   for path in "$@"; do
     m=$(basename "$path" .obj)
@@ -27,10 +28,8 @@ if [ -z "${TABLE_ONLY:-}" ]; then
         bijective) args=(--method arap --injective on) ;;
         slim) args=(--method slim) ;;
       esac
-      s=$(now)
       "$unfold" param "$path" -o "$out/$m.$t.obj" "${args[@]}" --backend cpu -q \
         --report "$out/$m.$t.json"
-      echo "{\"seconds\": $(echo "$(now) - $s" | bc)}" > "$out/$m.$t.time.json"
     done
     "$unfold" param "$path" -o "$out/$m.start.obj" --method tutte-relaxed -q
     # libigl's SLIM from unfold's own SLIM start (cotangent, uniform or relaxed Tutte).
@@ -39,14 +38,10 @@ import json, subprocess, sys
 w = json.load(open(sys.argv[1]))["components"][0].get("start_weights") or "cotan"
 subprocess.run([sys.argv[4], "param", sys.argv[2], "-o", sys.argv[3], "--method", f"tutte-{w}", "-q"], check=True)
 PY
-    s=$(now)
     "$py" "$here/benches/slim_ref.py" run "$path" "$out/$m.start.obj" --iterations 100 \
       --uv-out "$out/$m.igl.obj" > "$out/$m.igl.json" || echo '{"failed": true}' > "$out/$m.igl.json"
-    echo "{\"seconds\": $(echo "$(now) - $s" | bc)}" > "$out/$m.igl.time.json"
-    s=$(now)
     "$py" "$here/benches/unwrap_ref.py" --method minimum-stretch "$path" "$out/$m.bpy.obj" \
       --json "$out/$m.bpy.json" > /dev/null
-    echo "{\"seconds\": $(echo "$(now) - $s" | bc)}" > "$out/$m.bpy.time.json"
     for t in arap bijective slim igl bpy; do
       if [ -f "$out/$m.$t.obj" ]; then
         "$py" "$here/benches/bijective_ref.py" "$path" "$out/$m.$t.obj" > "$out/$m.$t.energy.json"
@@ -76,7 +71,13 @@ for path in paths:
             continue
         mt = load(f"{out}/{m}.{t}.metrics.json")
         cr = mt.get("boundary_crossings", mt.get("metrics", {}).get("boundary_crossings", "?"))
-        sec = load(f"{out}/{m}.{t}.time.json").get("seconds", float("nan"))
+        if t == "igl":
+            sec = load(f"{out}/{m}.igl.json").get("total_s", float("nan"))
+        elif t == "bpy":
+            sec = load(f"{out}/{m}.bpy.json").get("seconds", float("nan"))
+        else:
+            tm = load(f"{out}/{m}.{t}.json").get("timings", {})
+            sec = sum(tm.get(k, 0.0) for k in ("prepare", "setup", "solve"))
         sd = e["symmetric_dirichlet"]
         sd = "inf (flips)" if sd is None else f"{sd:.4f}"
         print(f"| {m} | {e['faces']} | {label} | {e['arap']:.5f} | {sd} | {e['flipped']} | {cr} | {sec:.2f} |")

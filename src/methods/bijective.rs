@@ -3,8 +3,8 @@
 //! of the plane around it (Jiang, Schaefer, Fu and Kavan 2017, SCAF), with Smith and Schaefer's
 //! (2015) bound on every step, so no triangle flips and the boundary never crosses itself.
 //!
-//! Imports `super::{Prepared, slim}` (the local step, the step bound, the start), `solve` and
-//! `error`; never `gpu`, `atlas` or the CLI.
+//! Imports `super::{Prepared, slim, spec}` (the local step, the step bound, the start; the
+//! report record), `solve`, `distortion` and `error`; never `gpu`, `atlas` or the CLI.
 //!
 //! Per chart triangle, with signed singular values `s1, s2` of its Jacobian,
 //! `f_λ = (s1 − 1)² + (s2 − 1)² + λ (s1² + s2² + s1⁻² + s2⁻² − 4)`: ARAP plus `λ` times the
@@ -26,6 +26,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use super::Prepared;
 use super::slim::{MAX_HALVINGS, STEP_FRACTION, jacobian, max_step, weights_and_rotation};
+pub use super::spec::InjectiveReport;
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
 
@@ -470,20 +471,6 @@ impl Bijective {
     pub fn converged(&self) -> bool {
         self.converged
     }
-}
-
-/// What `--injective` did to a chart.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct InjectiveReport {
-    /// Flipped triangles and boundary crossings of the unconstrained ARAP map.
-    pub arap_flipped: usize,
-    pub arap_crossings: usize,
-    /// Whether the barrier iteration ran (false: the ARAP map was bijective already).
-    pub barrier: bool,
-    /// Its iterations, the last `λ` and whether it met its stopping rule.
-    pub iterations: usize,
-    pub lambda: f64,
-    pub converged: bool,
 }
 
 /// Keeps the ARAP map `uv` where it is bijective (no flipped triangle, no boundary crossing),

@@ -3,8 +3,8 @@
 //! needs on the input, runs the method on each component and lays the components out; the CLI,
 //! the batch and the reports read a method's name, help, label and reported energy from here.
 //!
-//! Imports [`super::options`], [`super::iterative`], `geometry` and `error` only: the method
-//! files import this one, never the other way round.
+//! Imports [`super::options`], [`super::iterative`], [`super::untangle`] (its report record),
+//! `geometry` and `error` only: the method files import this one, never the other way round.
 
 use std::time::Instant;
 
@@ -75,7 +75,7 @@ pub struct MethodOutput {
     /// Set when the method's map had flipped triangles and [`super::untangle`] repaired them.
     pub flip_repair: Option<super::untangle::Untangled>,
     /// ARAP with `--injective`: what the bijectivity stage found and did.
-    pub injective: Option<super::bijective::InjectiveReport>,
+    pub injective: Option<InjectiveReport>,
 }
 
 /// Progress of an iterative method, given to the callback.
@@ -166,4 +166,18 @@ pub trait MethodSpec: Sync {
     fn fallback(&self) -> Option<Method> {
         None
     }
+}
+
+/// What `--injective` did to a chart.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InjectiveReport {
+    /// Flipped triangles and boundary crossings of the unconstrained ARAP map.
+    pub arap_flipped: usize,
+    pub arap_crossings: usize,
+    /// Whether the barrier iteration ran (false: the ARAP map was bijective already).
+    pub barrier: bool,
+    /// Its iterations, the last `λ` and whether it met its stopping rule.
+    pub iterations: usize,
+    pub lambda: f64,
+    pub converged: bool,
 }
