@@ -618,7 +618,10 @@ fn injective_arap_neither_flips_nor_overlaps() {
             "{name}: ARAP is bijective already"
         );
         let r = run_injective(name, &m, true);
-        let rep = r.components[0].injective.expect("an injective report");
+        let rep = r.components[0]
+            .injective
+            .clone()
+            .expect("an injective report");
         assert!(rep.barrier);
         assert_eq!((flips(t, &r.uv), crossings(t, &r.uv)), (0, 0), "{name}");
         let slim = run(name, &m, "slim");
@@ -640,6 +643,6 @@ fn injective_arap_keeps_a_bijective_arap_map() {
     let plain = run_injective("cap_150", &m, false);
     assert_eq!((flips(&m.1, &plain.uv), crossings(&m.1, &plain.uv)), (0, 0));
     let r = run_injective("cap_150", &m, true);
-    assert!(!r.components[0].injective.unwrap().barrier);
+    assert!(!r.components[0].injective.as_ref().unwrap().barrier);
     assert_eq!(r.uv, plain.uv);
 }

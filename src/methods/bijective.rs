@@ -19,7 +19,9 @@
 //! the chart's boundary and a box around it, the triangles outside the chart, each with its
 //! current shape as rest shape and `μ` times its symmetric Dirichlet excess in the energy.
 //! Their Jacobians start at the identity, so they add stiffness but no force; as they may not
-//! invert, the boundary cannot pass through itself or the box.
+//! invert, the boundary cannot pass through itself or the box. Every accepted step is also
+//! checked for boundary crossings exactly (a pocket the triangulation sealed off has no
+//! scaffold inside), so every iterate is flip-free and overlap-free: a bijection.
 
 use faer::Mat;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -27,6 +29,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 use super::Prepared;
 use super::slim::{MAX_HALVINGS, STEP_FRACTION, jacobian, max_step, weights_and_rotation};
 pub use super::spec::InjectiveReport;
+use crate::distortion::injectivity::{boundary_crossings, boundary_edges};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::{Cholesky, Layout, Triplets};
 
@@ -73,6 +76,13 @@ pub struct BijectiveStep {
     pub step: f64,
 }
 
+/// A scaffold's triangles (over the chart's vertices and, at `n..n + 4`, the box's corners)
+/// and the box's corners.
+type ScaffoldMesh = (Vec<[u32; 3]>, [[f64; 2]; 4]);
+
+/// UV positions: the chart's vertices, then the box's four corners.
+type Positions = Vec<[f64; 2]>;
+
 /// Triangles with their gradient coefficients and energy weights.
 struct Elements {
     tris: Vec<[u32; 3]>,
@@ -103,6 +113,8 @@ fn norms(j: [[f64; 2]; 2]) -> (f64, f64) {
 pub struct Bijective {
     chart: Elements,
     boundary: Vec<u32>,
+    /// The boundary's edges, for the exact crossing test of every accepted step.
+    boundary_edges: Vec<[u32; 2]>,
     uv: Vec<[f64; 2]>,
     opts: BijectiveOptions,
     lambda: f64,
@@ -110,6 +122,12 @@ pub struct Bijective {
     energies: Vec<f64>,
     pin: usize,
     converged: bool,
+    /// The last scaffold's triangles and box corners.
+    last_scaffold: Option<ScaffoldMesh>,
+    /// Iterations that kept the last scaffold (its triangulation failed).
+    kept_scaffolds: usize,
+    /// Why the iteration stopped early at a bijective map (the proxy did not factor).
+    stalled: Option<String>,
 }
 
 impl Bijective {
@@ -157,6 +175,7 @@ impl Bijective {
         let mut b = Bijective {
             pin: boundary[0] as usize,
             chart,
+            boundary_edges: boundary_edges(&p.topo),
             boundary,
             uv: start.to_vec(),
             opts,
@@ -164,6 +183,9 @@ impl Bijective {
             iteration: 0,
             energies: Vec::new(),
             converged: false,
+            last_scaffold: None,
+            kept_scaffolds: 0,
+            stalled: None,
         };
         let e0 = b.chart_energy(&b.uv, b.lambda);
         if !e0.is_finite() {
@@ -213,7 +235,7 @@ impl Bijective {
     /// The scaffold of `uv`: triangles between the boundary loop and a box around the chart
     /// (its bounding box grown by half its diagonal), over the chart's vertices and the box's
     /// four corners (indices `n..n + 4` of the returned positions).
-    fn scaffold(&self) -> Result<(Elements, Vec<[f64; 2]>)> {
+    fn scaffold(&self) -> Result<(Vec<[u32; 3]>, Positions)> {
         let n = self.uv.len();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for &v in &self.boundary {
@@ -284,17 +306,24 @@ impl Bijective {
                 }
             }
         }
+        let tris = cdt
+            .inner_faces()
+            .filter(|f| outside[f.fix().index()])
+            .map(|f| f.vertices().map(|v| id[v.fix().index()]))
+            .collect();
+        Ok((tris, pos))
+    }
+
+    /// Scaffold elements over `tris` with their shapes in `pos` as rest shapes (degenerate
+    /// ones left out), weighted by area to a total of `μ`.
+    fn elements(&self, tris: &[[u32; 3]], pos: &[[f64; 2]]) -> Elements {
         let mut s = Elements {
-            tris: Vec::new(),
-            grad: Vec::new(),
-            weight: Vec::new(),
+            tris: Vec::with_capacity(tris.len()),
+            grad: Vec::with_capacity(tris.len()),
+            weight: Vec::with_capacity(tris.len()),
         };
-        let mut areas = Vec::new();
-        for f in cdt.inner_faces() {
-            if !outside[f.fix().index()] {
-                continue;
-            }
-            let t = f.vertices().map(|v| id[v.fix().index()]);
+        let mut areas = Vec::with_capacity(tris.len());
+        for &t in tris {
             let [a, b, c] = t.map(|v| pos[v as usize]);
             let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
             let Some(g) = gradients(e1, e2) else {
@@ -309,7 +338,7 @@ impl Bijective {
             .iter()
             .map(|a| self.opts.scaffold_weight * a / total)
             .collect();
-        Ok((s, pos))
+        s
     }
 
     /// Adds `w ‖W (J − R)‖²` of every element to the system over the free unknowns.
@@ -369,7 +398,21 @@ impl Bijective {
         let lambda = self.lambda;
         let n = self.uv.len();
         let (scaffold, pos) = if self.opts.scaffold_weight > 0.0 {
-            self.scaffold()?
+            // Where the triangulation fails (boundary vertices within rounding of each other's
+            // edges), the last scaffold goes on: every step kept its triangles positive, so it
+            // still tiles the box around the chart.
+            let (tris, pos) = match (self.scaffold(), &self.last_scaffold) {
+                (Ok(built), _) => built,
+                (Err(_), Some((tris, corners))) => {
+                    self.kept_scaffolds += 1;
+                    let mut pos = self.uv.clone();
+                    pos.extend_from_slice(corners);
+                    (tris.clone(), pos)
+                }
+                (Err(e), None) => return Err(e),
+            };
+            self.last_scaffold = Some((tris.clone(), [pos[n], pos[n + 1], pos[n + 2], pos[n + 3]]));
+            (self.elements(&tris, &pos), pos)
         } else {
             (
                 Elements {
@@ -399,13 +442,35 @@ impl Bijective {
             &mut rhs,
         );
         Self::assemble(&scaffold, &pos, None, &layout, &mut trip, &mut rhs);
-        let a = trip.build(layout.free)?;
-        let chol = Cholesky::new(a.as_ref()).map_err(|e| {
-            Error::Solver(format!(
-                "bijective ARAP iteration {}: {e}",
-                self.iteration + 1
-            ))
-        })?;
+        let mut a = trip.build(layout.free)?;
+        let chol = match Cholesky::new(a.as_ref()) {
+            Ok(c) => c,
+            Err(first) => {
+                // A proximal term `ρ ‖x − x_k‖²` (as SLIM's), ρ from the largest diagonal entry;
+                // if even that fails, the iteration stops at the current map, which is bijective.
+                let (cols, vals) = (a.symbolic().col_ptr().to_vec(), a.val_mut());
+                let dmax = (0..layout.free).map(|c| vals[cols[c]]).fold(0.0, f64::max);
+                let rho = 1e-8 * dmax;
+                for c in 0..layout.free {
+                    vals[cols[c]] += rho;
+                }
+                for (i, q) in pos.iter().enumerate().take(n) {
+                    for o in 0..2 {
+                        if let Some(r) = layout.get(2 * i + o) {
+                            rhs[(r, 0)] += rho * q[o];
+                        }
+                    }
+                }
+                match Cholesky::new(a.as_ref()) {
+                    Ok(c) => c,
+                    Err(_) => {
+                        self.stalled = Some(format!("iteration {}: {first}", self.iteration + 1));
+                        self.converged = true;
+                        return Ok(None);
+                    }
+                }
+            }
+        };
         chol.solve_in_place(rhs.as_mut());
         let mut dir = vec![[0.0; 2]; pos.len()];
         for (i, d) in dir.iter_mut().enumerate().take(n) {
@@ -430,7 +495,9 @@ impl Bijective {
                 *t = [x[0] + alpha * d[0], x[1] + alpha * d[1]];
             }
             let e = self.chart_energy(&trial, lambda) + self.scaffold_energy(&scaffold, &trial);
-            if e < before {
+            // The scaffold keeps the boundary from crossing itself; the exact test makes sure
+            // of it (a pocket the triangulation sealed off has no scaffold inside).
+            if e < before && boundary_crossings(&self.boundary_edges, &trial[..n]) == 0 {
                 taken = alpha;
                 energy = e;
                 self.uv.copy_from_slice(&trial[..n]);
@@ -471,6 +538,15 @@ impl Bijective {
     pub fn converged(&self) -> bool {
         self.converged
     }
+    /// Iterations whose scaffold could not be triangulated anew and kept the last one.
+    pub fn kept_scaffolds(&self) -> usize {
+        self.kept_scaffolds
+    }
+    /// Set when the iteration stopped early, at a bijective map, because its proxy did not
+    /// factor even with a proximal term.
+    pub fn stalled(&self) -> Option<&str> {
+        self.stalled.as_deref()
+    }
 }
 
 /// Keeps the ARAP map `uv` where it is bijective (no flipped triangle, no boundary crossing),
@@ -482,7 +558,6 @@ pub fn make_injective(
     opts: BijectiveOptions,
     mut progress: impl FnMut(usize, f64) -> bool,
 ) -> Result<(Vec<[f64; 2]>, InjectiveReport)> {
-    use crate::distortion::injectivity::{boundary_crossings, boundary_edges};
     let flipped = |uv: &[[f64; 2]]| {
         p.mesh
             .triangles
@@ -514,6 +589,8 @@ pub fn make_injective(
     rep.barrier = true;
     rep.iterations = b.iterations();
     rep.converged = b.converged();
+    rep.kept_scaffolds = b.kept_scaffolds();
+    rep.stalled = b.stalled().map(str::to_string);
     Ok((b.uv().to_vec(), rep))
 }
 
@@ -535,7 +612,8 @@ mod tests {
         let p = grid(8);
         let start = super::super::slim::start_map(&p).unwrap();
         let b = Bijective::new(&p, &start.uv, BijectiveOptions::default()).unwrap();
-        let (s, pos) = b.scaffold().unwrap();
+        let (tris, pos) = b.scaffold().unwrap();
+        let s = b.elements(&tris, &pos);
         let area = |t: &[u32; 3]| {
             let [a, b, c] = t.map(|v| pos[v as usize]);
             0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))

@@ -169,7 +169,7 @@ pub trait MethodSpec: Sync {
 }
 
 /// What `--injective` did to a chart.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InjectiveReport {
     /// Flipped triangles and boundary crossings of the unconstrained ARAP map.
     pub arap_flipped: usize,
@@ -180,4 +180,11 @@ pub struct InjectiveReport {
     pub iterations: usize,
     pub lambda: f64,
     pub converged: bool,
+    /// Iterations whose scaffold could not be triangulated anew and kept the last one.
+    #[serde(default)]
+    pub kept_scaffolds: usize,
+    /// Set when the barrier iteration stopped early at a bijective map (its proxy did not
+    /// factor even with a proximal term), with the reason.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stalled: Option<String>,
 }
