@@ -3,8 +3,9 @@
 //! of the plane around it (Jiang, Schaefer, Fu and Kavan 2017, SCAF), with Smith and Schaefer's
 //! (2015) bound on every step, so no triangle flips and the boundary never crosses itself.
 //!
-//! Imports `super::{Prepared, slim, spec}` (the local step, the step bound, the start; the
-//! report record), `solve`, `distortion` and `error`; never `gpu`, `atlas` or the CLI.
+//! Imports `super::{Prepared, slim, spec, untangle}` (the local step, the step bound, the start;
+//! the report record; the flip count), `solve`, `distortion` and `error`; never `gpu`, `atlas`
+//! or the CLI.
 //!
 //! Per chart triangle, with signed singular values `s1, s2` of its Jacobian,
 //! `f_λ = (s1 − 1)² + (s2 − 1)² + λ (s1² + s2² + s1⁻² + s2⁻² − 4)`: ARAP plus `λ` times the
@@ -558,20 +559,9 @@ pub fn make_injective(
     opts: BijectiveOptions,
     mut progress: impl FnMut(usize, f64) -> bool,
 ) -> Result<(Vec<[f64; 2]>, InjectiveReport)> {
-    let flipped = |uv: &[[f64; 2]]| {
-        p.mesh
-            .triangles
-            .iter()
-            .filter(|t| {
-                let [a, b, c] = t.map(|v| uv[v as usize]);
-                let x = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-                x.is_nan() || x <= 0.0
-            })
-            .count()
-    };
     let edges = boundary_edges(&p.topo);
     let mut rep = InjectiveReport {
-        arap_flipped: flipped(&uv),
+        arap_flipped: super::untangle::flipped(p, &uv).len(),
         arap_crossings: boundary_crossings(&edges, &uv),
         ..Default::default()
     };
