@@ -28,7 +28,9 @@ use faer::Mat;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use super::Prepared;
-use super::slim::{MAX_HALVINGS, STEP_FRACTION, jacobian, max_step, weights_and_rotation};
+use super::slim::{
+    MAX_HALVINGS, STEP_FRACTION, gradients, jacobian, max_step, weights_and_rotation,
+};
 pub use super::spec::InjectiveReport;
 use crate::distortion::injectivity::{boundary_crossings, boundary_edges};
 use crate::error::{Error, MeshErrorKind, Result};
@@ -89,18 +91,6 @@ struct Elements {
     tris: Vec<[u32; 3]>,
     grad: Vec<[[f64; 2]; 3]>,
     weight: Vec<f64>,
-}
-
-/// Gradient coefficients `g_k` of a triangle with rest edges `e1`, `e2` (2D):
-/// `J[a][c] = Σ_k uv_k[a] g_k[c]`; `None` for a degenerate one.
-fn gradients(e1: [f64; 2], e2: [f64; 2]) -> Option<[[f64; 2]; 3]> {
-    let det = e1[0] * e2[1] - e2[0] * e1[1];
-    if !(det.abs() > 0.0) || !det.is_finite() {
-        return None;
-    }
-    let g1 = [e2[1] / det, -e2[0] / det];
-    let g2 = [-e1[1] / det, e1[0] / det];
-    Some([[-g1[0] - g2[0], -g1[1] - g2[1]], g1, g2])
 }
 
 /// `‖J‖²_F` and `det J`.

@@ -197,6 +197,19 @@ pub fn max_step(tris: &[[u32; 3]], uv: &[[f64; 2]], d: &[[f64; 2]]) -> f64 {
     best
 }
 
+/// Gradient coefficients `g_k` of a triangle with rest edges `e1`, `e2` (2D):
+/// `J[a][c] = Σ_k uv_k[a] g_k[c]`, from `[e1, e2]⁻¹ = [[e2y, −e2x], [−e1y, e1x]] / det` (rows
+/// `g_1`, `g_2`); `None` for a degenerate one.
+pub(crate) fn gradients(e1: [f64; 2], e2: [f64; 2]) -> Option<[[f64; 2]; 3]> {
+    let det = e1[0] * e2[1] - e2[0] * e1[1];
+    if !(det.abs() > 0.0) || !det.is_finite() {
+        return None;
+    }
+    let g1 = [e2[1] / det, -e2[0] / det];
+    let g2 = [-e1[1] / det, e1[0] / det];
+    Some([[-g1[0] - g2[0], -g1[1] - g2[1]], g1, g2])
+}
+
 /// `J_t` of triangle `t` for `uv`, from edge differences (no cancellation at large offsets).
 #[inline]
 pub(crate) fn jacobian(tri: [u32; 3], g: &[[f64; 2]; 3], uv: &[[f64; 2]]) -> [[f64; 2]; 2] {
@@ -302,17 +315,18 @@ impl Slim {
         let mut grad = Vec::with_capacity(tris.len());
         for t in 0..tris.len() {
             let (e1, e2) = (p.frames.e1[t], p.frames.e2[t]);
-            let det = e1[0] * e2[1] - e2[0] * e1[1];
-            if crate::distortion::is_degenerate_frame(e1, e2) || !(p.frames.area[t] > 0.0) {
-                return Err(p
-                    .mesh
-                    .error_at_triangle(MeshErrorKind::DegenerateTriangle, t)
-                    .into());
+            let g = gradients(e1, e2);
+            match g {
+                Some(g) if !crate::distortion::is_degenerate_frame(e1, e2) && p.frames.area[t] > 0.0 => {
+                    grad.push(g)
+                }
+                _ => {
+                    return Err(p
+                        .mesh
+                        .error_at_triangle(MeshErrorKind::DegenerateTriangle, t)
+                        .into());
+                }
             }
-            // [e1, e2]⁻¹ = [[e2y, −e2x], [−e1y, e1x]] / det; rows are g_1 and g_2.
-            let g1 = [e2[1] / det, -e2[0] / det];
-            let g2 = [-e1[1] / det, e1[0] / det];
-            grad.push([[-g1[0] - g2[0], -g1[1] - g2[1]], g1, g2]);
         }
         if let Some(t) = flipped(&tris, start) {
             return Err(Error::Solver(format!(
