@@ -9,7 +9,8 @@
 #
 # Usage: scripts/bijective-bench.sh OUT_DIR MESH.obj...
 #   UNFOLD=path/to/unfold (default target/release/unfold), PY=python with libigl and bpy
-#   (default python3), TABLE_ONLY=1 reprints the table from OUT_DIR.
+#   (default python3), TABLE_ONLY=1 reprints the table from OUT_DIR, ONLY_BIJECTIVE=1 reruns
+#   unfold's bijective ARAP alone and keeps the other tools' files in OUT_DIR.
 set -euo pipefail
 out=${1:?usage: bijective-bench.sh OUT_DIR MESH.obj...}
 shift
@@ -22,7 +23,9 @@ if [ -z "${TABLE_ONLY:-}" ]; then
   for path in "$@"; do
     m=$(basename "$path" .obj)
     echo "bijective-bench: $m" >&2
-    for t in arap bijective slim; do
+    tools=(arap bijective slim)
+    [ -n "${ONLY_BIJECTIVE:-}" ] && tools=(bijective)
+    for t in "${tools[@]}"; do
       case $t in
         arap) args=(--method arap --injective off) ;;
         bijective) args=(--method arap --injective on) ;;
@@ -31,6 +34,11 @@ if [ -z "${TABLE_ONLY:-}" ]; then
       "$unfold" param "$path" -o "$out/$m.$t.obj" "${args[@]}" --backend cpu -q \
         --report "$out/$m.$t.json"
     done
+    if [ -n "${ONLY_BIJECTIVE:-}" ]; then
+      "$py" "$here/benches/bijective_ref.py" "$path" "$out/$m.bijective.obj" > "$out/$m.bijective.energy.json"
+      "$unfold" metrics "$out/$m.bijective.obj" --json > "$out/$m.bijective.metrics.json" 2>/dev/null || true
+      continue
+    fi
     "$unfold" param "$path" -o "$out/$m.start.obj" --method tutte-relaxed -q
     # libigl's SLIM from unfold's own SLIM start (cotangent, uniform or relaxed Tutte).
     python3 - "$out/$m.slim.json" "$path" "$out/$m.start.obj" "$unfold" <<'PY'

@@ -623,6 +623,8 @@ fn injective_arap_neither_flips_nor_overlaps() {
             .clone()
             .expect("an injective report");
         assert!(rep.barrier);
+        // SLIM's map is bijective on these, so the barrier starts there.
+        assert_eq!(rep.start.as_deref(), Some("slim"), "{name}");
         assert_eq!((flips(t, &r.uv), crossings(t, &r.uv)), (0, 0), "{name}");
         let slim = run(name, &m, "slim");
         let (e, e_slim) = (

@@ -3,9 +3,9 @@
 //! of the plane around it (Jiang, Schaefer, Fu and Kavan 2017, SCAF), with Smith and Schaefer's
 //! (2015) bound on every step, so no triangle flips and the boundary never crosses itself.
 //!
-//! Imports `super::{Prepared, slim, spec, untangle}` (the local step, the step bound, the start;
-//! the report record; the flip count), `solve`, `distortion` and `error`; never `gpu`, `atlas`
-//! or the CLI.
+//! Imports `super::{Prepared, slim, spec, options, untangle}` (the local step, the step bound,
+//! the start; the report record; SLIM's options; the flip count), `solve`, `distortion` and
+//! `error`; never `gpu`, `atlas` or the CLI.
 //!
 //! Per chart triangle, with signed singular values `s1, s2` of its Jacobian,
 //! `f_λ = (s1 − 1)² + (s2 − 1)² + λ (s1² + s2² + s1⁻² + s2⁻² − 4)`: ARAP plus `λ` times the
@@ -540,8 +540,32 @@ impl Bijective {
     }
 }
 
+/// The barrier's start: SLIM's map ([`SlimOptions`](super::options::SlimOptions)' default
+/// iterations) where it has no boundary crossing, else SLIM's own start map. SLIM's map is
+/// flip-free and already at SLIM's ARAP energy, so the barrier only has to lower it; from the
+/// Tutte map, long protrusions start squeezed and, once `λ` is small, ARAP's weights stretch
+/// them out far more slowly than SLIM's `w² ∼ s⁻³`.
+fn start(p: &Prepared, edges: &[[u32; 2]]) -> Result<(Vec<[f64; 2]>, &'static str)> {
+    use super::slim::Iterative;
+    let tutte = super::slim::start_map(p)?;
+    let opts = super::options::SlimOptions::default();
+    let slim = super::slim::Slim::new(p, &tutte.uv, opts).and_then(|mut s| {
+        s.solve(opts.iterations, |_, _| true)?;
+        Ok(s.uv().to_vec())
+    });
+    match slim {
+        Ok(uv)
+            if super::untangle::flipped(p, &uv).is_empty()
+                && boundary_crossings(edges, &uv) == 0 =>
+        {
+            Ok((uv, "slim"))
+        }
+        _ => Ok((tutte.uv, "tutte")),
+    }
+}
+
 /// Keeps the ARAP map `uv` where it is bijective (no flipped triangle, no boundary crossing),
-/// else runs [`Bijective`] from [`super::slim::start_map`]. `progress(iteration, energy)`
+/// else runs [`Bijective`] from [`start`]. `progress(iteration, energy)`
 /// returning `false` cancels.
 pub fn make_injective(
     p: &Prepared,
@@ -558,8 +582,9 @@ pub fn make_injective(
     if rep.arap_flipped == 0 && rep.arap_crossings == 0 {
         return Ok((uv, rep));
     }
-    let start = super::slim::start_map(p)?;
-    let mut b = Bijective::new(p, &start.uv, opts)?;
+    let (start, name) = start(p, &edges)?;
+    rep.start = Some(name.to_string());
+    let mut b = Bijective::new(p, &start, opts)?;
     while let Some(s) = b.step()? {
         if !progress(s.iteration, s.energy) {
             return Err(Error::Cancelled);

@@ -187,4 +187,8 @@ pub struct InjectiveReport {
     /// factor even with a proximal term), with the reason.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stalled: Option<String>,
+    /// The barrier's start: `"slim"` (SLIM's map, where it is bijective) or `"tutte"` (SLIM's
+    /// start map).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<String>,
 }
