@@ -296,6 +296,75 @@ pub enum OnOff {
     Off,
 }
 
+/// `--method orbifold`'s options.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct OrbifoldArgs {
+    /// Orbifold: cone angles {π/2, π, π/2} (442, a square), {2π/3 ×3} (333), {π, 2π/3, π/3}
+    /// (632) or {π ×4} (2222).
+    #[arg(long, value_enum, default_value_t = OrbifoldArg::O442)]
+    pub orbifold: OrbifoldArg,
+    /// Cone vertices `I,J,K[,L]` (0-based, in cut-path order); default: placed by
+    /// `--cone-placement`.
+    #[arg(long, value_delimiter = ',')]
+    pub cones: Vec<u32>,
+    /// Where cones go when `--cones` is not given: far apart, or at the largest curvature.
+    #[arg(long, value_enum, default_value_t = ConePlacementArg::Far)]
+    pub cone_placement: ConePlacementArg,
+    /// Orbifold weights: mean-value (bijective on any mesh) or cotan (harmonic, symmetric).
+    #[arg(long, value_enum, default_value_t = OrbifoldWeightsArg::MeanValue)]
+    pub orbifold_weights: OrbifoldWeightsArg,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum OrbifoldArg {
+    #[default]
+    #[value(name = "442")]
+    O442,
+    #[value(name = "333")]
+    O333,
+    #[value(name = "632")]
+    O632,
+    #[value(name = "2222")]
+    O2222,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum ConePlacementArg {
+    #[default]
+    Far,
+    Curvature,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum OrbifoldWeightsArg {
+    #[default]
+    MeanValue,
+    Cotan,
+}
+
+impl OrbifoldArgs {
+    pub fn options(&self) -> crate::methods::options::OrbifoldOptions {
+        use crate::methods::options::{ConePlacement, Orbifold, OrbifoldOptions};
+        OrbifoldOptions {
+            kind: match self.orbifold {
+                OrbifoldArg::O442 => Orbifold::O442,
+                OrbifoldArg::O333 => Orbifold::O333,
+                OrbifoldArg::O632 => Orbifold::O632,
+                OrbifoldArg::O2222 => Orbifold::O2222,
+            },
+            cones: self.cones.clone(),
+            placement: match self.cone_placement {
+                ConePlacementArg::Far => ConePlacement::Far,
+                ConePlacementArg::Curvature => ConePlacement::Curvature,
+            },
+            weights: match self.orbifold_weights {
+                OrbifoldWeightsArg::MeanValue => TutteWeights::MeanValue,
+                OrbifoldWeightsArg::Cotan => TutteWeights::Cotan,
+            },
+        }
+    }
+}
+
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum CutArg {
     /// Components must be disks already.
@@ -384,6 +453,8 @@ pub struct ParamArgs {
     /// vanishing barrier and a scaffold instead (bijective; `--injective` alone means on).
     #[arg(long, value_enum, default_value_t = OnOff::Off, num_args = 0..=1, default_missing_value = "on")]
     pub injective: OnOff,
+    #[command(flatten)]
+    pub orbifold: OrbifoldArgs,
     /// Write a JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -453,6 +524,7 @@ impl ParamArgs {
                 CutArg::None => CutMode::None,
                 CutArg::Auto => CutMode::Auto,
             },
+            orbifold: self.orbifold.options(),
             limits: self.input_args.limits(),
         })
     }
@@ -726,6 +798,7 @@ fn demo() -> Result<()> {
         preconditioner: PreconditionerArg::Multigrid,
         cut: CutArg::None,
         injective: OnOff::Off,
+        orbifold: OrbifoldArgs::default(),
         input_args: InputArgs::default(),
     };
     let r = run_param(&args);
@@ -762,8 +835,17 @@ fn metrics_cmd(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()>
     let topo = Topology::new(&uvm.mesh);
     let frames = Frames::new(&uvm.mesh);
     let m = distortion::metrics(&uvm.mesh, &topo, &frames, &uvm.uv);
+    // Seams: across the position mesh's edges, where the two sides' UVs differ.
+    let seams = distortion::seams::seam_check(&Topology::new(&mesh), &corner_uvs(&mesh)?);
     if as_json {
-        println!("{}", serde_json::to_string_pretty(&m).unwrap_or_default());
+        let mut j = serde_json::to_value(&m).unwrap_or_default();
+        if let Some(o) = j.as_object_mut() {
+            o.insert(
+                "seams".into(),
+                serde_json::to_value(&seams).unwrap_or_default(),
+            );
+        }
+        println!("{}", serde_json::to_string_pretty(&j).unwrap_or_default());
         return Ok(());
     }
     let opt = |x: Option<f64>| {
@@ -791,6 +873,10 @@ fn metrics_cmd(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()>
         m.local_injectivity.bad_interior, m.local_injectivity.bad_boundary
     );
     println!("  boundary crossings  {}", m.boundary_crossings);
+    println!(
+        "  seams {} segments, {} edges, largest mismatch {:.3e} of the UV diagonal",
+        seams.segments, seams.edges, seams.max_mismatch
+    );
     Ok(())
 }
 

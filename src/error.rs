@@ -56,6 +56,9 @@ pub enum MeshErrorKind {
     SeveralBoundaryLoops { loops: usize },
     /// A component of genus > 0 (handles): no planar map without a cut.
     HigherGenus { genus: usize },
+    /// A component that is not a closed genus-0 surface, where the method maps only those
+    /// (the orbifold maps).
+    NotSphere { loops: usize, euler: i64 },
     /// A triangle of zero 3D area, where a method's energy is undefined (SLIM's is infinite).
     DegenerateTriangle,
     /// ABF++ did not converge, and its Newton iterates collapse triangles: `corners` angles sit at
@@ -151,6 +154,10 @@ impl std::fmt::Display for MeshError {
             HigherGenus { genus } => write!(
                 f,
                 "component has genus {genus} (handles): it needs a cut to a disk first (`--cut auto`)"
+            )?,
+            NotSphere { loops, euler } => write!(
+                f,
+                "component has {loops} boundary loops and Euler characteristic {euler}: this method maps closed genus-0 surfaces only (0 loops, Euler characteristic 2; fill the holes first, or use `--cut auto` with a disk method)"
             )?,
             DegenerateTriangle => write!(
                 f,

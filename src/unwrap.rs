@@ -68,6 +68,10 @@ pub struct ComponentResult {
     /// iteration ran ([`crate::methods::bijective`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub injective: Option<crate::methods::bijective::InjectiveReport>,
+    /// The orbifold method: cones, cut segments and their transitions, flips, seam mismatch
+    /// (vertex indices are the input's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orbifold: Option<crate::methods::spec::OrbifoldReport>,
 }
 
 /// The method that ran instead of the requested one, and why.
@@ -208,6 +212,9 @@ pub fn unwrap(
     }
     let spec = registry::spec(opts.method)?;
     let needs = spec.needs(opts);
+    if needs.closed {
+        return unwrap_closed(mesh, opts, progress);
+    }
     let t0 = Instant::now();
     let topo = Topology::new(mesh);
     let validation = validate(mesh, &topo)?;
@@ -346,6 +353,7 @@ pub fn unwrap(
             fallback: method_fallback,
             flip_repair: out.flip_repair,
             injective: out.injective,
+            orbifold: None,
         };
         match out.detail {
             Detail::None => {}
@@ -360,7 +368,29 @@ pub fn unwrap(
         placed.push(out.uv);
         results.push((res, xref));
     }
-    // Lay components side by side (a single component keeps its coordinates).
+    let shifts = side_by_side(&placed);
+    for ((u, (_, xref)), shift) in placed.iter().zip(&results).zip(&shifts) {
+        for (l, &g) in xref.iter().enumerate() {
+            uv[g as usize] = [u[l][0] + shift[0], u[l][1] + shift[1]];
+        }
+    }
+    Ok(UnwrapResult {
+        xref: (0..uv.len() as u32).collect(),
+        uv,
+        corner_uv: None,
+        cut_mesh: None,
+        components: results.into_iter().map(|(r, _)| r).collect(),
+        validation,
+        repair: RepairReport::default(),
+        timings,
+        backend,
+        fallback,
+    })
+}
+
+/// The shift of each component's UVs that lays them side by side along `u`, 5% of the
+/// tallest apart, bottoms at 0 (a single component keeps its coordinates).
+fn side_by_side(placed: &[Vec<[f64; 2]>]) -> Vec<[f64; 2]> {
     let gap_frac = 0.05;
     let mut cursor = 0.0;
     let multi = placed.len() > 1;
@@ -375,7 +405,8 @@ pub fn unwrap(
             hi - lo
         })
         .fold(0.0, f64::max);
-    for (u, (_, xref)) in placed.iter().zip(&results) {
+    let mut shifts = Vec::with_capacity(placed.len());
+    for u in placed {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for x in u {
             for k in 0..2 {
@@ -383,27 +414,196 @@ pub fn unwrap(
                 hi[k] = hi[k].max(x[k]);
             }
         }
-        let shift = if multi {
+        shifts.push(if multi {
             [cursor - lo[0], -lo[1]]
         } else {
             [0.0, 0.0]
-        };
-        for (l, &g) in xref.iter().enumerate() {
-            uv[g as usize] = [u[l][0] + shift[0], u[l][1] + shift[1]];
-        }
+        });
         cursor += (hi[0] - lo[0]) + gap_frac * max_h.max(hi[0] - lo[0]);
     }
+    shifts
+}
+
+/// [`unwrap()`] for a method that maps closed components whole and cuts them itself
+/// ([`crate::methods::Needs::closed`]): every component must be a closed genus-0 surface
+/// (after non-manifold edges are repaired); the method's cuts are joined into one cut mesh
+/// (the input's vertices keep their index for their first copy, the other copies appended)
+/// and the components laid out side by side.
+fn unwrap_closed(
+    mesh: &Mesh,
+    opts: &UnwrapOptions,
+    progress: &mut dyn FnMut(&Progress) -> bool,
+) -> Result<UnwrapResult> {
+    let spec = registry::spec(opts.method)?;
+    let t0 = Instant::now();
+    let topo = Topology::new(mesh);
+    // Non-manifold edges and vertices are repaired first (vertices split into one per fan).
+    if !topo.non_manifold_edges.is_empty() || !topo.non_manifold_vertices.is_empty() {
+        let rep = repair(mesh, &topo, &RepairOptions::default());
+        if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &rep.topo) {
+            return Err(e.into());
+        }
+        if !rep.topo.non_manifold_vertices.is_empty() {
+            return validate(mesh, &topo).and(Err(Error::Invalid(
+                "repair left non-manifold vertices".into(),
+            )));
+        }
+        drop(topo);
+        let back = |v: u32| rep.xref.get(v as usize).copied().unwrap_or(v);
+        let mut res = unwrap_closed(&rep.mesh, opts, progress).map_err(|e| match e {
+            Error::Mesh(mut m) => {
+                m.vertex = m.vertex.map(|v| back(v as u32) as usize);
+                Error::Mesh(m)
+            }
+            e => e,
+        })?;
+        for x in &mut res.xref {
+            *x = back(*x);
+        }
+        for c in &mut res.components {
+            if let Some(o) = &mut c.orbifold {
+                o.map_vertices(back);
+            }
+        }
+        res.repair = rep.report;
+        return Ok(res);
+    }
+    let validation = validate(mesh, &topo)?;
+    for (ci, comp) in topo.components.iter().enumerate() {
+        if !comp.boundary_loops.is_empty() || comp.genus != 0.0 {
+            let first = topo
+                .tri_component
+                .iter()
+                .position(|&c| c as usize == ci)
+                .unwrap_or(0);
+            let kind = MeshErrorKind::NotSphere {
+                loops: comp.boundary_loops.len(),
+                euler: comp.euler,
+            };
+            return Err(mesh.error_at_triangle(kind, first).into());
+        }
+    }
+    if spec.needs(opts).cpu_only && opts.backend == Backend::Gpu {
+        return Err(Error::Invalid(format!(
+            "{} runs on the CPU only (no GPU path yet): use --backend cpu or auto",
+            spec.label()
+        )));
+    }
+    let subs = split_components(mesh, &topo)?;
+    // Input triangle of each component's triangles (split_components keeps input order).
+    let mut tri_of: Vec<Vec<usize>> = vec![Vec::new(); subs.len()];
+    for (t, &c) in topo.tri_component.iter().enumerate() {
+        tri_of[c as usize].push(t);
+    }
+    let mut timings = Timings {
+        prepare: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let n = mesh.num_vertices();
+    let mut xref: Vec<u32> = (0..n as u32).collect();
+    let mut triangles = vec![[0u32; 3]; mesh.num_triangles()];
+    let mut placed = Vec::with_capacity(subs.len());
+    let mut ids: Vec<Vec<u32>> = Vec::with_capacity(subs.len());
+    let mut results = Vec::with_capacity(subs.len());
+    let nsub = subs.len();
+    for (ci, sub) in subs.into_iter().enumerate() {
+        let p = Prepared::new(sub.mesh);
+        let mut ctx = Ctx {
+            opts,
+            pins: None,
+            fixed_vertex: None,
+            component: ci,
+            components: nsub,
+            progress: &mut *progress,
+            timings: &mut timings,
+            clock: Instant::now(),
+        };
+        let out = spec.run(&p, &mut ctx)?;
+        let cut = out
+            .cut
+            .ok_or_else(|| Error::Invalid(format!("{} returned no cut", spec.label())))?;
+        let sn = p.mesh.num_vertices();
+        // Global UV vertex of each cut vertex: a first copy keeps its input index.
+        let id: Vec<u32> = cut
+            .xref
+            .iter()
+            .enumerate()
+            .map(|(c, &v)| {
+                if c < sn {
+                    sub.xref[c]
+                } else {
+                    xref.push(sub.xref[v as usize]);
+                    (xref.len() - 1) as u32
+                }
+            })
+            .collect();
+        for (lt, &t) in tri_of[ci].iter().enumerate() {
+            triangles[t] = cut.triangles[lt].map(|c| id[c as usize]);
+        }
+        let mut orbifold = out.orbifold;
+        if let Some(o) = &mut orbifold {
+            o.map_vertices(|v| sub.xref[v as usize]);
+        }
+        results.push(ComponentResult {
+            vertices: cut.xref.len(),
+            triangles: p.mesh.num_triangles(),
+            boundary_loops: 0,
+            iterations: out.iterations,
+            energies: out.energies,
+            start_weights: None,
+            constraint_residual: None,
+            eigenvalue: None,
+            eigen_residual: None,
+            stop: out.stop,
+            pins: None,
+            clamped_triangles: p.cot.clamped,
+            global_steps: Vec::new(),
+            bytes_per_kernel: Vec::new(),
+            fallback: None,
+            flip_repair: None,
+            injective: None,
+            orbifold,
+        });
+        placed.push(out.uv);
+        ids.push(id);
+    }
+    let mut uv = vec![[0.0; 2]; xref.len()];
+    for ((u, id), shift) in placed.iter().zip(&ids).zip(side_by_side(&placed)) {
+        for (c, &g) in id.iter().enumerate() {
+            uv[g as usize] = [u[c][0] + shift[0], u[c][1] + shift[1]];
+        }
+    }
+    let mut cm = Mesh::from_triangles(
+        xref.iter().map(|&v| mesh.positions[v as usize]).collect(),
+        triangles.clone(),
+    )?;
+    cm.source = mesh.source.clone();
+    cm.face_line = mesh
+        .tri_face
+        .iter()
+        .map(|&f| mesh.face_line.get(f as usize).copied().unwrap_or(0))
+        .collect();
+    cm.vertex_line = xref
+        .iter()
+        .map(|&v| mesh.vertex_line.get(v as usize).copied().unwrap_or(0))
+        .collect();
+    let mut corner = mesh.polygon_corners(&triangles);
+    for (j, c) in corner.iter_mut().enumerate() {
+        if *c == u32::MAX {
+            *c = mesh.face_vertices[j];
+        }
+    }
     Ok(UnwrapResult {
-        xref: (0..uv.len() as u32).collect(),
         uv,
-        corner_uv: None,
-        cut_mesh: None,
-        components: results.into_iter().map(|(r, _)| r).collect(),
+        xref,
+        corner_uv: Some(corner),
+        cut_mesh: Some(cm),
+        components: results,
         validation,
         repair: RepairReport::default(),
         timings,
-        backend,
-        fallback,
+        backend: "cpu".into(),
+        fallback: None,
     })
 }
 

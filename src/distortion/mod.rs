@@ -13,6 +13,7 @@
 //!   ([`local_injectivity`]); global injectivity, self-intersections of the UV boundary
 //!   ([`boundary_crossings`]), with exact orientation predicates (Shewchuk's adaptive
 //!   `orient2d`, crate `robust`).
+//! * [`seams`]: the seam check of a cut map (one rigid motion per seam segment).
 //!
 //! Everything is deterministic and independent of the number of threads: per-triangle work is
 //! split into fixed-size chunks and partial sums are added in chunk order.
@@ -20,6 +21,7 @@
 pub mod energy;
 pub mod injectivity;
 pub mod metrics;
+pub mod seams;
 pub mod svd2;
 #[cfg(test)]
 pub(crate) mod testutil;

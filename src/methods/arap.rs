@@ -238,6 +238,7 @@ impl MethodSpec for ArapMethod {
             },
             bytes_per_kernel: arap.bytes_by_kernel(),
             flip_repair: None,
+            ..Default::default()
         })
     }
 }

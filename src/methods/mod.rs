@@ -35,6 +35,7 @@ methods! {
     pub abf => [ABF, LINEAR_ABF],
     pub scp => [SCP],
     pub bff => [BFF],
+    pub orbifold => [ORBIFOLD],
     #[cfg(test)]
     plane => [PLANE],
 }

@@ -190,6 +190,91 @@ pub enum Backend {
     Auto,
 }
 
+/// A Euclidean orbifold: the sphere with three or four cones whose angles tile the plane, in
+/// Conway's notation (a cone of angle `2π/n` is an `n`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+pub enum Orbifold {
+    /// Cones {π/2, π, π/2}: the map fills a square.
+    #[default]
+    #[serde(rename = "442")]
+    O442,
+    /// Cones {2π/3, 2π/3, 2π/3}: a rhombus of two equilateral triangles.
+    #[serde(rename = "333")]
+    O333,
+    /// Cones {π, 2π/3, π/3}: an equilateral triangle.
+    #[serde(rename = "632")]
+    O632,
+    /// Cones {π, π, π, π}: a rectangle (the pillowcase).
+    #[serde(rename = "2222")]
+    O2222,
+}
+
+impl Orbifold {
+    pub const ALL: [Orbifold; 4] = [
+        Orbifold::O442,
+        Orbifold::O333,
+        Orbifold::O632,
+        Orbifold::O2222,
+    ];
+    /// The cone angles in the order of the cut path `c1 → c2 → …`; they sum to
+    /// `2π (k − 2)` for `k` cones (Gauss–Bonnet: `Σ (2π − α_i) = 4π`).
+    pub fn angles(self) -> &'static [f64] {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, PI};
+        match self {
+            Orbifold::O442 => &[FRAC_PI_2, PI, FRAC_PI_2],
+            Orbifold::O333 => &[2.0 * FRAC_PI_3, 2.0 * FRAC_PI_3, 2.0 * FRAC_PI_3],
+            Orbifold::O632 => &[PI, 2.0 * FRAC_PI_3, FRAC_PI_3],
+            Orbifold::O2222 => &[PI, PI, PI, PI],
+        }
+    }
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Orbifold::O442 => "442",
+            Orbifold::O333 => "333",
+            Orbifold::O632 => "632",
+            Orbifold::O2222 => "2222",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Orbifold> {
+        Orbifold::ALL.into_iter().find(|o| o.name() == s)
+    }
+}
+
+/// Where the orbifold map's cones go when none are given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ConePlacement {
+    /// Far apart: farthest-point sampling along edges.
+    #[default]
+    Far,
+    /// At the largest angle defects `2π − Σθ`, kept a quarter of the largest distance apart.
+    Curvature,
+}
+
+/// Options of the orbifold Tutte embedding ([`super::orbifold`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OrbifoldOptions {
+    pub kind: Orbifold,
+    /// Cone vertices in path order (input vertex indices); empty: placed by `placement`.
+    pub cones: Vec<u32>,
+    pub placement: ConePlacement,
+    /// Mean-value weights (positive on any mesh, so the map is bijective) or cotangent weights
+    /// (a symmetric system, the discrete harmonic map; may flip where weights are negative).
+    pub weights: TutteWeights,
+}
+
+impl Default for OrbifoldOptions {
+    fn default() -> Self {
+        OrbifoldOptions {
+            kind: Orbifold::O442,
+            cones: Vec::new(),
+            placement: ConePlacement::Far,
+            weights: TutteWeights::MeanValue,
+        }
+    }
+}
+
 /// Options of [`crate::unwrap()`].
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct UnwrapOptions {
@@ -206,6 +291,8 @@ pub struct UnwrapOptions {
     pub backend: Backend,
     /// Whether components that are not disks are cut to disks first ([`crate::mesh::cut`]).
     pub cut: CutMode,
+    /// The orbifold method's orbifold, cones and weights.
+    pub orbifold: OrbifoldOptions,
     /// Faces and planned memory the run may take, checked before it allocates.
     #[serde(skip)]
     pub limits: Limits,
@@ -222,6 +309,7 @@ impl Default for UnwrapOptions {
             pins: None,
             backend: Backend::Auto,
             cut: CutMode::None,
+            orbifold: OrbifoldOptions::default(),
             limits: Limits::default(),
         }
     }

@@ -599,6 +599,7 @@ impl MethodSpec for SlimMethod {
         Needs {
             one_boundary_loop: true,
             cpu_only: true,
+            ..Needs::default()
         }
     }
     fn max_iterations(&self, opts: &UnwrapOptions) -> Option<usize> {

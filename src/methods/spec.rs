@@ -4,7 +4,8 @@
 //! the batch and the reports read a method's name, help, label and reported energy from here.
 //!
 //! Imports [`super::options`], [`super::iterative`], [`super::untangle`] (its report record),
-//! `geometry` and `error` only: the method files import this one, never the other way round.
+//! `mesh` (the cut record), `geometry` and `error` only: the method files import this one,
+//! never the other way round.
 
 use std::time::Instant;
 
@@ -21,6 +22,9 @@ pub struct Needs {
     pub one_boundary_loop: bool,
     /// The method has no GPU path: `--backend gpu` is refused.
     pub cpu_only: bool,
+    /// The method maps a closed component and cuts it itself (returning the cut in
+    /// [`MethodOutput::cut`]); [`crate::unwrap()`] hands it each closed component whole.
+    pub closed: bool,
 }
 
 /// The energy a batch summary reports for a method that records none of its own (an empty
@@ -76,6 +80,11 @@ pub struct MethodOutput {
     pub flip_repair: Option<super::untangle::Untangled>,
     /// ARAP with `--injective`: what the bijectivity stage found and did.
     pub injective: Option<InjectiveReport>,
+    /// A method that cuts the component itself ([`Needs::closed`]): the cut, with `uv` one per
+    /// cut vertex.
+    pub cut: Option<crate::mesh::cut::Cut>,
+    /// The orbifold method's cones and transitions.
+    pub orbifold: Option<OrbifoldReport>,
 }
 
 /// Progress of an iterative method, given to the callback.
@@ -166,6 +175,59 @@ pub trait MethodSpec: Sync {
     fn fallback(&self) -> Option<Method> {
         None
     }
+}
+
+/// An orbifold map's cut and transitions (`--method orbifold`).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OrbifoldReport {
+    /// The orbifold (`"442"`, `"333"`, `"632"`, `"2222"`) and the Tutte weights.
+    pub orbifold: String,
+    pub weights: String,
+    /// The cones in path order.
+    pub cones: Vec<OrbifoldCone>,
+    /// Each segment of the cut path between consecutive cones, with its transition.
+    pub seams: Vec<OrbifoldSeam>,
+    /// Triangles of non-positive UV area.
+    pub flipped: usize,
+    /// The largest `|x′ − T(x)|` over twin vertices, relative to the UV bounding-box diagonal.
+    pub seam_mismatch: f64,
+}
+
+impl OrbifoldReport {
+    /// Renames every vertex index through `f` (a component's vertex to the input's).
+    pub fn map_vertices(&mut self, f: impl Fn(u32) -> u32) {
+        for c in &mut self.cones {
+            c.vertex = f(c.vertex);
+        }
+        for s in &mut self.seams {
+            s.from = f(s.from);
+            s.to = f(s.to);
+            s.path.iter_mut().for_each(|v| *v = f(*v));
+        }
+    }
+}
+
+/// A cone of an orbifold map: input vertex, angle and UV (both copies where the cut splits it).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OrbifoldCone {
+    pub vertex: u32,
+    pub angle: f64,
+    pub uv: Vec<[f64; 2]>,
+}
+
+/// A cut segment from cone `from` to cone `to` (input vertices) along `edges` edges: the copy
+/// `x′` on its second side is `center + R(rotation) (x − center) + translation` of the copy `x`
+/// on its first (the first side follows the UV boundary counter-clockwise from the first cone).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OrbifoldSeam {
+    pub from: u32,
+    pub to: u32,
+    pub edges: usize,
+    pub rotation: f64,
+    pub center: [f64; 2],
+    pub translation: [f64; 2],
+    /// The input vertices along the segment, `from` to `to`.
+    pub path: Vec<u32>,
 }
 
 /// What `--injective` did to a chart.

@@ -135,6 +135,124 @@ pub fn cut_to_disk_with(mesh: &Mesh, topo: &Topology, method: CutMethod) -> Resu
     })
 }
 
+/// Cuts `topo`'s triangles open along the given interior edges (vertex pairs, either order),
+/// each vertex split into one copy per wedge between cut edges, the first keeping its index.
+/// Edges that are not interior edges of the mesh are ignored; the result is not checked to be
+/// a disk.
+pub fn cut_along(topo: &Topology, edges: &[[u32; 2]]) -> Cut {
+    let mut keys: Vec<(u32, u32)> = edges
+        .iter()
+        .map(|e| (e[0].min(e[1]), e[0].max(e[1])))
+        .collect();
+    keys.sort_unstable();
+    let seam: Vec<bool> = (0..3 * topo.triangles.len())
+        .map(|h| {
+            let (a, b) = (topo.from(h), topo.to(h));
+            topo.twin[h] != NONE && keys.binary_search(&(a.min(b), a.max(b))).is_ok()
+        })
+        .collect();
+    let (triangles, xref) = wedges(topo, &seam);
+    Cut {
+        seams: seam_list(topo, &seam),
+        triangles,
+        xref,
+    }
+}
+
+/// The shortest edge path (Dijkstra, Euclidean edge lengths) from `from` to `to` that enters no
+/// vertex with `blocked[v]` (the ends excepted), as its vertices in order; `None` when there is
+/// none.
+pub fn shortest_path(
+    positions: &[[f64; 3]],
+    topo: &Topology,
+    from: u32,
+    to: u32,
+    blocked: &[bool],
+) -> Option<Vec<u32>> {
+    let (dist, prev) = dijkstra(positions, topo, &[from], Some((to, blocked)));
+    if !dist[to as usize].is_finite() {
+        return None;
+    }
+    let mut path = vec![to];
+    while *path.last()? != from {
+        path.push(prev[*path.last()? as usize]);
+    }
+    path.reverse();
+    Some(path)
+}
+
+/// Distances along edges from the nearest of `sources` (Dijkstra, Euclidean edge lengths).
+pub fn edge_distances(positions: &[[f64; 3]], topo: &Topology, sources: &[u32]) -> Vec<f64> {
+    dijkstra(positions, topo, sources, None).0
+}
+
+/// Dijkstra from `sources` over the edges of `topo`'s triangles: distances and predecessors.
+/// With `target = Some((to, blocked))` it stops at `to` and never enters another blocked vertex.
+fn dijkstra(
+    positions: &[[f64; 3]],
+    topo: &Topology,
+    sources: &[u32],
+    target: Option<(u32, &[bool])>,
+) -> (Vec<f64>, Vec<u32>) {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let n = topo.num_vertices;
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for h in 0..3 * topo.triangles.len() {
+        let (a, b) = (topo.from(h), topo.to(h));
+        adj[a as usize].push(b);
+        adj[b as usize].push(a);
+    }
+    let mut dist = vec![f64::INFINITY; n];
+    let mut prev = vec![NONE; n];
+    let mut heap = BinaryHeap::new();
+    for &s in sources {
+        dist[s as usize] = 0.0;
+        heap.push((Reverse(OrdF64(0.0)), s));
+    }
+    while let Some((Reverse(OrdF64(d)), v)) = heap.pop() {
+        if d > dist[v as usize] {
+            continue;
+        }
+        if target.is_some_and(|(to, _)| to == v) {
+            break;
+        }
+        for &w in &adj[v as usize] {
+            if target.is_some_and(|(to, blocked)| w != to && blocked[w as usize]) {
+                continue;
+            }
+            let (p, q) = (positions[v as usize], positions[w as usize]);
+            let l = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            if d + l < dist[w as usize] {
+                dist[w as usize] = d + l;
+                prev[w as usize] = v;
+                heap.push((Reverse(OrdF64(d + l)), w));
+            }
+        }
+    }
+    (dist, prev)
+}
+
+/// A finite `f64` with a total order, for the heaps above.
+#[derive(Debug, Clone, Copy)]
+struct OrdF64(f64);
+impl PartialEq for OrdF64 {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
+impl Eq for OrdF64 {}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for OrdF64 {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
 /// The cut interior edges as sorted input vertex pairs.
 fn seam_list(topo: &Topology, seam: &[bool]) -> Vec<[u32; 2]> {
     let mut seams: Vec<[u32; 2]> = (0..seam.len())
