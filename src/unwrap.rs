@@ -506,10 +506,35 @@ fn unwrap_closed(
     let mut ids: Vec<Vec<u32>> = Vec::with_capacity(subs.len());
     let mut results = Vec::with_capacity(subs.len());
     let nsub = subs.len();
+    // Given cones name input vertices: they go to the component holding all of them (in its
+    // own indices); the other components place their own.
+    let given = &opts.orbifold.cones;
+    let holder = |sub: &Submesh| {
+        let local: Vec<Option<u32>> = given
+            .iter()
+            .map(|&c| sub.xref.iter().position(|&x| x == c).map(|l| l as u32))
+            .collect();
+        match local.iter().filter(|l| l.is_some()).count() {
+            0 => Ok(None),
+            k if k == local.len() => Ok(Some(local.into_iter().flatten().collect::<Vec<u32>>())),
+            _ => Err(Error::Invalid(format!(
+                "the cones {given:?} lie in different components"
+            ))),
+        }
+    };
+    let mut placed_given = given.is_empty();
     for (ci, sub) in subs.into_iter().enumerate() {
+        let mut own = opts.clone();
+        own.orbifold.cones = match holder(&sub)? {
+            Some(local) => {
+                placed_given = true;
+                local
+            }
+            None => Vec::new(),
+        };
         let p = Prepared::new(sub.mesh);
         let mut ctx = Ctx {
-            opts,
+            opts: &own,
             pins: None,
             fixed_vertex: None,
             component: ci,
@@ -566,6 +591,11 @@ fn unwrap_closed(
         });
         placed.push(out.uv);
         ids.push(id);
+    }
+    if !placed_given {
+        return Err(Error::Invalid(format!(
+            "the cones {given:?} are not all vertices of the mesh's faces"
+        )));
     }
     let mut uv = vec![[0.0; 2]; xref.len()];
     for ((u, id), shift) in placed.iter().zip(&ids).zip(side_by_side(&placed)) {

@@ -794,3 +794,89 @@ fn an_atlas_written_as_ply_reads_back_with_the_same_quality() {
     // OBJ prints the shortest round-trip decimal, PLY stores doubles: the same UVs.
     assert!((ea - eb).abs() < 1e-12 && ea > 0.3, "{ea} {eb}");
 }
+
+/// `--method orbifold` writes a seamless OBJ: `unfold metrics` finds the cones with the
+/// orbifold's angles, no flips and a seam mismatch at the OBJ's printed precision; the report
+/// names the cones (here given) and each seam's rotation.
+#[test]
+fn orbifold_writes_a_seamless_obj() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("spot.obj");
+    let report = d.path().join("r.json");
+    unfold()
+        .arg("param")
+        .arg(dir.join("c3d_spot.obj"))
+        .arg("-o")
+        .arg(&out)
+        .args([
+            "--method",
+            "orbifold",
+            "--orbifold",
+            "632",
+            "--cones",
+            "2471,2202,1091",
+            "-q",
+            "--report",
+        ])
+        .arg(&report)
+        .assert()
+        .success();
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let o = &r["components"][0]["orbifold"];
+    assert_eq!(o["orbifold"], "632");
+    let cones: Vec<u64> = o["cones"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["vertex"].as_u64().unwrap())
+        .collect();
+    assert_eq!(cones, [2471, 2202, 1091]);
+    let rot: Vec<f64> = o["seams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["rotation"].as_f64().unwrap())
+        .collect();
+    let pi = std::f64::consts::PI;
+    assert!(
+        (rot[0] - pi).abs() < 1e-12 && (rot[1] + pi / 3.0).abs() < 1e-12,
+        "{rot:?}"
+    );
+    let m = unfold()
+        .arg("metrics")
+        .arg(&out)
+        .arg("--json")
+        .assert()
+        .success();
+    let m: serde_json::Value = serde_json::from_slice(&m.get_output().stdout).unwrap();
+    assert_eq!(m["flipped"], 0);
+    assert!(
+        m["seams"]["max_mismatch"].as_f64().unwrap() <= 1e-8,
+        "{}",
+        m["seams"]
+    );
+    let mut angles: Vec<f64> = m["seams"]["cones"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c[1].as_f64().unwrap())
+        .collect();
+    angles.sort_by(f64::total_cmp);
+    for (a, w) in angles.iter().zip([pi / 3.0, 2.0 * pi / 3.0, pi]) {
+        assert!((a - w).abs() < 1e-9, "{angles:?}");
+    }
+    // A disk is refused, naming why.
+    let e = unfold()
+        .arg("param")
+        .arg(dir.join("bff_face.obj"))
+        .arg("-o")
+        .arg(d.path().join("f.obj"))
+        .args(["--method", "orbifold", "-q"])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+    assert!(err.contains("closed genus-0"), "{err}");
+}

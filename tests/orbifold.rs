@@ -1,0 +1,170 @@
+//! Orbifold Tutte embeddings on every closed genus-0 mesh of `../shared/meshes` and on
+//! generated marching-tetrahedra surfaces: flip-free with mean-value weights and seamless, both
+//! judged here from the returned UVs alone (flips by signed area; seams by
+//! `distortion::seams::seam_check` on the input's edges, which also recovers the cones and
+//! their angles).
+
+mod common;
+#[path = "common/production.rs"]
+#[allow(dead_code)]
+mod production;
+
+use std::f64::consts::PI;
+
+use unfold::distortion::seams::seam_check;
+use unfold::mesh::repair::{RepairOptions, repair};
+use unfold::mesh::{Mesh, Topology, io};
+use unfold::methods::options::{ConePlacement, Orbifold, OrbifoldOptions};
+use unfold::unwrap::{Method, UnwrapOptions, unwrap};
+use unfold::{Error, MeshErrorKind};
+
+fn orbifold_opts(kind: Orbifold, placement: ConePlacement) -> UnwrapOptions {
+    UnwrapOptions {
+        method: Method::from_name("orbifold"),
+        orbifold: OrbifoldOptions {
+            kind,
+            placement,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+/// Maps `mesh` and checks the result from its UVs; `None` where the mesh is not closed genus 0.
+fn check(name: &str, mesh: &Mesh, kind: Orbifold, placement: ConePlacement) -> Option<()> {
+    let r = match unwrap(mesh, &orbifold_opts(kind, placement), &mut |_| true) {
+        Ok(r) => r,
+        // Not closed genus 0, or a defect validation names (the corpus's category E).
+        Err(Error::Mesh(_)) => return None,
+        Err(e) => panic!("{name} {kind:?}: {e}"),
+    };
+    let cut = r.cut_mesh.as_ref().expect("a cut mesh");
+    let corner: Vec<[[f64; 2]; 3]> = cut
+        .triangles
+        .iter()
+        .map(|t| t.map(|c| r.uv[c as usize]))
+        .collect();
+    let flipped = corner
+        .iter()
+        .filter(|[a, b, c]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) <= 0.0)
+        .count();
+    assert_eq!(flipped, 0, "{name} {kind:?}: flipped triangles");
+    // The seams as the input's edges see them: one rigid motion per segment between cones,
+    // and the cones' UV angles are the orbifold's.
+    // Pinched vertices are seen split into their fans, as the method's repair splits them
+    // (same triangles, same order).
+    let topo = Topology::new(mesh);
+    let topo = if topo.is_manifold() {
+        topo
+    } else {
+        repair(mesh, &topo, &RepairOptions::default()).topo
+    };
+    let s = seam_check(&topo, &corner);
+    assert!(
+        s.max_mismatch <= 1e-12,
+        "{name} {kind:?}: seam mismatch {}",
+        s.max_mismatch
+    );
+    let k = kind.angles().len();
+    let comps = r.components.len();
+    let mut want: Vec<f64> = (0..comps)
+        .flat_map(|_| kind.angles().iter().copied())
+        .collect();
+    let mut got: Vec<f64> = s.cones.iter().map(|c| c.1).collect();
+    // A component whose cut crosses no triangle pair with different UVs (a tetrahedron cut
+    // along two edges) still has its cones; the recovered ones must be among the orbifold's.
+    want.sort_by(f64::total_cmp);
+    got.sort_by(f64::total_cmp);
+    assert!(got.len() <= k * comps, "{name} {kind:?}: cones {got:?}");
+    for a in &got {
+        assert!(
+            want.iter().any(|w| (w - a).abs() < 1e-9),
+            "{name} {kind:?}: cone angle {a} not in {want:?}"
+        );
+    }
+    for c in &r.components {
+        let o = c.orbifold.as_ref().expect("an orbifold report");
+        assert_eq!(o.flipped, 0);
+        assert!(o.seam_mismatch <= 1e-12);
+        assert_eq!(o.cones.len(), k);
+    }
+    if comps == 1 && mesh.num_triangles() > 100 {
+        assert_eq!(got.len(), k, "{name} {kind:?}: cones found {got:?}");
+    }
+    Some(())
+}
+
+#[test]
+fn every_closed_genus_0_corpus_mesh_maps_seamlessly_without_flips() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let mut mapped = Vec::new();
+    for row in common::manifest(&dir) {
+        let Ok(mesh) = io::load(&dir.join(&row.file)) else {
+            continue;
+        };
+        if check(&row.file, &mesh, Orbifold::O442, ConePlacement::Far).is_none() {
+            continue;
+        }
+        mapped.push(row.file.clone());
+        if mesh.num_triangles() <= 30_000 {
+            for kind in [Orbifold::O333, Orbifold::O632, Orbifold::O2222] {
+                check(&row.file, &mesh, kind, ConePlacement::Far);
+            }
+            check(&row.file, &mesh, Orbifold::O442, ConePlacement::Curvature);
+        }
+    }
+    // 12 closed genus-0 meshes, the platonic shelf (5 closed components), and two that are
+    // closed genus 0 once a pinched vertex is split (the hourglass, c3d_cow).
+    assert!(mapped.len() >= 15, "only {mapped:?}");
+    for name in [
+        "c3d_igea.obj",
+        "gc_hourglass_ico.obj",
+        "c3d_cow.obj",
+        "gc_platonic_shelf.obj",
+    ] {
+        assert!(
+            mapped.iter().any(|m| m == name),
+            "{name} not mapped: {mapped:?}"
+        );
+    }
+}
+
+#[test]
+fn generated_marching_surfaces_map_seamlessly_without_flips() {
+    for seed in 0..3 {
+        let (p, t) = production::metaballs(24, seed);
+        let mesh = Mesh::from_triangles(p, t).unwrap();
+        for kind in Orbifold::ALL {
+            check(
+                &format!("metaballs seed {seed}"),
+                &mesh,
+                kind,
+                ConePlacement::Far,
+            )
+            .expect("closed genus 0");
+        }
+    }
+}
+
+#[test]
+fn a_disk_is_refused_with_the_reason() {
+    let mesh = Mesh::from_triangles(
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![[0, 1, 2]],
+    )
+    .unwrap();
+    let e = unwrap(
+        &mesh,
+        &orbifold_opts(Orbifold::O442, ConePlacement::Far),
+        &mut |_| true,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, Error::Mesh(m) if m.kind == MeshErrorKind::NotSphere { loops: 1, euler: 1 }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("closed genus-0"));
+    let _ = PI;
+}
