@@ -424,6 +424,47 @@ fn side_by_side(placed: &[Vec<[f64; 2]>]) -> Vec<[f64; 2]> {
     shifts
 }
 
+/// The component `sub` (vertex `i` is input vertex `xref[i]`, triangles the input's `tris`)
+/// with the input's polygons over its vertices, so a method sees which edges are polygon
+/// diagonals (`tri_face`); `sub` as it is where they do not triangulate back the same.
+fn with_polygons(mesh: &Mesh, sub: Mesh, xref: &[u32], tris: &[usize]) -> Mesh {
+    let mut local = std::collections::HashMap::with_capacity(xref.len());
+    for (i, &v) in xref.iter().enumerate() {
+        local.insert(v, i as u32);
+    }
+    let mut polygons: Vec<Vec<u32>> = Vec::new();
+    let mut last = None;
+    for &t in tris {
+        let f = mesh.tri_face.get(t).copied();
+        if f != last {
+            last = f;
+            let face = f.map_or(&[][..], |f| mesh.face(f as usize));
+            polygons.push(face.iter().filter_map(|v| local.get(v).copied()).collect());
+        }
+    }
+    match Mesh::from_polygons(sub.positions.clone(), &polygons) {
+        Ok(mut m) if m.triangles == sub.triangles => {
+            m.source = sub.source.clone();
+            m.face_line = face_lines(mesh, tris, &m);
+            m.vertex_line = sub.vertex_line.clone();
+            m
+        }
+        _ => sub,
+    }
+}
+
+/// The input line of each polygon of `m`, whose triangles are the input's `tris`.
+fn face_lines(mesh: &Mesh, tris: &[usize], m: &Mesh) -> Vec<u32> {
+    let mut lines = vec![0; m.num_faces()];
+    for (lt, &t) in tris.iter().enumerate() {
+        let f = mesh.tri_face[t] as usize;
+        if let Some(&l) = mesh.face_line.get(f) {
+            lines[m.tri_face[lt] as usize] = l;
+        }
+    }
+    lines
+}
+
 /// [`unwrap()`] for a method that maps closed components whole and cuts them itself
 /// ([`crate::methods::Needs::closed`]): every component must be a closed genus-0 surface
 /// (after non-manifold edges are repaired); the method's cuts are joined into one cut mesh
@@ -532,7 +573,7 @@ fn unwrap_closed(
             }
             None => Vec::new(),
         };
-        let p = Prepared::new(sub.mesh);
+        let p = Prepared::new(with_polygons(mesh, sub.mesh, &sub.xref, &tri_of[ci]));
         let mut ctx = Ctx {
             opts: &own,
             pins: None,

@@ -272,10 +272,19 @@ pub fn orbifold(p: &Prepared, opts: &OrbifoldOptions) -> Result<OrbifoldMap> {
     for &c in &cones {
         blocked[c as usize] = true;
     }
+    // Polygon diagonals stay uncut: an output with one UV per polygon corner could not hold
+    // a seam inside a polygon.
+    let closed: Vec<bool> = (0..p.topo.twin.len())
+        .map(|h| {
+            let g = p.topo.twin[h];
+            let face = |h: usize| p.mesh.tri_face.get(h / 3).copied();
+            g != NONE && face(h).is_some() && face(h) == face(g as usize)
+        })
+        .collect();
     let mut path = vec![cones[0]];
     let mut at = vec![0usize];
     for s in 0..k - 1 {
-        let seg = shortest_path(&p.mesh.positions, &p.topo, cones[s], cones[s + 1], &blocked)
+        let seg = shortest_path(&p.mesh.positions, &p.topo, cones[s], cones[s + 1], &blocked, &closed)
             .ok_or_else(|| {
                 Error::Invalid(format!(
                     "orbifold: no edge path joins cone {} to cone {} without crossing the cut so far",

@@ -160,16 +160,18 @@ pub fn cut_along(topo: &Topology, edges: &[[u32; 2]]) -> Cut {
 }
 
 /// The shortest edge path (Dijkstra, Euclidean edge lengths) from `from` to `to` that enters no
-/// vertex with `blocked[v]` (the ends excepted), as its vertices in order; `None` when there is
-/// none.
+/// vertex with `blocked[v]` (the ends excepted) and walks no half-edge `h` with `closed[h]`
+/// (e.g. polygon diagonals, which a per-corner UV output cannot cut), as its vertices in order;
+/// `None` when there is none.
 pub fn shortest_path(
     positions: &[[f64; 3]],
     topo: &Topology,
     from: u32,
     to: u32,
     blocked: &[bool],
+    closed: &[bool],
 ) -> Option<Vec<u32>> {
-    let (dist, prev) = dijkstra(positions, topo, &[from], Some((to, blocked)));
+    let (dist, prev) = dijkstra(positions, topo, &[from], Some((to, blocked, closed)));
     if !dist[to as usize].is_finite() {
         return None;
     }
@@ -187,18 +189,22 @@ pub fn edge_distances(positions: &[[f64; 3]], topo: &Topology, sources: &[u32]) 
 }
 
 /// Dijkstra from `sources` over the edges of `topo`'s triangles: distances and predecessors.
-/// With `target = Some((to, blocked))` it stops at `to` and never enters another blocked vertex.
+/// With `target = Some((to, blocked, closed))` it stops at `to`, never enters another blocked
+/// vertex and never walks a closed half-edge (nor its twin).
 fn dijkstra(
     positions: &[[f64; 3]],
     topo: &Topology,
     sources: &[u32],
-    target: Option<(u32, &[bool])>,
+    target: Option<(u32, &[bool], &[bool])>,
 ) -> (Vec<f64>, Vec<u32>) {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
     let n = topo.num_vertices;
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
     for h in 0..3 * topo.triangles.len() {
+        if target.is_some_and(|(_, _, closed)| closed[h]) {
+            continue;
+        }
         let (a, b) = (topo.from(h), topo.to(h));
         adj[a as usize].push(b);
         adj[b as usize].push(a);
@@ -214,11 +220,11 @@ fn dijkstra(
         if d > dist[v as usize] {
             continue;
         }
-        if target.is_some_and(|(to, _)| to == v) {
+        if target.is_some_and(|(to, _, _)| to == v) {
             break;
         }
         for &w in &adj[v as usize] {
-            if target.is_some_and(|(to, blocked)| w != to && blocked[w as usize]) {
+            if target.is_some_and(|(to, blocked, _)| w != to && blocked[w as usize]) {
                 continue;
             }
             let (p, q) = (positions[v as usize], positions[w as usize]);

@@ -59,6 +59,26 @@ impl UvMesh {
                 .unwrap_or_default();
             out.push_face(f, poly)?;
         }
+        // The input's own triangulation (`Mesh::choose_fans` picked each polygon's fan), not the
+        // plain fans `push_face` makes, so the triangles measured are the ones mapped.
+        if out.triangles.len() == mesh.triangles.len() {
+            for (t, tri) in mesh.triangles.iter().enumerate() {
+                let f = mesh.tri_face[t] as usize;
+                let (lo, hi) = (
+                    mesh.face_offsets[f] as usize,
+                    mesh.face_offsets[f + 1] as usize,
+                );
+                let face = &mesh.face_vertices[lo..hi];
+                let new = tri.map(|v| {
+                    face.iter()
+                        .position(|&c| c == v)
+                        .and_then(|j| corners.get(lo + j).copied())
+                });
+                if let [Some(a), Some(b), Some(c)] = new {
+                    out.triangles[t] = [a, b, c];
+                }
+            }
+        }
         Ok(UvMesh {
             mesh: out,
             uv,
@@ -137,4 +157,26 @@ pub(crate) fn check_uv_args(
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dart whose fan from its first corner folds: the mesh fans from the notch instead, and
+    /// the UV mesh read back keeps that fan rather than re-fanning from the first corner.
+    #[test]
+    fn uv_mesh_keeps_the_chosen_fans() {
+        let pos = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.5, 0.0],
+            [2.0, 0.0, 0.0],
+            [1.0, 2.0, 0.0],
+        ];
+        let mesh = Mesh::from_polygons(pos, &[vec![0, 1, 2, 3]]).unwrap();
+        assert_eq!(mesh.triangles[0][0], 1, "the fan starts at the notch");
+        let uv = vec![[0.0, 0.0], [1.0, 0.5], [2.0, 0.0], [1.0, 2.0]];
+        let u = UvMesh::split(&mesh, vec![0, 1, 2, 3], uv, &mesh.face_vertices).unwrap();
+        assert_eq!(u.mesh.triangles, mesh.triangles);
+    }
 }
