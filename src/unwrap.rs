@@ -207,13 +207,14 @@ pub fn unwrap(
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<UnwrapResult> {
     (opts.limits).check_job(mesh.source.as_deref(), Job::Param, mesh.num_faces() as u64)?;
-    if opts.cut == CutMode::Auto {
-        return unwrap_cut(mesh, opts, progress);
-    }
     let spec = registry::spec(opts.method)?;
     let needs = spec.needs(opts);
+    // A method that cuts closed components itself ignores `--cut`.
     if needs.closed {
         return unwrap_closed(mesh, opts, progress);
+    }
+    if opts.cut == CutMode::Auto {
+        return unwrap_cut(mesh, opts, progress);
     }
     let t0 = Instant::now();
     let topo = Topology::new(mesh);

@@ -11,8 +11,8 @@ use clap::ValueEnum;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use unfold::cli::{
-    AtlasArgs, BackendArg, BoundaryArg, ChartMethodArg, CutArg, InitArg, InputArgs, OnOff,
-    ParamArgs, PreconditionerArg,
+    AtlasArgs, BackendArg, BoundaryArg, ChartMethodArg, ConePlacementArg, CutArg, InitArg,
+    InputArgs, OnOff, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg, ParamArgs, PreconditionerArg,
 };
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
@@ -180,6 +180,14 @@ fn atlas_args(
     })
 }
 
+/// `--method orbifold`'s keyword arguments as Python passes them.
+struct OrbifoldKw {
+    orbifold: String,
+    cones: Option<Vec<u32>>,
+    placement: String,
+    weights: String,
+}
+
 /// `unfold param`'s arguments (the CLI's own struct, whose `options()` builds the library's).
 #[allow(clippy::too_many_arguments)]
 fn param_args(
@@ -194,6 +202,7 @@ fn param_args(
     preconditioner: &str,
     cut: &str,
     injective: bool,
+    orbifold: &OrbifoldKw,
     input_args: InputArgs,
 ) -> PyResult<ParamArgs> {
     // Also false for NaN.
@@ -215,6 +224,16 @@ fn param_args(
         preconditioner: value::<PreconditionerArg>(py, "preconditioner", preconditioner)?,
         cut: value::<CutArg>(py, "cut", cut)?,
         injective: if injective { OnOff::On } else { OnOff::Off },
+        orbifold: OrbifoldArgs {
+            orbifold: value::<OrbifoldArg>(py, "orbifold", &orbifold.orbifold)?,
+            cones: orbifold.cones.clone().unwrap_or_default(),
+            cone_placement: value::<ConePlacementArg>(py, "cone_placement", &orbifold.placement)?,
+            orbifold_weights: value::<OrbifoldWeightsArg>(
+                py,
+                "orbifold_weights",
+                &orbifold.weights,
+            )?,
+        },
         report: None,
         preview: None,
         quiet: true,
@@ -227,7 +246,8 @@ fn param_args(
 #[pyfunction]
 #[pyo3(signature = (input, output, *, report=None, method="arap", boundary="circle",
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
-    preconditioner="multigrid", cut="none", injective=false, uv_set=0, allow_outside_paths=false,
+    preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
+    cone_placement="far", orbifold_weights="mean-value", uv_set=0, allow_outside_paths=false,
     max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
 fn param_file(
@@ -245,6 +265,10 @@ fn param_file(
     preconditioner: &str,
     cut: &str,
     injective: bool,
+    orbifold: &str,
+    cones: Option<Vec<u32>>,
+    cone_placement: &str,
+    orbifold_weights: &str,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -265,6 +289,12 @@ fn param_file(
         preconditioner,
         cut,
         injective,
+        &OrbifoldKw {
+            orbifold: orbifold.to_string(),
+            cones,
+            placement: cone_placement.to_string(),
+            weights: orbifold_weights.to_string(),
+        },
         ia,
     )?;
     args.input = input;
@@ -416,7 +446,8 @@ fn atlas<'py>(
 #[pyfunction]
 #[pyo3(signature = (vertices, faces, *, method="arap", boundary="circle", iterations=100,
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
-    preconditioner="multigrid", cut="none", injective=false, max_faces=None, max_memory=None,
+    preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
+    cone_placement="far", orbifold_weights="mean-value", max_faces=None, max_memory=None,
     progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
 fn param<'py>(
@@ -433,6 +464,10 @@ fn param<'py>(
     preconditioner: &str,
     cut: &str,
     injective: bool,
+    orbifold: &str,
+    cones: Option<Vec<u32>>,
+    cone_placement: &str,
+    orbifold_weights: &str,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -452,6 +487,12 @@ fn param<'py>(
         preconditioner,
         cut,
         injective,
+        &OrbifoldKw {
+            orbifold: orbifold.to_string(),
+            cones,
+            placement: cone_placement.to_string(),
+            weights: orbifold_weights.to_string(),
+        },
         input_args(max_faces, None, max_memory),
     )?;
     let opts = args.options().py(py)?;
@@ -566,7 +607,22 @@ fn metrics(
         let topo = Topology::new(&uv_mesh);
         let frames = Frames::new(&uv_mesh);
         let m = unfold::distortion::metrics(&uv_mesh, &topo, &frames, &uvs);
-        Ok(serde_json::to_string(&m).unwrap_or_default())
+        // As `unfold metrics --json`: the seams across the input's edges.
+        let corner: Vec<[[f64; 2]; 3]> = match &tf {
+            Some(tf) => tf.iter().map(|t| t.map(|v| uvs[v as usize])).collect(),
+            None => (mesh.triangles.iter())
+                .map(|t| t.map(|v| uvs[v as usize]))
+                .collect(),
+        };
+        let seams = unfold::distortion::seams::seam_check(&Topology::new(&mesh), &corner);
+        let mut j = serde_json::to_value(&m).unwrap_or_default();
+        if let Some(o) = j.as_object_mut() {
+            o.insert(
+                "seams".into(),
+                serde_json::to_value(&seams).unwrap_or_default(),
+            );
+        }
+        Ok(j.to_string())
     })
 }
 

@@ -114,8 +114,32 @@ def test_every_cli_method_runs(disk):
     names = [m["name"] for m in unfold_uv.methods()]
     assert {"arap", "lscm", "scp", "bff", "abf", "linear-abf", "slim", "tutte-uniform", "tutte-cotan", "tutte-mvc", "tutte-floater"} <= set(names)
     for m in unfold_uv.methods():
+        if m["name"] == "orbifold":
+            continue  # closed genus-0 meshes only: test_orbifold_is_seamless_and_flip_free
         for name in [m["name"], *m["aliases"]]:
             r = unfold_uv.param(v, f, name, backend="cpu", iterations=5)
             assert r.uv.shape == (len(v), 2) and np.isfinite(r.uv).all()
             assert r.report["method"] == name
             assert r.report["metrics"]["flipped"] == 0, name
+
+
+@pytest.mark.parametrize("orbifold", ["442", "333", "632", "2222"])
+def test_orbifold_is_seamless_and_flip_free(shared, orbifold):
+    """method="orbifold" on a closed genus-0 mesh: per-corner UVs with no flipped triangle
+    (signed areas computed here), and the seam check finds the orbifold's cone angles."""
+    m = unfold_uv.load(shared / "c3d_spot.obj")
+    r = unfold_uv.param(m.vertices, m.faces, "orbifold", orbifold=orbifold, backend="cpu")
+    t = r.uv[r.uv_faces]
+    area = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (area > 0).all()
+    met = unfold_uv.metrics(m.vertices, m.faces, r.uv, uv_faces=r.uv_faces)
+    assert met["flipped"] == 0
+    assert met["seams"]["max_mismatch"] < 1e-12
+    angles = sorted(a for _, a in met["seams"]["cones"])
+    want = sorted({"442": [0.5, 1, 0.5], "333": [2 / 3] * 3, "632": [1, 2 / 3, 1 / 3], "2222": [1] * 4}[orbifold])
+    np.testing.assert_allclose(angles, np.pi * np.array(want), atol=1e-9)
+    o = r.report["components"][0]["orbifold"]
+    assert o["orbifold"] == orbifold and o["flipped"] == 0
+    cones = [c["vertex"] for c in o["cones"]]
+    again = unfold_uv.param(m.vertices, m.faces, "orbifold", orbifold=orbifold, cones=cones, backend="cpu")
+    np.testing.assert_array_equal(again.uv, r.uv)

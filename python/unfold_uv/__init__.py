@@ -596,6 +596,10 @@ def param(
     preconditioner: str = "multigrid",
     cut: str = "none",
     injective: bool = False,
+    orbifold: str = "442",
+    cones: Optional[Sequence[int]] = None,
+    cone_placement: str = "far",
+    orbifold_weights: str = "mean-value",
     progress: Optional[Progress] = None,
     report: bool = True,
     max_faces: Optional[int] = None,
@@ -620,6 +624,12 @@ def param(
     cut : ``"none"`` or ``"auto"`` (cut closed, higher-genus and holed components to disks)
     injective : ARAP: where its map flips or overlaps its boundary, the bijective ARAP
         (a vanishing barrier over the chart and a scaffold) instead, as ``--injective on``
+    orbifold, cones, cone_placement, orbifold_weights : ``method="orbifold"`` (closed genus-0
+        meshes, cut through the cones, so ``uv_faces`` is per corner): ``"442"``, ``"333"``,
+        ``"632"`` or ``"2222"``; cone vertex indices in cut-path order (default: placed
+        ``"far"`` apart or at the largest ``"curvature"``); ``"mean-value"`` (bijective) or
+        ``"cotan"`` weights. The report's ``components[i].orbifold`` has the cones, each
+        seam's rotation and the seam mismatch
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -639,6 +649,10 @@ def param(
         preconditioner=preconditioner,
         cut=cut,
         injective=injective,
+        orbifold=orbifold,
+        cones=None if cones is None else [int(c) for c in cones],
+        cone_placement=cone_placement,
+        orbifold_weights=orbifold_weights,
         max_faces=max_faces,
         max_memory=max_memory,
         progress=progress,
