@@ -56,8 +56,8 @@ pub enum MeshErrorKind {
     SeveralBoundaryLoops { loops: usize },
     /// A component of genus > 0 (handles): no planar map without a cut.
     HigherGenus { genus: usize },
-    /// A component that is not a closed genus-0 surface, where the method maps only those
-    /// (the orbifold maps).
+    /// A component that is not a closed surface of genus 0 or 1, where the method maps only
+    /// those (the orbifold maps).
     NotSphere { loops: usize, euler: i64 },
     /// A triangle of zero 3D area, where a method's energy is undefined (SLIM's is infinite).
     DegenerateTriangle,
@@ -157,7 +157,7 @@ impl std::fmt::Display for MeshError {
             )?,
             NotSphere { loops, euler } => write!(
                 f,
-                "component has {loops} boundary loops and Euler characteristic {euler}: this method maps closed genus-0 surfaces only (0 loops, Euler characteristic 2; fill the holes first, or use `--cut auto` with a disk method)"
+                "component has {loops} boundary loops and Euler characteristic {euler}: this method maps closed genus-0 and genus-1 surfaces only (0 loops, Euler characteristic 2 or 0; fill the holes first, or use `--cut auto` with a disk method)"
             )?,
             DegenerateTriangle => write!(
                 f,

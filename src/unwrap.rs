@@ -467,7 +467,8 @@ fn face_lines(mesh: &Mesh, tris: &[usize], m: &Mesh) -> Vec<u32> {
 }
 
 /// [`unwrap()`] for a method that maps closed components whole and cuts them itself
-/// ([`crate::methods::Needs::closed`]): every component must be a closed genus-0 surface
+/// ([`crate::methods::Needs::closed`]): every component must be a closed surface of genus 0
+/// or 1
 /// (after non-manifold edges are repaired); the method's cuts are joined into one cut mesh
 /// (the input's vertices keep their index for their first copy, the other copies appended)
 /// and the components laid out side by side.
@@ -512,7 +513,7 @@ fn unwrap_closed(
     }
     let validation = validate(mesh, &topo)?;
     for (ci, comp) in topo.components.iter().enumerate() {
-        if !comp.boundary_loops.is_empty() || comp.genus != 0.0 {
+        if !comp.boundary_loops.is_empty() || !(comp.genus == 0.0 || comp.genus == 1.0) {
             let first = topo
                 .tri_component
                 .iter()

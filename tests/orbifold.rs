@@ -1,4 +1,5 @@
-//! Orbifold Tutte embeddings on every closed genus-0 mesh of `../shared/meshes` and on
+//! Orbifold Tutte embeddings on every closed genus-0 mesh of `../shared/meshes` (and the
+//! flat-torus maps of its genus-1 ones) and on
 //! generated marching-tetrahedra surfaces: flip-free with mean-value weights and seamless, both
 //! judged here from the returned UVs alone (flips by signed area; seams by
 //! `distortion::seams::seam_check` on the input's edges, which also recovers the cones and
@@ -65,6 +66,19 @@ fn check(name: &str, mesh: &Mesh, kind: Orbifold, placement: ConePlacement) -> O
         "{name} {kind:?}: seam mismatch {}",
         s.max_mismatch
     );
+    let torus = r
+        .components
+        .iter()
+        .any(|c| c.orbifold.as_ref().is_some_and(|o| o.orbifold == "torus"));
+    if torus {
+        // A flat torus has no cones: every seam vertex's UV angles sum to 2π.
+        assert!(s.cones.is_empty(), "{name}: cones on a torus {:?}", s.cones);
+        assert_eq!(r.components.len(), 1);
+        let o = r.components[0].orbifold.as_ref().unwrap();
+        assert_eq!((o.flipped, o.cones.len()), (0, 0));
+        assert!(o.lattice.is_some() && o.seam_mismatch <= 1e-12);
+        return Some(());
+    }
     let k = kind.angles().len();
     let comps = r.components.len();
     let mut want: Vec<f64> = (0..comps)
@@ -115,9 +129,9 @@ fn every_closed_genus_0_corpus_mesh_maps_seamlessly_without_flips() {
             check(&row.file, &mesh, Orbifold::O442, ConePlacement::Curvature);
         }
     }
-    // 12 closed genus-0 meshes, the platonic shelf (5 closed components), and two that are
-    // closed genus 0 once a pinched vertex is split (the hourglass, c3d_cow).
-    assert!(mapped.len() >= 15, "only {mapped:?}");
+    // 12 closed genus-0 meshes, the platonic shelf (5 closed components), two that are closed
+    // genus 0 once a pinched vertex is split (the hourglass, c3d_cow), and two tori.
+    assert!(mapped.len() >= 17, "only {mapped:?}");
     for name in [
         "c3d_igea.obj",
         "gc_hourglass_ico.obj",

@@ -11,6 +11,7 @@
 //! `solve`, `backend`, `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
 
 pub mod bijective;
+pub mod flat_torus;
 pub mod iterative;
 pub mod options;
 pub mod registry;

@@ -2,7 +2,9 @@
 //! seamlessly onto a Euclidean orbifold, the sphere with three or four cones whose angles tile
 //! the plane ([`Orbifold`]); with positive (mean-value) weights the map is bijective onto it.
 //!
-//! Imports `super::{Prepared, spec, options}`, `mesh` (the cut, edge paths, topology),
+//! A closed genus-1 surface gets the toric case instead ([`super::flat_torus`]).
+//!
+//! Imports `super::{Prepared, spec, options, flat_torus}`, `mesh` (the cut, edge paths, topology),
 //! `geometry` (mean-value weights), `solve` and `error`; never `gpu`, `atlas` or the CLI.
 //!
 //! The cut: shortest edge paths `c1 → c2 → … → ck` through the cones, each avoiding the earlier
@@ -246,9 +248,14 @@ struct Affine {
 pub fn orbifold(p: &Prepared, opts: &OrbifoldOptions) -> Result<OrbifoldMap> {
     let n = p.mesh.num_vertices();
     let comps = &p.topo.components;
-    if comps.len() != 1 || !p.topo.boundary_loops.is_empty() || comps[0].genus != 0.0 {
+    let closed = comps.len() == 1 && p.topo.boundary_loops.is_empty();
+    if closed && comps[0].genus == 1.0 {
+        let (cut, uv, report) = super::flat_torus::flat_torus(p, opts)?;
+        return Ok(OrbifoldMap { cut, uv, report });
+    }
+    if !closed || comps[0].genus != 0.0 {
         return Err(Error::Invalid(format!(
-            "orbifold maps one closed genus-0 surface: this one has {} components, {} boundary loops, genus {}",
+            "orbifold maps one closed surface of genus 0 or 1: this one has {} components, {} boundary loops, genus {}",
             comps.len(),
             p.topo.boundary_loops.len(),
             comps.first().map_or(0.0, |c| c.genus)
@@ -450,6 +457,7 @@ pub fn orbifold(p: &Prepared, opts: &OrbifoldOptions) -> Result<OrbifoldMap> {
             .collect(),
         flipped,
         seam_mismatch: if diag > 0.0 { mismatch / diag } else { mismatch },
+        lattice: None,
     };
     Ok(OrbifoldMap { cut, uv, report })
 }

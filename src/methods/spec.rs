@@ -191,6 +191,9 @@ pub struct OrbifoldReport {
     pub flipped: usize,
     /// The largest `|x′ − T(x)|` over twin vertices, relative to the UV bounding-box diagonal.
     pub seam_mismatch: f64,
+    /// The flat torus (genus 1): the lattice vectors `t1, t2`; the seams are its translations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<[[f64; 2]; 2]>,
 }
 
 impl OrbifoldReport {
