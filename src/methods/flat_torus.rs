@@ -101,8 +101,11 @@ fn pairing(cut: &Cut, ct: &Topology) -> Result<Pairing> {
     })
 }
 
+/// Integer lattice coefficients, one pair per cut vertex copy or per branch.
+type Coefficients = Vec<[i64; 2]>;
+
 /// Integer offsets `(o1, o2)` of every cut vertex copy and the branches' lattice coefficients.
-fn offsets(cut: &Cut, pr: &Pairing) -> Result<(Vec<[i64; 2]>, Vec<[i64; 2]>)> {
+fn offsets(cut: &Cut, pr: &Pairing) -> Result<(Coefficients, Coefficients)> {
     let m = pr.lp.len();
     let nb = pr.branches;
     let nc = cut.xref.len();
