@@ -1,0 +1,76 @@
+//! `unfold param`'s options of `--method orbifold`: the orbifold, the cones, their placement and
+//! the weights, as clap arguments and as the library's [`OrbifoldOptions`].
+//!
+//! Imports `methods::options` only; only `cli` imports it.
+
+use clap::ValueEnum;
+
+use crate::methods::options::{ConePlacement, Orbifold, OrbifoldOptions, TutteWeights};
+
+/// `--method orbifold`'s options.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct OrbifoldArgs {
+    /// Orbifold: cone angles {π/2, π, π/2} (442, a square), {2π/3 ×3} (333), {π, 2π/3, π/3}
+    /// (632) or {π ×4} (2222).
+    #[arg(long, value_enum, default_value_t = OrbifoldArg::O442)]
+    pub orbifold: OrbifoldArg,
+    /// Cone vertices `I,J,K[,L]` (0-based, in cut-path order); default: placed by
+    /// `--cone-placement`.
+    #[arg(long, value_delimiter = ',')]
+    pub cones: Vec<u32>,
+    /// Where cones go when `--cones` is not given: far apart, or at the largest curvature.
+    #[arg(long, value_enum, default_value_t = ConePlacementArg::Far)]
+    pub cone_placement: ConePlacementArg,
+    /// Orbifold weights: mean-value (bijective on any mesh) or cotan (harmonic, symmetric).
+    #[arg(long, value_enum, default_value_t = OrbifoldWeightsArg::MeanValue)]
+    pub orbifold_weights: OrbifoldWeightsArg,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum OrbifoldArg {
+    #[default]
+    #[value(name = "442")]
+    O442,
+    #[value(name = "333")]
+    O333,
+    #[value(name = "632")]
+    O632,
+    #[value(name = "2222")]
+    O2222,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum ConePlacementArg {
+    #[default]
+    Far,
+    Curvature,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum OrbifoldWeightsArg {
+    #[default]
+    MeanValue,
+    Cotan,
+}
+
+impl OrbifoldArgs {
+    pub fn options(&self) -> OrbifoldOptions {
+        OrbifoldOptions {
+            kind: match self.orbifold {
+                OrbifoldArg::O442 => Orbifold::O442,
+                OrbifoldArg::O333 => Orbifold::O333,
+                OrbifoldArg::O632 => Orbifold::O632,
+                OrbifoldArg::O2222 => Orbifold::O2222,
+            },
+            cones: self.cones.clone(),
+            placement: match self.cone_placement {
+                ConePlacementArg::Far => ConePlacement::Far,
+                ConePlacementArg::Curvature => ConePlacement::Curvature,
+            },
+            weights: match self.orbifold_weights {
+                OrbifoldWeightsArg::MeanValue => TutteWeights::MeanValue,
+                OrbifoldWeightsArg::Cotan => TutteWeights::Cotan,
+            },
+        }
+    }
+}
