@@ -795,7 +795,10 @@ fn metrics_cmd(path: &Path, as_json: bool, load: &io::LoadOptions) -> Result<()>
     println!("  MIPS                {}", opt(m.mips));
     println!("  AMIPS               {}", opt(m.amips));
     println!("  symmetric Dirichlet {}", opt(m.symmetric_dirichlet));
-    println!("  area distortion     {:.6}", m.area_distortion);
+    println!(
+        "  area distortion     {:.6}  at the best scale {:.6}",
+        m.area_distortion, m.area_distortion_best_scale
+    );
     println!(
         "  stretch max s1 {:.6}  min s2 {:.6}",
         m.max_sigma, m.min_singular

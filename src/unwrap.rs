@@ -209,8 +209,9 @@ pub fn unwrap(
     (opts.limits).check_job(mesh.source.as_deref(), Job::Param, mesh.num_faces() as u64)?;
     let spec = registry::spec(opts.method)?;
     let needs = spec.needs(opts);
-    // A method that cuts closed components itself ignores `--cut`.
-    if needs.closed {
+    // A method that cuts closed components itself ignores `--cut`; one that maps disks too
+    // cuts closed meshes itself only when no `--cut` is asked for.
+    if needs.closed || (needs.closed_too && opts.cut == CutMode::None && all_closed(mesh)) {
         return unwrap_closed(mesh, opts, progress);
     }
     if opts.cut == CutMode::Auto {
@@ -387,6 +388,13 @@ pub fn unwrap(
         backend,
         fallback,
     })
+}
+
+/// Whether every component of `mesh` is closed (no boundary edge; pinched or non-manifold
+/// edges do not count as boundary, the repair pairs them).
+fn all_closed(mesh: &Mesh) -> bool {
+    let topo = Topology::new(mesh);
+    topo.boundary_loops.is_empty() && !mesh.triangles.is_empty()
 }
 
 /// The shift of each component's UVs that lays them side by side along `u`, 5% of the

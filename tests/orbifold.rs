@@ -182,3 +182,40 @@ fn a_disk_is_refused_with_the_reason() {
     assert!(e.to_string().contains("closed genus-0"));
     let _ = PI;
 }
+
+/// `bff` on a closed genus-0 mesh: cones placed greedily, the cut through them flattened with
+/// BFF; no flips on these two, and less area distortion (mean `|ln σ1σ2|` at the best scale)
+/// than one cut flattened by LSCM.
+#[test]
+fn bff_through_cones_beats_a_single_cut_lscm_on_area() {
+    use unfold::methods::bff_cones::best_scale_area_distortion;
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    for name in ["c3d_spot.obj", "bff_bunny.obj"] {
+        let mesh = io::load(&dir.join(name)).unwrap();
+        let run = |method: &str, cut: unfold::unwrap::CutMode| {
+            let opts = UnwrapOptions {
+                method: unfold::methods::registry::method(method).unwrap(),
+                cut,
+                ..Default::default()
+            };
+            let r = unwrap(&mesh, &opts, &mut |_| true).unwrap();
+            let cm = r.cut_mesh.clone().expect("a cut");
+            (
+                best_scale_area_distortion(&cm.triangles, &cm.positions, &r.uv),
+                r,
+            )
+        };
+        let (bff, r) = run("bff", unfold::unwrap::CutMode::None);
+        let (lscm, _) = run("lscm", unfold::unwrap::CutMode::Auto);
+        let o = r.components[0].orbifold.as_ref().expect("a cone report");
+        assert_eq!(o.orbifold, "bff-cones");
+        assert_eq!(o.flipped, 0, "{name}");
+        assert!(o.cones.len() >= 3 && o.cones.len() <= 8);
+        assert!(
+            bff.is_finite() && bff < lscm,
+            "{name}: BFF {bff} against LSCM {lscm}"
+        );
+    }
+}

@@ -186,6 +186,8 @@ struct OrbifoldKw {
     cones: Option<Vec<u32>>,
     placement: String,
     weights: String,
+    max_cones: usize,
+    area_distortion: f64,
 }
 
 /// `unfold param`'s arguments (the CLI's own struct, whose `options()` builds the library's).
@@ -233,6 +235,8 @@ fn param_args(
                 "orbifold_weights",
                 &orbifold.weights,
             )?,
+            max_cones: orbifold.max_cones,
+            area_distortion: orbifold.area_distortion,
         },
         report: None,
         preview: None,
@@ -247,7 +251,8 @@ fn param_args(
 #[pyo3(signature = (input, output, *, report=None, method="arap", boundary="circle",
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
-    cone_placement="far", orbifold_weights="mean-value", uv_set=0, allow_outside_paths=false,
+    cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
+    uv_set=0, allow_outside_paths=false,
     max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
 fn param_file(
@@ -269,6 +274,8 @@ fn param_file(
     cones: Option<Vec<u32>>,
     cone_placement: &str,
     orbifold_weights: &str,
+    max_cones: usize,
+    area_distortion: f64,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -294,6 +301,8 @@ fn param_file(
             cones,
             placement: cone_placement.to_string(),
             weights: orbifold_weights.to_string(),
+            max_cones,
+            area_distortion,
         },
         ia,
     )?;
@@ -447,7 +456,8 @@ fn atlas<'py>(
 #[pyo3(signature = (vertices, faces, *, method="arap", boundary="circle", iterations=100,
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
-    cone_placement="far", orbifold_weights="mean-value", max_faces=None, max_memory=None,
+    cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
+    max_faces=None, max_memory=None,
     progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
 fn param<'py>(
@@ -468,6 +478,8 @@ fn param<'py>(
     cones: Option<Vec<u32>>,
     cone_placement: &str,
     orbifold_weights: &str,
+    max_cones: usize,
+    area_distortion: f64,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -492,6 +504,8 @@ fn param<'py>(
             cones,
             placement: cone_placement.to_string(),
             weights: orbifold_weights.to_string(),
+            max_cones,
+            area_distortion,
         },
         input_args(max_faces, None, max_memory),
     )?;

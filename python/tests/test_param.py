@@ -143,3 +143,16 @@ def test_orbifold_is_seamless_and_flip_free(shared, orbifold):
     cones = [c["vertex"] for c in o["cones"]]
     again = unfold_uv.param(m.vertices, m.faces, "orbifold", orbifold=orbifold, cones=cones, backend="cpu")
     np.testing.assert_array_equal(again.uv, r.uv)
+
+
+def test_bff_through_cones_on_a_closed_mesh(shared):
+    """method="bff" on a closed mesh: cones placed, per-corner UVs without flips, at most
+    max_cones cones with their angles closing up by Gauss-Bonnet (sum of defects 4 pi)."""
+    m = unfold_uv.load(shared / "c3d_spot.obj")
+    r = unfold_uv.param(m.vertices, m.faces, "bff", max_cones=6, area_distortion=0.1)
+    t = r.uv[r.uv_faces]
+    area = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (area > 0).all()
+    cones = r.report["components"][0]["orbifold"]["cones"]
+    assert 3 <= len(cones) <= 6
+    assert sum(2 * np.pi - c["angle"] for c in cones) == pytest.approx(4 * np.pi, abs=1e-8)

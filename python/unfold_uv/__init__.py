@@ -600,6 +600,8 @@ def param(
     cones: Optional[Sequence[int]] = None,
     cone_placement: str = "far",
     orbifold_weights: str = "mean-value",
+    max_cones: int = 8,
+    area_distortion: float = 0.25,
     progress: Optional[Progress] = None,
     report: bool = True,
     max_faces: Optional[int] = None,
@@ -629,7 +631,10 @@ def param(
         ``"632"`` or ``"2222"``; cone vertex indices in cut-path order (default: placed
         ``"far"`` apart or at the largest ``"curvature"``); ``"mean-value"`` (bijective) or
         ``"cotan"`` weights. The report's ``components[i].orbifold`` has the cones, each
-        seam's rotation and the seam mismatch
+        seam's rotation and the seam mismatch. A closed genus-1 mesh gets a flat-torus map
+    max_cones, area_distortion : ``method="bff"`` on a closed genus-0 mesh: cones placed
+        greedily (at most ``max_cones``, without ``cones``) until the mean ``|ln σ1σ2|`` at the
+        best scale is at most ``area_distortion``; the cut through them flattened by BFF
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -653,6 +658,8 @@ def param(
         cones=None if cones is None else [int(c) for c in cones],
         cone_placement=cone_placement,
         orbifold_weights=orbifold_weights,
+        max_cones=max_cones,
+        area_distortion=area_distortion,
         max_faces=max_faces,
         max_memory=max_memory,
         progress=progress,

@@ -1,5 +1,6 @@
-//! `unfold param`'s options of `--method orbifold`: the orbifold, the cones, their placement and
-//! the weights, as clap arguments and as the library's [`OrbifoldOptions`].
+//! `unfold param`'s options of the cone methods (`--method orbifold`, and `bff` on closed meshes):
+//! the orbifold, the cones, their placement, the weights and BFF's cone budget, as clap
+//! arguments and as the library's [`OrbifoldOptions`].
 //!
 //! Imports `methods::options` only; only `cli` imports it.
 
@@ -8,7 +9,7 @@ use clap::ValueEnum;
 use crate::methods::options::{ConePlacement, Orbifold, OrbifoldOptions, TutteWeights};
 
 /// `--method orbifold`'s options.
-#[derive(clap::Args, Clone, Debug, Default)]
+#[derive(clap::Args, Clone, Debug)]
 pub struct OrbifoldArgs {
     /// Orbifold: cone angles {π/2, π, π/2} (442, a square), {2π/3 ×3} (333), {π, 2π/3, π/3}
     /// (632) or {π ×4} (2222).
@@ -24,6 +25,13 @@ pub struct OrbifoldArgs {
     /// Orbifold weights: mean-value (bijective on any mesh) or cotan (harmonic, symmetric).
     #[arg(long, value_enum, default_value_t = OrbifoldWeightsArg::MeanValue)]
     pub orbifold_weights: OrbifoldWeightsArg,
+    /// BFF on a closed mesh: cones placed at most (without `--cones`).
+    #[arg(long, default_value_t = 8)]
+    pub max_cones: usize,
+    /// BFF on a closed mesh: stop placing cones once the area distortion (mean |ln σ1σ2| at the
+    /// best scale) is at most this.
+    #[arg(long, default_value_t = 0.25)]
+    pub area_distortion: f64,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
@@ -71,6 +79,22 @@ impl OrbifoldArgs {
                 OrbifoldWeightsArg::MeanValue => TutteWeights::MeanValue,
                 OrbifoldWeightsArg::Cotan => TutteWeights::Cotan,
             },
+            max_cones: self.max_cones,
+            area_target: self.area_distortion,
+        }
+    }
+}
+
+impl Default for OrbifoldArgs {
+    fn default() -> Self {
+        let o = OrbifoldOptions::default();
+        OrbifoldArgs {
+            orbifold: OrbifoldArg::O442,
+            cones: Vec::new(),
+            cone_placement: ConePlacementArg::Far,
+            orbifold_weights: OrbifoldWeightsArg::MeanValue,
+            max_cones: o.max_cones,
+            area_distortion: o.area_target,
         }
     }
 }

@@ -29,6 +29,10 @@ pub struct Metrics {
     /// `|ln(s1 s2)|`, area-weighted mean over the non-flipped triangles with `s1 s2 > 0` (and
     /// normalised by *their* area; 0 if there are none); 0 for area-preserving maps.
     pub area_distortion: f64,
+    /// [`area_distortion`](Self::area_distortion) at the best uniform scale of the UVs,
+    /// `min_c mean |ln(s1 s2) − c|` ([`best_scale_log_area`]): 0 for maps that preserve area up
+    /// to one scale, so maps of different sizes compare.
+    pub area_distortion_best_scale: f64,
     /// MIPS energy `s1/s2 + s2/s1` (Hormann and Greiner 2000); 2 for similarities.
     pub mips: Option<f64>,
     /// Advanced MIPS (Fu, Liu and Guo 2015) with α = 1/2 and exponent scale 1:
@@ -149,25 +153,53 @@ impl Acc {
     }
 }
 
+/// `min_c Σ w |x − c| / Σ w` over `(x, w)` samples (`x = ln(s1 s2)`, `w` the 3D area): the
+/// mean log-area distortion after the best uniform scaling, attained at the weighted median of
+/// `x` (0 with no weight). Sorts `samples`.
+pub fn best_scale_log_area(samples: &mut [(f64, f64)]) -> f64 {
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = samples.iter().map(|s| s.1).sum();
+    if total <= 0.0 {
+        return 0.0;
+    }
+    let mut acc = 0.0;
+    let c = samples
+        .iter()
+        .find(|s| {
+            acc += s.1;
+            acc >= 0.5 * total
+        })
+        .map_or(0.0, |s| s.0);
+    samples.iter().map(|s| s.1 * (s.0 - c).abs()).sum::<f64>() / total
+}
+
 /// All distortion measures of `uv` on `mesh` ([`Metrics`]); `topo` must be built from `mesh`.
 ///
 /// The barrier energies (MIPS, AMIPS, symmetric Dirichlet) are `None` when any non-degenerate
 /// triangle is flipped or has `s2 = 0` (they are infinite there), or when the mean overflows.
 pub fn metrics(mesh: &Mesh, topo: &Topology, frames: &Frames, uv: &[[f64; 2]]) -> Metrics {
     let nt = mesh.triangles.len();
-    let partials: Vec<Acc> = (0..nt.div_ceil(CHUNK))
+    let partials: Vec<(Acc, Vec<(f64, f64)>)> = (0..nt.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut a = Acc::new();
+            let mut log_area = Vec::new();
             for t in c * CHUNK..nt.min((c + 1) * CHUNK) {
-                a.add(&eval_triangle(mesh, frames, uv, t));
+                let r = eval_triangle(mesh, frames, uv, t);
+                a.add(&r);
+                let j = Energy::Area.of(r.s[0], r.s[1]);
+                if !r.degenerate && !r.flipped && j > 0.0 {
+                    log_area.push((j.ln(), r.area_3d));
+                }
             }
-            a
+            (a, log_area)
         })
         .collect();
     let mut acc = Acc::new();
-    for p in &partials {
+    let mut log_area = Vec::with_capacity(nt);
+    for (p, l) in &partials {
         acc.merge(p);
+        log_area.extend_from_slice(l);
     }
     let have = acc.nondegenerate > 0 && acc.area > 0.0;
     let mean = |x: f64| if have { x / acc.area } else { 0.0 };
@@ -187,6 +219,7 @@ pub fn metrics(mesh: &Mesh, topo: &Topology, frames: &Frames, uv: &[[f64; 2]]) -
         } else {
             0.0
         },
+        area_distortion_best_scale: best_scale_log_area(&mut log_area),
         mips: barrier(acc.mips),
         amips: barrier(acc.amips),
         symmetric_dirichlet: barrier(acc.symdir),
@@ -315,6 +348,8 @@ mod tests {
             "{m:?}"
         );
         assert!((m.area_distortion - 4f64.ln()).abs() < tol);
+        // A uniform scale is no distortion at the best scale.
+        assert!(m.area_distortion_best_scale.abs() < tol);
         assert!((m.mips.unwrap() - 2.0).abs() < tol);
         assert!((m.symmetric_dirichlet.unwrap() - (8.0 + 0.5)).abs() < tol);
         let amips2 = (0.5f64 + 0.25 * (4.0 + 0.25)).exp();
@@ -502,5 +537,18 @@ mod tests {
             a.contains("\"flipped\":") && !a.contains("\"flipped\":0,"),
             "{a}"
         );
+    }
+
+    #[test]
+    fn best_scale_log_area_is_the_deviation_from_the_weighted_median() {
+        // Weights 1, 2, 1 at ln 2, ln 4, ln 8: the median ln 4, deviations ln 2 twice, so
+        // (ln 2 + ln 2) / 4.
+        let mut s = vec![(8f64.ln(), 1.0), (2f64.ln(), 1.0), (4f64.ln(), 2.0)];
+        let d = best_scale_log_area(&mut s);
+        assert!((d - 0.5 * 2f64.ln()).abs() < 1e-15, "{d}");
+        // Shifting every sample (rescaling the map) changes nothing.
+        let mut t: Vec<(f64, f64)> = s.iter().map(|&(x, w)| (x + 3.0, w)).collect();
+        assert!((best_scale_log_area(&mut t) - d).abs() < 1e-15);
+        assert_eq!(best_scale_log_area(&mut []), 0.0);
     }
 }

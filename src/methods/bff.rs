@@ -256,7 +256,7 @@ impl MethodSpec for BffMethod {
         "bff"
     }
     fn help(&self) -> &'static str {
-        "Boundary first flattening (Sawhney and Crane 2017): conformal, boundary lengths kept"
+        "Boundary first flattening (Sawhney and Crane 2017): conformal, boundary lengths kept; closed genus-0 meshes through cones"
     }
     fn label(&self) -> &'static str {
         "BFF"
@@ -264,6 +264,7 @@ impl MethodSpec for BffMethod {
     fn needs(&self, _: &UnwrapOptions) -> Needs {
         Needs {
             one_boundary_loop: true,
+            closed_too: true,
             ..Needs::default()
         }
     }
@@ -275,6 +276,18 @@ impl MethodSpec for BffMethod {
         Some(super::options::Method::Lscm)
     }
     fn run(&self, p: &Prepared, ctx: &mut Ctx) -> Result<MethodOutput> {
+        if p.topo.boundary_loops.is_empty() {
+            // A closed component: through cones ([`super::bff_cones`]).
+            let o = &ctx.opts.orbifold;
+            let c = super::bff_cones::bff_cones(p, &o.cones, o.max_cones, o.area_target)?;
+            ctx.solve_done();
+            return Ok(MethodOutput {
+                uv: c.uv,
+                cut: Some(c.cut),
+                orbifold: Some(c.report),
+                ..Default::default()
+            });
+        }
         let b = bff(p, None)?;
         ctx.solve_done();
         Ok(MethodOutput {

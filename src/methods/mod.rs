@@ -10,6 +10,7 @@
 //! Imports `geometry` only (and declares the method files); the method files import `geometry`,
 //! `solve`, `backend`, `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
 
+pub mod bff_cones;
 pub mod bijective;
 pub mod flat_torus;
 pub mod iterative;

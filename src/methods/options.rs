@@ -252,7 +252,8 @@ pub enum ConePlacement {
     Curvature,
 }
 
-/// Options of the orbifold Tutte embedding ([`super::orbifold`]).
+/// Options of the cone methods: the orbifold Tutte embedding ([`super::orbifold`]) and BFF on
+/// closed meshes ([`super::bff_cones`]); `cones` serves both.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct OrbifoldOptions {
     pub kind: Orbifold,
@@ -262,6 +263,10 @@ pub struct OrbifoldOptions {
     /// Mean-value weights (positive on any mesh, so the map is bijective) or cotangent weights
     /// (a symmetric system, the discrete harmonic map; may flip where weights are negative).
     pub weights: TutteWeights,
+    /// BFF on a closed mesh ([`super::bff_cones`]): cones placed at most (without `cones`),
+    /// and the area distortion (mean `|ln σ1σ2|` at the best scale) at which placing stops.
+    pub max_cones: usize,
+    pub area_target: f64,
 }
 
 impl Default for OrbifoldOptions {
@@ -271,6 +276,8 @@ impl Default for OrbifoldOptions {
             cones: Vec::new(),
             placement: ConePlacement::Far,
             weights: TutteWeights::MeanValue,
+            max_cones: 8,
+            area_target: 0.25,
         }
     }
 }

@@ -122,7 +122,7 @@ pub struct OrbifoldMap {
 }
 
 /// Angle defect `2π − Σθ` of every vertex.
-fn angle_defects(mesh: &Mesh) -> Vec<f64> {
+pub(crate) fn angle_defects(mesh: &Mesh) -> Vec<f64> {
     let mut k = vec![std::f64::consts::TAU; mesh.num_vertices()];
     for t in &mesh.triangles {
         let p = t.map(|v| mesh.positions[v as usize]);

@@ -25,6 +25,9 @@ pub struct Needs {
     /// The method maps a closed component and cuts it itself (returning the cut in
     /// [`MethodOutput::cut`]); [`crate::unwrap()`] hands it each closed component whole.
     pub closed: bool,
+    /// The method maps disks, and closed components too as `closed` methods do: a mesh whose
+    /// components are all closed goes that way unless a `--cut` is asked for.
+    pub closed_too: bool,
 }
 
 /// The energy a batch summary reports for a method that records none of its own (an empty

@@ -183,6 +183,29 @@ pub fn shortest_path(
     Some(path)
 }
 
+/// [`shortest_path`] from the nearest of several sources (no vertex blocked), as its vertices
+/// from that source to `to`.
+pub fn shortest_path_from(
+    positions: &[[f64; 3]],
+    topo: &Topology,
+    sources: &[u32],
+    to: u32,
+    closed: &[bool],
+) -> Option<Vec<u32>> {
+    let open = vec![false; topo.num_vertices];
+    let (dist, prev) = dijkstra(positions, topo, sources, Some((to, &open, closed)));
+    if !dist[to as usize].is_finite() {
+        return None;
+    }
+    let mut path = vec![to];
+    // Only the sources have no predecessor.
+    while prev[*path.last()? as usize] != NONE {
+        path.push(prev[*path.last()? as usize]);
+    }
+    path.reverse();
+    Some(path)
+}
+
 /// Distances along edges from the nearest of `sources` (Dijkstra, Euclidean edge lengths).
 pub fn edge_distances(positions: &[[f64; 3]], topo: &Topology, sources: &[u32]) -> Vec<f64> {
     dijkstra(positions, topo, sources, None).0
