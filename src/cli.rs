@@ -26,7 +26,9 @@ mod orbifold_args;
 use files::write_output;
 pub use files::{InputArgs, TIMEOUT_EXIT};
 use info::info;
-pub use orbifold_args::{ConePlacementArg, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg};
+pub use orbifold_args::{
+    BffBoundaryArg, ConePlacementArg, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg,
+};
 
 use crate::unwrap::{
     ArapOptions, Backend, Boundary, CutMode, Init, Method, Progress, UnwrapOptions, UnwrapResult,

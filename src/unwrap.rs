@@ -285,10 +285,23 @@ pub fn unwrap(
             },
             None => None,
         };
+        let corners: Vec<u32> = opts
+            .orbifold
+            .corners
+            .iter()
+            .filter_map(|&c| local(c))
+            .collect();
+        if !corners.is_empty() && corners.len() != opts.orbifold.corners.len() {
+            return Err(Error::Invalid(format!(
+                "the BFF corners {:?} lie in different components",
+                opts.orbifold.corners
+            )));
+        }
         let mut ctx = Ctx {
             opts,
             pins,
             fixed_vertex: opts.arap.fixed_vertex.and_then(local),
+            corners,
             component: ci,
             components: nsub,
             progress: &mut *progress,
@@ -588,6 +601,7 @@ fn unwrap_closed(
             opts: &own,
             pins: None,
             fixed_vertex: None,
+            corners: Vec::new(),
             component: ci,
             components: nsub,
             progress: &mut *progress,

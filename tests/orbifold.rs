@@ -219,3 +219,95 @@ fn bff_through_cones_beats_a_single_cut_lscm_on_area() {
         );
     }
 }
+
+/// BFF of a disk onto a circle and onto a rectangle (four corners a quarter of the boundary
+/// apart), on a scanned face: no flips, the boundary on the circle or on four straight sides
+/// meeting at right angles, and as conformal as keeping the boundary lengths (MIPS within 1%
+/// of it; a different boundary changes the conformal map only by its discretisation).
+#[test]
+fn bff_onto_a_circle_and_a_rectangle() {
+    use unfold::methods::options::BffBoundary;
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let mesh = io::load(&dir.join("bff_face.obj")).unwrap();
+    let topo = Topology::new(&mesh);
+    let bnd = topo.boundary_loops[0].clone();
+    let nb = bnd.len();
+    let corners: Vec<u32> = (0..4).map(|k| bnd[k * nb / 4]).collect();
+    let run = |boundary: BffBoundary| {
+        let opts = UnwrapOptions {
+            method: Method::from_name("bff"),
+            orbifold: OrbifoldOptions {
+                bff_boundary: boundary,
+                corners: corners.clone(),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let r = unwrap(&mesh, &opts, &mut |_| true).unwrap();
+        assert!(r.components[0].fallback.is_none(), "{boundary:?}");
+        let frames = unfold::geometry::Frames::new(&mesh);
+        let m = unfold::distortion::metrics(&mesh, &topo, &frames, &r.uv);
+        assert_eq!(m.flipped, 0, "{boundary:?}");
+        (r.uv, m.mips.unwrap())
+    };
+    let (_, mips_lengths) = run(BffBoundary::Lengths);
+    let (uv, mips) = run(BffBoundary::Circle);
+    assert!(
+        mips < 1.01 * mips_lengths,
+        "circle MIPS {mips} against {mips_lengths}"
+    );
+    let q = |k: usize| uv[bnd[k % nb] as usize];
+    let c = (0..nb).fold([0.0, 0.0], |a, k| {
+        [a[0] + q(k)[0] / nb as f64, a[1] + q(k)[1] / nb as f64]
+    });
+    let r: Vec<f64> = (0..nb)
+        .map(|k| (q(k)[0] - c[0]).hypot(q(k)[1] - c[1]))
+        .collect();
+    let (lo, hi) = r
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    // The mean of the boundary vertices is not the circle's centre where they are uneven:
+    // judged against the circle through three of them instead.
+    let [a, b, d] = [q(0), q(nb / 3), q(2 * nb / 3)];
+    let det = 2.0 * (a[0] * (b[1] - d[1]) + b[0] * (d[1] - a[1]) + d[0] * (a[1] - b[1]));
+    let s = |p: [f64; 2]| p[0] * p[0] + p[1] * p[1];
+    let centre = [
+        (s(a) * (b[1] - d[1]) + s(b) * (d[1] - a[1]) + s(d) * (a[1] - b[1])) / det,
+        (s(a) * (d[0] - b[0]) + s(b) * (a[0] - d[0]) + s(d) * (b[0] - a[0])) / det,
+    ];
+    let rad = (a[0] - centre[0]).hypot(a[1] - centre[1]);
+    for k in 0..nb {
+        let e = ((q(k)[0] - centre[0]).hypot(q(k)[1] - centre[1]) / rad - 1.0).abs();
+        assert!(
+            e < 1e-9,
+            "boundary vertex {k} off the circle by {e:e} ({lo} to {hi})"
+        );
+    }
+    let (uv, mips) = run(BffBoundary::Polygon);
+    assert!(
+        mips < 1.01 * mips_lengths,
+        "rectangle MIPS {mips} against {mips_lengths}"
+    );
+    let q = |k: usize| uv[bnd[k % nb] as usize];
+    for s in 0..4 {
+        let (k0, k1, k2) = (s * nb / 4, (s + 1) * nb / 4, (s + 2) * nb / 4);
+        let (d, e) = (
+            [q(k1)[0] - q(k0)[0], q(k1)[1] - q(k0)[1]],
+            [q(k2)[0] - q(k1)[0], q(k2)[1] - q(k1)[1]],
+        );
+        let (ld, le) = (d[0].hypot(d[1]), e[0].hypot(e[1]));
+        assert!(
+            (d[0] * e[0] + d[1] * e[1]).abs() < 1e-9 * ld * le,
+            "corner {s} not square"
+        );
+        for k in k0..=k1 {
+            let f = [q(k)[0] - q(k0)[0], q(k)[1] - q(k0)[1]];
+            assert!(
+                (d[0] * f[1] - d[1] * f[0]).abs() < 1e-9 * ld * ld,
+                "side {s} bends at {k}"
+            );
+        }
+    }
+}

@@ -11,8 +11,9 @@ use clap::ValueEnum;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use unfold::cli::{
-    AtlasArgs, BackendArg, BoundaryArg, ChartMethodArg, ConePlacementArg, CutArg, InitArg,
-    InputArgs, OnOff, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg, ParamArgs, PreconditionerArg,
+    AtlasArgs, BackendArg, BffBoundaryArg, BoundaryArg, ChartMethodArg, ConePlacementArg, CutArg,
+    InitArg, InputArgs, OnOff, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg, ParamArgs,
+    PreconditionerArg,
 };
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
@@ -188,6 +189,8 @@ struct OrbifoldKw {
     weights: String,
     max_cones: usize,
     area_distortion: f64,
+    bff_boundary: String,
+    corners: Option<Vec<u32>>,
 }
 
 /// `unfold param`'s arguments (the CLI's own struct, whose `options()` builds the library's).
@@ -237,6 +240,8 @@ fn param_args(
             )?,
             max_cones: orbifold.max_cones,
             area_distortion: orbifold.area_distortion,
+            bff_boundary: value::<BffBoundaryArg>(py, "bff_boundary", &orbifold.bff_boundary)?,
+            corners: orbifold.corners.clone().unwrap_or_default(),
         },
         report: None,
         preview: None,
@@ -252,6 +257,7 @@ fn param_args(
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
+    bff_boundary="lengths", corners=None,
     uv_set=0, allow_outside_paths=false,
     max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
@@ -276,6 +282,8 @@ fn param_file(
     orbifold_weights: &str,
     max_cones: usize,
     area_distortion: f64,
+    bff_boundary: &str,
+    corners: Option<Vec<u32>>,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -303,6 +311,8 @@ fn param_file(
             weights: orbifold_weights.to_string(),
             max_cones,
             area_distortion,
+            bff_boundary: bff_boundary.to_string(),
+            corners,
         },
         ia,
     )?;
@@ -457,6 +467,7 @@ fn atlas<'py>(
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
+    bff_boundary="lengths", corners=None,
     max_faces=None, max_memory=None,
     progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
@@ -480,6 +491,8 @@ fn param<'py>(
     orbifold_weights: &str,
     max_cones: usize,
     area_distortion: f64,
+    bff_boundary: &str,
+    corners: Option<Vec<u32>>,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -506,6 +519,8 @@ fn param<'py>(
             weights: orbifold_weights.to_string(),
             max_cones,
             area_distortion,
+            bff_boundary: bff_boundary.to_string(),
+            corners,
         },
         input_args(max_faces, None, max_memory),
     )?;

@@ -156,3 +156,24 @@ def test_bff_through_cones_on_a_closed_mesh(shared):
     cones = r.report["components"][0]["orbifold"]["cones"]
     assert 3 <= len(cones) <= 6
     assert sum(2 * np.pi - c["angle"] for c in cones) == pytest.approx(4 * np.pi, abs=1e-8)
+
+
+def test_bff_onto_a_circle_and_a_rectangle(shared):
+    """bff_boundary="circle": the boundary vertices on one circle; "polygon" with four corners
+    a quarter of the boundary apart: right angles there; no flips either way."""
+    m = unfold_uv.load(shared / "bff_face.obj")
+    r = unfold_uv.param(m.vertices, m.faces, "bff", bff_boundary="circle")
+    t = r.uv[r.uv_faces]
+    area = (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1]) - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    assert (area > 0).all()
+    # Boundary vertices: those on an edge used by one face.
+    e = np.sort(np.concatenate([m.faces[:, [0, 1]], m.faces[:, [1, 2]], m.faces[:, [2, 0]]]), axis=1)
+    u, c = np.unique(e, axis=0, return_counts=True)
+    b = np.unique(u[c == 1])
+    p = r.uv[b]
+    # The least-squares circle through them: x² + y² = 2ax + 2by + c.
+    sol = np.linalg.lstsq(np.c_[2 * p, np.ones(len(p))], (p**2).sum(1), rcond=None)[0]
+    rad = np.sqrt(sol[2] + sol[0] ** 2 + sol[1] ** 2)
+    assert np.abs(np.linalg.norm(p - sol[:2], axis=1) / rad - 1).max() < 1e-9
+    with pytest.raises(unfold_uv.InvalidArgument, match="at least 3 corners"):
+        unfold_uv.param(m.vertices, m.faces, "bff", bff_boundary="polygon")

@@ -602,6 +602,8 @@ def param(
     orbifold_weights: str = "mean-value",
     max_cones: int = 8,
     area_distortion: float = 0.25,
+    bff_boundary: str = "lengths",
+    corners: Optional[Sequence[int]] = None,
     progress: Optional[Progress] = None,
     report: bool = True,
     max_faces: Optional[int] = None,
@@ -635,6 +637,9 @@ def param(
     max_cones, area_distortion : ``method="bff"`` on a closed genus-0 mesh: cones placed
         greedily (at most ``max_cones``, without ``cones``) until the mean ``|ln σ1σ2|`` at the
         best scale is at most ``area_distortion``; the cut through them flattened by BFF
+    bff_boundary, corners : ``method="bff"`` on a disk: ``"lengths"`` (kept, ``u = 0``),
+        ``"circle"``, or ``"polygon"`` with ``corners`` (boundary vertex indices; equal turning
+        angles, four corners give a rectangle)
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -660,6 +665,8 @@ def param(
         orbifold_weights=orbifold_weights,
         max_cones=max_cones,
         area_distortion=area_distortion,
+        bff_boundary=bff_boundary,
+        corners=None if corners is None else [int(c) for c in corners],
         max_faces=max_faces,
         max_memory=max_memory,
         progress=progress,

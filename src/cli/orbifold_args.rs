@@ -6,7 +6,9 @@
 
 use clap::ValueEnum;
 
-use crate::methods::options::{ConePlacement, Orbifold, OrbifoldOptions, TutteWeights};
+use crate::methods::options::{
+    BffBoundary, ConePlacement, Orbifold, OrbifoldOptions, TutteWeights,
+};
 
 /// `--method orbifold`'s options.
 #[derive(clap::Args, Clone, Debug)]
@@ -32,6 +34,21 @@ pub struct OrbifoldArgs {
     /// best scale) is at most this.
     #[arg(long, default_value_t = 0.25)]
     pub area_distortion: f64,
+    /// BFF on a disk: keep the boundary lengths, map onto a circle, or onto a polygon with
+    /// `--corners` (equal turning angles; four corners: a rectangle).
+    #[arg(long, value_enum, default_value_t = BffBoundaryArg::Lengths)]
+    pub bff_boundary: BffBoundaryArg,
+    /// BFF's polygon corners `I,J,K[,...]` (0-based boundary vertices).
+    #[arg(long, value_delimiter = ',')]
+    pub corners: Vec<u32>,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum BffBoundaryArg {
+    #[default]
+    Lengths,
+    Circle,
+    Polygon,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
@@ -81,6 +98,12 @@ impl OrbifoldArgs {
             },
             max_cones: self.max_cones,
             area_target: self.area_distortion,
+            bff_boundary: match self.bff_boundary {
+                BffBoundaryArg::Lengths => BffBoundary::Lengths,
+                BffBoundaryArg::Circle => BffBoundary::Circle,
+                BffBoundaryArg::Polygon => BffBoundary::Polygon,
+            },
+            corners: self.corners.clone(),
         }
     }
 }
@@ -95,6 +118,8 @@ impl Default for OrbifoldArgs {
             orbifold_weights: OrbifoldWeightsArg::MeanValue,
             max_cones: o.max_cones,
             area_distortion: o.area_target,
+            bff_boundary: BffBoundaryArg::Lengths,
+            corners: Vec::new(),
         }
     }
 }

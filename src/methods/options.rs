@@ -252,6 +252,19 @@ pub enum ConePlacement {
     Curvature,
 }
 
+/// BFF's boundary target on a disk ([`super::bff::BffTarget`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BffBoundary {
+    /// `u = 0`: boundary lengths kept.
+    #[default]
+    Lengths,
+    /// A circle.
+    Circle,
+    /// A convex polygon with the given corners, equal turning angles (four: a rectangle).
+    Polygon,
+}
+
 /// Options of the cone methods: the orbifold Tutte embedding ([`super::orbifold`]) and BFF on
 /// closed meshes ([`super::bff_cones`]); `cones` serves both.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -267,6 +280,10 @@ pub struct OrbifoldOptions {
     /// and the area distortion (mean `|ln σ1σ2|` at the best scale) at which placing stops.
     pub max_cones: usize,
     pub area_target: f64,
+    /// BFF on a disk: what the boundary becomes, and the polygon's corners (input vertex
+    /// indices, boundary vertices of one component).
+    pub bff_boundary: BffBoundary,
+    pub corners: Vec<u32>,
 }
 
 impl Default for OrbifoldOptions {
@@ -278,6 +295,8 @@ impl Default for OrbifoldOptions {
             weights: TutteWeights::MeanValue,
             max_cones: 8,
             area_target: 0.25,
+            bff_boundary: BffBoundary::Lengths,
+            corners: Vec::new(),
         }
     }
 }

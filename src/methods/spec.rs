@@ -118,6 +118,8 @@ pub struct Ctx<'a> {
     pub pins: Option<(u32, u32)>,
     /// ARAP's fixed vertex in the component's vertex indices.
     pub fixed_vertex: Option<u32>,
+    /// BFF's polygon corners in the component's vertex indices.
+    pub corners: Vec<u32>,
     pub component: usize,
     pub components: usize,
     /// Returns `false` to cancel.
