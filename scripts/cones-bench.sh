@@ -5,11 +5,16 @@
 #   closed genus 0: BFF through cones (defaults: at most 8, target 0.25), the 442 orbifold,
 #                   single-cut LSCM (`--cut auto`);
 #   closed genus 1: the flat torus (`--method orbifold`) and single-cut LSCM;
-#   disks (the corpus's category A): BFF (u = 0 on the boundary) and LSCM.
-# Seconds: prepare + setup + solve from the report.
+#   disks (the corpus's category A): BFF (u = 0 on the boundary; harmonic and conjugate
+#   extension; onto a circle) and LSCM.
+# Seconds: prepare + setup + solve from the report. With BFF_PROGRAM=path/to/bff-command-line
+# (Sawhney and Crane's program, built from its public source), its maps too: `--nCones=8` on
+# the closed meshes, the default (u = 0) on the disks, with its wall-clock seconds (reading and
+# writing included) and, on the disks, the largest corner distance from unfold's conjugate map
+# after the best similarity, relative to the UV diagonal (scripts/uv-compare.py).
 #
 # Usage: scripts/cones-bench.sh OUT_DIR (UNFOLD=path/to/unfold, MESHES=../shared/meshes,
-#   PYTHON=python3 with numpy)
+#   PYTHON=python3 with numpy, BFF_PROGRAM)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 U=${UNFOLD:-$here/target/release/unfold}
@@ -30,6 +35,30 @@ print(f"| {m} | {s['triangles']} | {label} | {cones[0] if cones else '-'} | {s['
       f"{s['mean_stretch_ratio']:.4f} | {t:.2f} |")
 PY
 }
+program() { # mesh label compare-with args...
+  [ -n "${BFF_PROGRAM:-}" ] || return 0
+  local m=$1 label=$2 with=$3; shift 3
+  local f=$m.${label// /_}
+  local t0=$(date +%s.%N)
+  if "$BFF_PROGRAM" "$meshes/$m.obj" "$f.obj" "$@" > "$f.err" 2>&1; then
+    local t=$(echo "$(date +%s.%N) - $t0" | bc)
+    $py "$here/scripts/uv-stats.py" "$f.obj" > "$f.obj.stats.json"
+    echo '{}' > "$f.cmp.json"
+    [ -n "$with" ] && $py "$here/scripts/uv-compare.py" "$with" "$f.obj" > "$f.cmp.json"
+    $py - "$m" "$label" "$f.obj" "$t" "$f.cmp.json" <<'PY'
+import json,sys
+m,label,obj,t,cmp=sys.argv[1:]
+s=json.load(open(obj+".stats.json"))
+c=json.load(open(cmp))
+dev=f"{c['max']:.1e}" if c else ""
+
+print(f"| {m} | {s['triangles']} | {label} | - | {s['flipped']} | {dev or '-'} | "
+      f"{s['area_distortion_best_scale']:.4f} | {s['mean_stretch_ratio']:.4f} | {float(t):.2f} |")
+PY
+  else
+    echo "| $m | | $label | FAILED: $(tail -1 "$f.err") |"
+  fi
+}
 run() { # mesh label args...
   local m=$1 label=$2; shift 2
   local f=$m.${label// /_}
@@ -39,12 +68,13 @@ run() { # mesh label args...
     echo "| $m | | $label | FAILED: $(tail -1 "$f.err") |"
   fi
 }
-echo "| mesh | triangles | map | cones | flipped | seam mismatch | area distortion | mean σ1/σ2 | seconds |"
+echo "| mesh | triangles | map | cones | flipped | seam mismatch (program: deviation) | area distortion | mean σ1/σ2 | seconds |"
 echo "|---|---|---|---|---|---|---|---|---|"
 for m in ${CLOSED:-gc_fox gp_slice igl_decimated_knight igl_cow c3d_spot c3d_homer bff_bunny c3d_beast os_hammer igl_armadillo c3d_nefertiti c3d_igea}; do
   run $m "BFF cones" --method bff
   run $m "orbifold 442" --method orbifold
   run $m "LSCM cut" --method lscm --cut auto
+  program $m "BFF program, 8 cones" "" --nCones=8
 done
 for m in ${TORI:-os_torus bff_kitten}; do
   run $m "flat torus" --method orbifold
@@ -53,5 +83,8 @@ done
 disks=${DISKS:-$(awk -F'|' '/^\| *[^ ]+\.obj *\|/ { f=$2; c=$3; gsub(/ /,"",f); gsub(/ /,"",c); if (substr(c,1,1)=="A") { sub(/\.obj$/,"",f); print f } }' "$meshes/MANIFEST.md")}
 for m in $disks; do
   run $m "BFF" --method bff
+  run $m "BFF conjugate" --method bff --bff-extension conjugate
+  run $m "BFF circle" --method bff --bff-boundary circle
   run $m "LSCM" --method lscm
+  program $m "BFF program" "$m.BFF_conjugate.obj"
 done

@@ -27,7 +27,8 @@ use files::write_output;
 pub use files::{InputArgs, TIMEOUT_EXIT};
 use info::info;
 pub use orbifold_args::{
-    BffBoundaryArg, ConePlacementArg, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg,
+    BffBoundaryArg, BffExtensionArg, ConePlacementArg, OrbifoldArg, OrbifoldArgs,
+    OrbifoldWeightsArg,
 };
 
 use crate::unwrap::{

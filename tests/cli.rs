@@ -880,3 +880,59 @@ fn orbifold_writes_a_seamless_obj() {
     let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
     assert!(err.contains("closed genus-0"), "{err}");
 }
+
+/// BFF's disk targets from the command line: a polygon corner off the boundary is refused
+/// naming the input vertex; a circle on a maze crowds beyond f64 and is handed to LSCM, which
+/// the report's fallback says.
+#[test]
+fn bff_targets_refuse_or_fall_back_with_the_reason() {
+    let Some(dir) = common::shared_meshes() else {
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    let face = dir.join("bff_face.obj");
+    let a = unfold()
+        .arg("param")
+        .arg(&face)
+        .arg("-o")
+        .arg(d.path().join("p.obj"))
+        .args([
+            "--method",
+            "bff",
+            "--bff-boundary",
+            "polygon",
+            "--corners",
+            "0,1,2",
+        ])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(
+        err.contains("BFF polygon corner 0 is not a boundary vertex"),
+        "{err}"
+    );
+    let report = d.path().join("r.json");
+    unfold()
+        .arg("param")
+        .arg(dir.join("bff_maze.obj"))
+        .arg("-o")
+        .arg(d.path().join("m.obj"))
+        .args([
+            "--method",
+            "bff",
+            "--bff-boundary",
+            "circle",
+            "-q",
+            "--report",
+        ])
+        .arg(&report)
+        .assert()
+        .success();
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let f = &r["components"][0]["fallback"];
+    assert_eq!(f["method"], "lscm", "{r}");
+    assert!(
+        f["reason"].as_str().unwrap().contains("collapse or flip"),
+        "{f}"
+    );
+}

@@ -11,9 +11,9 @@ use clap::ValueEnum;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use unfold::cli::{
-    AtlasArgs, BackendArg, BffBoundaryArg, BoundaryArg, ChartMethodArg, ConePlacementArg, CutArg,
-    InitArg, InputArgs, OnOff, OrbifoldArg, OrbifoldArgs, OrbifoldWeightsArg, ParamArgs,
-    PreconditionerArg,
+    AtlasArgs, BackendArg, BffBoundaryArg, BffExtensionArg, BoundaryArg, ChartMethodArg,
+    ConePlacementArg, CutArg, InitArg, InputArgs, OnOff, OrbifoldArg, OrbifoldArgs,
+    OrbifoldWeightsArg, ParamArgs, PreconditionerArg,
 };
 use unfold::geometry::Frames;
 use unfold::limits::{Job, Limits};
@@ -191,6 +191,7 @@ struct OrbifoldKw {
     area_distortion: f64,
     bff_boundary: String,
     corners: Option<Vec<u32>>,
+    bff_extension: String,
 }
 
 /// `unfold param`'s arguments (the CLI's own struct, whose `options()` builds the library's).
@@ -242,6 +243,7 @@ fn param_args(
             area_distortion: orbifold.area_distortion,
             bff_boundary: value::<BffBoundaryArg>(py, "bff_boundary", &orbifold.bff_boundary)?,
             corners: orbifold.corners.clone().unwrap_or_default(),
+            bff_extension: value::<BffExtensionArg>(py, "bff_extension", &orbifold.bff_extension)?,
         },
         report: None,
         preview: None,
@@ -257,7 +259,7 @@ fn param_args(
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
-    bff_boundary="lengths", corners=None,
+    bff_boundary="lengths", corners=None, bff_extension="harmonic",
     uv_set=0, allow_outside_paths=false,
     max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
@@ -284,6 +286,7 @@ fn param_file(
     area_distortion: f64,
     bff_boundary: &str,
     corners: Option<Vec<u32>>,
+    bff_extension: &str,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -313,6 +316,7 @@ fn param_file(
             area_distortion,
             bff_boundary: bff_boundary.to_string(),
             corners,
+            bff_extension: bff_extension.to_string(),
         },
         ia,
     )?;
@@ -467,7 +471,7 @@ fn atlas<'py>(
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
-    bff_boundary="lengths", corners=None,
+    bff_boundary="lengths", corners=None, bff_extension="harmonic",
     max_faces=None, max_memory=None,
     progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
@@ -493,6 +497,7 @@ fn param<'py>(
     area_distortion: f64,
     bff_boundary: &str,
     corners: Option<Vec<u32>>,
+    bff_extension: &str,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -521,6 +526,7 @@ fn param<'py>(
             area_distortion,
             bff_boundary: bff_boundary.to_string(),
             corners,
+            bff_extension: bff_extension.to_string(),
         },
         input_args(max_faces, None, max_memory),
     )?;

@@ -603,6 +603,7 @@ def param(
     max_cones: int = 8,
     area_distortion: float = 0.25,
     bff_boundary: str = "lengths",
+    bff_extension: str = "harmonic",
     corners: Optional[Sequence[int]] = None,
     progress: Optional[Progress] = None,
     report: bool = True,
@@ -640,6 +641,9 @@ def param(
     bff_boundary, corners : ``method="bff"`` on a disk: ``"lengths"`` (kept, ``u = 0``),
         ``"circle"``, or ``"polygon"`` with ``corners`` (boundary vertex indices; equal turning
         angles, four corners give a rectangle)
+    bff_extension : ``method="bff"`` on a disk: ``"harmonic"`` (both coordinates; the boundary
+        exactly as built) or ``"conjugate"`` (``y`` the conjugate harmonic of ``x``, as the BFF
+        program does)
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -666,6 +670,7 @@ def param(
         max_cones=max_cones,
         area_distortion=area_distortion,
         bff_boundary=bff_boundary,
+        bff_extension=bff_extension,
         corners=None if corners is None else [int(c) for c in corners],
         max_faces=max_faces,
         max_memory=max_memory,

@@ -7,7 +7,7 @@
 use clap::ValueEnum;
 
 use crate::methods::options::{
-    BffBoundary, ConePlacement, Orbifold, OrbifoldOptions, TutteWeights,
+    BffBoundary, BffExtension, ConePlacement, Orbifold, OrbifoldOptions, TutteWeights,
 };
 
 /// `--method orbifold`'s options.
@@ -41,6 +41,17 @@ pub struct OrbifoldArgs {
     /// BFF's polygon corners `I,J,K[,...]` (0-based boundary vertices).
     #[arg(long, value_delimiter = ',')]
     pub corners: Vec<u32>,
+    /// BFF on a disk: extend the boundary curve harmonically (the boundary exactly as built),
+    /// or `x` harmonically and `y` as its conjugate (as the BFF program does).
+    #[arg(long, value_enum, default_value_t = BffExtensionArg::Harmonic)]
+    pub bff_extension: BffExtensionArg,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum BffExtensionArg {
+    #[default]
+    Harmonic,
+    Conjugate,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
@@ -104,6 +115,10 @@ impl OrbifoldArgs {
                 BffBoundaryArg::Polygon => BffBoundary::Polygon,
             },
             corners: self.corners.clone(),
+            bff_extension: match self.bff_extension {
+                BffExtensionArg::Harmonic => BffExtension::Harmonic,
+                BffExtensionArg::Conjugate => BffExtension::Conjugate,
+            },
         }
     }
 }
@@ -120,6 +135,7 @@ impl Default for OrbifoldArgs {
             area_distortion: o.area_target,
             bff_boundary: BffBoundaryArg::Lengths,
             corners: Vec::new(),
+            bff_extension: BffExtensionArg::Harmonic,
         }
     }
 }

@@ -16,7 +16,7 @@
 use faer::Mat;
 
 use super::Prepared;
-use super::options::{BffBoundary, UnwrapOptions};
+use super::options::{BffBoundary, BffExtension, UnwrapOptions};
 use super::spec::{Ctx, MethodOutput, MethodSpec, Needs, ReportedEnergy};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::solve::cholesky::expand_order;
@@ -60,9 +60,10 @@ pub enum BffTarget<'a> {
 }
 
 /// The boundary-first flattening of the disk `p` with the boundary's log scale factors
-/// `boundary_scale` along `p.topo.boundary_loops[0]` (`None`: all 0, boundary lengths kept).
+/// `boundary_scale` along `p.topo.boundary_loops[0]` (`None`: all 0, boundary lengths kept),
+/// extended harmonically.
 pub fn bff(p: &Prepared, boundary_scale: Option<&[f64]>) -> Result<Bff> {
-    bff_to(p, BffTarget::Scale(boundary_scale))
+    bff_to(p, BffTarget::Scale(boundary_scale), BffExtension::Harmonic)
 }
 
 /// `A_FF` of the cotangent Laplacian over the vertices not in `fixed`, factorised once, with
@@ -158,8 +159,9 @@ impl<'p> Restricted<'p> {
     }
 }
 
-/// The boundary-first flattening of the disk `p` onto `target`.
-pub fn bff_to(p: &Prepared, target: BffTarget) -> Result<Bff> {
+/// The boundary-first flattening of the disk `p` onto `target`, extended inside by
+/// `extension`.
+pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension) -> Result<Bff> {
     let boundary_scale = match target {
         BffTarget::Scale(s) => s,
         _ => None,
@@ -226,8 +228,15 @@ pub fn bff_to(p: &Prepared, target: BffTarget) -> Result<Bff> {
             })
             .collect()
     };
-    let (u, turning) = match target {
-        BffTarget::Scale(_) => {
+    // The Neumann problems (a pinned boundary vertex fixes the constant) of the circle and
+    // polygon targets and of the conjugate extension.
+    let neumann = if matches!(target, BffTarget::Scale(_)) && extension == BffExtension::Harmonic {
+        None
+    } else {
+        Some(Restricted::new(p, &used, [bnd[0] as usize], "Neumann")?)
+    };
+    let (u, turning) = match (target, &neumann) {
+        (BffTarget::Scale(_), _) | (_, None) => {
             let mut u = vec![vec![0.0; n]];
             for (k, &v) in bnd.iter().enumerate() {
                 u[0][v as usize] = ub[k];
@@ -242,10 +251,9 @@ pub fn bff_to(p: &Prepared, target: BffTarget) -> Result<Bff> {
                 .collect();
             (u, turning)
         }
-        BffTarget::Circle | BffTarget::Polygon(_) => {
+        (BffTarget::Circle | BffTarget::Polygon(_), Some(neumann)) => {
             // Neumann: A u = −Ω inside, (A u)_B = k̃ − k on the boundary; Σ k̃ = 2π makes it
-            // solvable, and one pinned vertex (u = 0) fixes the constant.
-            let neumann = Restricted::new(p, &used, [bnd[0] as usize], "Neumann")?;
+            // solvable, and the pinned vertex (u = 0) fixes the constant.
             let solve = |kt: &[f64]| -> Vec<f64> {
                 let mut g = omega.clone();
                 for (k, &v) in bnd.iter().enumerate() {
@@ -315,9 +323,20 @@ pub fn bff_to(p: &Prepared, target: BffTarget) -> Result<Bff> {
         close_curve(bnd, &len, &turning, &mut xy)?;
     }
 
-    // Harmonic extension of both coordinates.
+    // Harmonic extension of both coordinates; with `Conjugate`, `y` replaced by the conjugate
+    // of `x` (its boundary flux the tangential change of `x`).
     let zero = vec![0.0; n];
     dirichlet(&mut xy, &[zero.clone(), zero]);
+    if let (BffExtension::Conjugate, Some(neumann)) = (extension, &neumann) {
+        let mut h = vec![0.0; n];
+        for k in 0..nb {
+            let (prev, next) = (bnd[(k + nb - 1) % nb] as usize, bnd[(k + 1) % nb] as usize);
+            h[bnd[k] as usize] = 0.5 * (xy[0][next] - xy[0][prev]);
+        }
+        let mut y = vec![vec![0.0; n]];
+        neumann.solve(&mut y, std::slice::from_ref(&h));
+        xy[1] = y.pop().unwrap_or_default();
+    }
     let mut uv: Vec<[f64; 2]> = (0..n).map(|v| [xy[0][v], xy[1][v]]).collect();
     // The boundary runs with the triangles' orientation, so the map comes out positive; a
     // mesh wound clockwise throughout gives a mirrored curve, turned back here.
@@ -476,7 +495,7 @@ impl MethodSpec for BffMethod {
                 )));
             }
         }
-        let b = bff_to(p, target)?;
+        let b = bff_to(p, target, ctx.opts.orbifold.bff_extension)?;
         if !matches!(target, BffTarget::Scale(_)) {
             // A circle or polygon far from the disk's own shape crowds vertices together
             // beyond f64 (a maze: the scale factor spans e^±700); say so rather than write
@@ -532,19 +551,25 @@ mod tests {
             })
             .collect();
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
-        let b = bff(&p, None).unwrap();
-        let mut worst = 0.0f64;
-        for t in &tris {
-            for k in 0..3 {
-                let (i, j) = (t[k] as usize, t[(k + 1) % 3] as usize);
-                let l3 = crate::geometry::dist3(pos[i], pos[j]);
-                let l2 = ((b.uv[i][0] - b.uv[j][0]).powi(2) + (b.uv[i][1] - b.uv[j][1]).powi(2))
+        // With the conjugate extension too: `y` is the discrete conjugate of `x` exactly on a
+        // flat mesh (the cotangent flux of a linear function through a boundary vertex's dual
+        // cell is half the change of its conjugate across the two boundary edges).
+        for extension in [BffExtension::Harmonic, BffExtension::Conjugate] {
+            let b = bff_to(&p, BffTarget::Scale(None), extension).unwrap();
+            let mut worst = 0.0f64;
+            for t in &tris {
+                for k in 0..3 {
+                    let (i, j) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                    let l3 = crate::geometry::dist3(pos[i], pos[j]);
+                    let l2 = ((b.uv[i][0] - b.uv[j][0]).powi(2)
+                        + (b.uv[i][1] - b.uv[j][1]).powi(2))
                     .sqrt();
-                worst = worst.max((l2 - l3).abs() / l3);
+                    worst = worst.max((l2 - l3).abs() / l3);
+                }
             }
+            assert!(worst < 1e-9, "{extension:?}: relative length error {worst:e}");
+            assert!(b.scale.iter().all(|u| u.abs() < 1e-9));
         }
-        assert!(worst < 1e-9, "relative length error {worst:e}");
-        assert!(b.scale.iter().all(|u| u.abs() < 1e-9));
     }
 
     /// A hemisphere's conformal flattening with its boundary length kept is the stereographic
@@ -635,7 +660,7 @@ mod tests {
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
         let bnd = p.topo.boundary_loops[0].clone();
         for target in [BffTarget::Circle, BffTarget::Polygon(&bnd)] {
-            let b = bff_to(&p, target).unwrap();
+            let b = bff_to(&p, target, BffExtension::Harmonic).unwrap();
             let ratio = |i: usize, j: usize| {
                 let l2 = ((b.uv[i][0] - b.uv[j][0]).powi(2) + (b.uv[i][1] - b.uv[j][1]).powi(2))
                     .sqrt();
@@ -661,7 +686,7 @@ mod tests {
     fn a_hemisphere_onto_a_circle_is_stereographic() {
         let (pos, tris) = hemisphere(24);
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
-        let b = bff_to(&p, BffTarget::Circle).unwrap();
+        let b = bff_to(&p, BffTarget::Circle, BffExtension::Harmonic).unwrap();
         let bnd = &p.topo.boundary_loops[0];
         let c = bnd.iter().fold([0.0, 0.0], |a, &v| {
             let q = b.uv[v as usize];
@@ -694,7 +719,7 @@ mod tests {
         let nb = bnd.len();
         let at: Vec<usize> = (0..4).map(|k| k * nb / 4).collect();
         let corners: Vec<u32> = at.iter().map(|&k| bnd[k]).collect();
-        let b = bff_to(&p, BffTarget::Polygon(&corners)).unwrap();
+        let b = bff_to(&p, BffTarget::Polygon(&corners), BffExtension::Harmonic).unwrap();
         let q = |k: usize| b.uv[bnd[k % nb] as usize];
         let side = |a: [f64; 2], c: [f64; 2]| [c[0] - a[0], c[1] - a[1]];
         let norm = |d: [f64; 2]| (d[0] * d[0] + d[1] * d[1]).sqrt();
@@ -715,8 +740,8 @@ mod tests {
         assert!(hi / lo - 1.0 < 1e-6, "sides {sides:?}");
         assert_eq!(flips(&tris, &b.uv), 0);
         // Too few corners, or one off the boundary: refused.
-        assert!(bff_to(&p, BffTarget::Polygon(&corners[..2])).is_err());
-        assert!(bff_to(&p, BffTarget::Polygon(&[0, corners[1], corners[2]])).is_err());
+        assert!(bff_to(&p, BffTarget::Polygon(&corners[..2]), BffExtension::Harmonic).is_err());
+        assert!(bff_to(&p, BffTarget::Polygon(&[0, corners[1], corners[2]]), BffExtension::Harmonic).is_err());
     }
 
     #[test]

@@ -10,10 +10,10 @@
 //! cones' `u = 0` and flattens every other vertex solves `A_II u_I = −Ω_I` over the non-cones
 //! `I` (Yamabe with the cones as Dirichlet vertices); the cones then carry the defects
 //! `Ω̃_S = Ω_S + (A u)_S`, `Σ Ω̃ = 4π`, and the cone angles `2π − Ω̃`. Cones given are used as
-//! they are; otherwise the first is the largest defect and each next the vertex of smallest
-//! (most negative) `u`, until the map's area distortion (area-weighted mean `|ln σ1σ2 − c|` at the best `c`,
-//! i.e. at the best uniform scale) reaches the target or `max_cones` are placed (at least 3, so
-//! every cone angle can be positive). The cut is a tree of shortest edge paths joining each
+//! they are; otherwise the first is the largest defect and each next the vertex of largest
+//! `|u|`, until the map's area distortion (area-weighted mean `|ln σ1σ2 − c|` at the best
+//! `c`, i.e. at the best uniform scale) reaches the target or `max_cones` are placed (at least
+//! 3). The cut is a tree of shortest edge paths joining each
 //! cone to the cones before it (never along a polygon diagonal); the cut disk is flattened by
 //! [`super::bff::bff`] with the boundary scale factors `u`, so both sides of a cut edge get the
 //! same length up to the closing of the boundary curve.
@@ -281,13 +281,15 @@ pub fn bff_cones(
     }
 }
 
-/// The vertex of smallest (most negative) `u` not yet a cone: where the flattening shrinks the
-/// surface most, curvature left to gather; a cone there has a positive defect, so every cone
-/// angle stays below 2π and the cut disk does not wind over itself at its cones.
+/// The vertex of largest `|u|` not yet a cone (Ben-Chen, Gotsman and Bunin 2008; the BFF
+/// program's rule): where the flattening shrinks or grows the surface most, curvature left to
+/// gather. Measured against the most negative `u` (a positive defect at every cone): lower
+/// area distortion on 5 of the 9 closed corpus meshes tried, higher on igl_cow
+/// (BENCHMARKS.md).
 fn next_cone(u: &[f64], cones: &[u32], used: &[bool]) -> Result<u32> {
     (0..u.len())
         .filter(|&v| used[v] && !cones.contains(&(v as u32)))
-        .min_by(|&a, &b| u[a].total_cmp(&u[b]))
+        .max_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs()))
         .map(|v| v as u32)
         .ok_or_else(|| Error::Invalid("cone BFF: no vertex left for a cone".into()))
 }

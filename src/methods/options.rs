@@ -265,6 +265,21 @@ pub enum BffBoundary {
     Polygon,
 }
 
+/// How BFF extends the boundary curve `γ = x + iy` inside ([`super::bff::bff_to`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BffExtension {
+    /// Both coordinates harmonically, `A_II x_I = −A_IB x_B` (the boundary exactly `γ`).
+    #[default]
+    Harmonic,
+    /// `x` harmonically and `y` its conjugate harmonic function: the Neumann problem
+    /// `A y = h` with `h_j = ½(x_{j+1} − x_{j−1})` on the boundary (the discrete
+    /// Cauchy–Riemann equations; Sawhney and Crane 2017, §4.5): more conformal near the
+    /// boundary, whose `y` then only approximates `γ`'s. The BFF program's choice for given
+    /// scale factors.
+    Conjugate,
+}
+
 /// Options of the cone methods: the orbifold Tutte embedding ([`super::orbifold`]) and BFF on
 /// closed meshes ([`super::bff_cones`]); `cones` serves both.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -284,6 +299,7 @@ pub struct OrbifoldOptions {
     /// indices, boundary vertices of one component).
     pub bff_boundary: BffBoundary,
     pub corners: Vec<u32>,
+    pub bff_extension: BffExtension,
 }
 
 impl Default for OrbifoldOptions {
@@ -297,6 +313,7 @@ impl Default for OrbifoldOptions {
             area_target: 0.25,
             bff_boundary: BffBoundary::Lengths,
             corners: Vec::new(),
+            bff_extension: BffExtension::Harmonic,
         }
     }
 }
