@@ -6,7 +6,7 @@
 #                   single-cut LSCM (`--cut auto`);
 #   closed genus 1: the flat torus (`--method orbifold`) and single-cut LSCM;
 #   disks (the corpus's category A): BFF (u = 0 on the boundary; harmonic and conjugate
-#   extension; onto a circle) and LSCM.
+#   extension; onto a circle), LSCM and ABF++.
 # Seconds: prepare + setup + solve from the report. With BFF_PROGRAM=path/to/bff-command-line
 # (Sawhney and Crane's program, built from its public source), its maps too: `--nCones=8` on
 # the closed meshes, the default (u = 0) on the disks, with its wall-clock seconds (reading and
@@ -86,5 +86,6 @@ for m in $disks; do
   run $m "BFF conjugate" --method bff --bff-extension conjugate
   run $m "BFF circle" --method bff --bff-boundary circle
   run $m "LSCM" --method lscm
+  run $m "ABF" --method abf
   program $m "BFF program" "$m.BFF_conjugate.obj"
 done
