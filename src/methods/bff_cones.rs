@@ -2,7 +2,7 @@
 //! 2017, §6; the greedy cone placement of Ben-Chen, Gotsman and Bunin 2008): all the curvature
 //! gathered into a few cone points, the surface cut through them and flattened conformally.
 //!
-//! Imports `super::{Prepared, bff, orbifold, spec}` (the disk flattening, the angle defects, the
+//! Imports `super::{Prepared, bff_disk, orbifold, spec}` (the disk flattening, the angle defects, the
 //! report record), `mesh` (the cut, edge paths), `solve` and `error`; never `gpu`, `atlas` or
 //! the CLI.
 //!
@@ -15,13 +15,13 @@
 //! `c`, i.e. at the best uniform scale) reaches the target or `max_cones` are placed (at least
 //! 3). The cut is a tree of shortest edge paths joining each
 //! cone to the cones before it (never along a polygon diagonal); the cut disk is flattened by
-//! [`super::bff::bff`] with the boundary scale factors `u`, so both sides of a cut edge get the
+//! [`super::bff_disk::bff`] with the boundary scale factors `u`, so both sides of a cut edge get the
 //! same length up to the closing of the boundary curve.
 
 use faer::Mat;
 
 use super::Prepared;
-use super::bff::bff;
+use super::bff_disk::bff;
 use super::spec::{OrbifoldCone, OrbifoldReport};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;

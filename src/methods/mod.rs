@@ -11,6 +11,7 @@
 //! `solve`, `backend`, `distortion` and `mesh`, never `gpu`, `atlas` or the CLI.
 
 pub mod bff_cones;
+pub mod bff_disk;
 pub mod bijective;
 pub mod flat_torus;
 pub mod iterative;
