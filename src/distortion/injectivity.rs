@@ -117,6 +117,18 @@ pub fn local_injectivity(topo: &Topology, uv: &[[f64; 2]]) -> LocalInjectivity {
 // Global injectivity: boundary self-intersections
 // ---------------------------------------------------------------------------------------------
 
+/// Triangles whose UV triangle is not positively oriented (exact `orient2d ≤ 0`, or a
+/// non-finite corner): the flipped and collapsed ones.
+pub fn non_positive_triangles(triangles: &[[u32; 3]], uv: &[[f64; 2]]) -> usize {
+    triangles
+        .par_iter()
+        .filter(|t| {
+            let [a, b, c] = t.map(|v| uv[v as usize]);
+            !(orient(a, b, c) > 0.0)
+        })
+        .count()
+}
+
 /// Boundary edges `[a, b]` of every loop of `topo.boundary_loops`, in loop order and following
 /// the triangles' orientation (closing edge included; edges from a vertex to itself skipped).
 pub fn boundary_edges(topo: &Topology) -> Vec<[u32; 2]> {
@@ -468,6 +480,21 @@ mod tests {
     use super::super::testutil::{Rng, grid, xy};
     use super::super::*;
     use super::*;
+
+    #[test]
+    fn non_positive_triangles_counts_flipped_collapsed_and_non_finite() {
+        let uv = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [2.0, 0.0],
+            [f64::NAN, 0.0],
+        ];
+        // Positive; the same wound back; collapsed (three collinear corners); a NaN corner.
+        let tris = [[0, 1, 2], [0, 2, 1], [0, 1, 3], [0, 1, 4]];
+        assert_eq!(non_positive_triangles(&tris, &uv), 3);
+        assert_eq!(non_positive_triangles(&tris[..1], &uv), 0);
+    }
     use crate::geometry::Frames;
     use crate::mesh::Mesh;
     use std::f64::consts::PI;

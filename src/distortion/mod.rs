@@ -29,7 +29,7 @@ pub(crate) mod testutil;
 pub use energy::Energy;
 pub use injectivity::{
     BOUNDARY_ANGLE_TOL, INTERIOR_ANGLE_TOL, LocalInjectivity, boundary_crossings, boundary_edges,
-    local_injectivity,
+    local_injectivity, non_positive_triangles,
 };
 pub use metrics::{Metrics, metrics};
 pub use svd2::{

@@ -2,8 +2,8 @@
 //! [`super::bff_disk`] (boundary lengths kept, or onto a circle or polygon), a closed genus-0
 //! component through cones by [`super::bff_cones`].
 //!
-//! Imports `super::{spec, options, bff_disk, bff_cones}` and `error`; never `gpu`, `atlas` or
-//! the CLI.
+//! Imports `super::{spec, options, bff_disk, bff_cones}`, `distortion` (the flip count) and
+//! `error`; never `gpu`, `atlas` or the CLI.
 
 pub use super::bff_disk::{Bff, BffTarget, bff, bff_to};
 
@@ -72,15 +72,7 @@ impl MethodSpec for BffMethod {
             // A circle or polygon far from the disk's own shape crowds vertices together
             // beyond f64 (a maze: the scale factor spans e^±700); say so rather than write
             // collapsed triangles.
-            let bad = p
-                .mesh
-                .triangles
-                .iter()
-                .filter(|t| {
-                    let [a, c, d] = t.map(|v| b.uv[v as usize]);
-                    (c[0] - a[0]) * (d[1] - a[1]) - (c[1] - a[1]) * (d[0] - a[0]) <= 0.0
-                })
-                .count();
+            let bad = crate::distortion::non_positive_triangles(&p.mesh.triangles, &b.uv);
             if bad > 0 {
                 let (lo, hi) = b
                     .scale

@@ -2,9 +2,9 @@
 //! 2017, §6; the greedy cone placement of Ben-Chen, Gotsman and Bunin 2008): all the curvature
 //! gathered into a few cone points, the surface cut through them and flattened conformally.
 //!
-//! Imports `super::{Prepared, bff_disk, orbifold, spec}` (the disk flattening, the angle defects, the
-//! report record), `mesh` (the cut, edge paths), `solve` and `error`; never `gpu`, `atlas` or
-//! the CLI.
+//! Imports `super::{Prepared, bff_disk, orbifold, spec}` (the disk flattening and its
+//! restricted Laplacian, the angle defects, the report record), `mesh` (the cut, edge paths),
+//! `distortion` and `error`; never `gpu`, `atlas` or the CLI.
 //!
 //! With `A` the cotangent Laplacian and `Ω` the angle defects, the scale factor that keeps the
 //! cones' `u = 0` and flattens every other vertex solves `A_II u_I = −Ω_I` over the non-cones
@@ -18,16 +18,13 @@
 //! [`super::bff_disk::bff`] with the boundary scale factors `u`, so both sides of a cut edge get the
 //! same length up to the closing of the boundary curve.
 
-use faer::Mat;
-
 use super::Prepared;
-use super::bff_disk::bff;
+use super::bff_disk::{Restricted, bff};
 use super::spec::{OrbifoldCone, OrbifoldReport};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::mesh::cut::{Cut, cut_along, shortest_path, shortest_path_from};
 use crate::mesh::topology::NONE;
-use crate::solve::{Cholesky, Layout, Triplets};
 
 /// A cone flattening: the cut, one UV per cut vertex, the scale factor per input vertex and
 /// the report (cones with their angles, flips, the seam mismatch).
@@ -42,37 +39,12 @@ pub struct ConeBff {
 }
 
 /// `u` with `u_S = 0` solving `A_II u_I = −Ω_I` (one factorisation of `A` without the cones).
-fn scale_factor(p: &Prepared, defect: &[f64], cones: &[u32]) -> Result<Vec<f64>> {
-    let n = p.mesh.num_vertices();
-    let layout = Layout::new(n, cones.iter().map(|&c| c as usize));
-    let mut trip = Triplets::new(true);
-    for (t, tri) in p.mesh.triangles.iter().enumerate() {
-        for k in 0..3 {
-            let (i, j) = (tri[(k + 1) % 3] as usize, tri[(k + 2) % 3] as usize);
-            let c = 0.5 * p.cot.w[t][k];
-            for (a, b) in [(i, j), (j, i)] {
-                if let Some(r) = layout.get(a) {
-                    trip.push(r, r, c);
-                    if let Some(s) = layout.get(b) {
-                        trip.push(r, s, -c);
-                    }
-                }
-            }
-        }
-    }
-    let mut rhs = Mat::<f64>::zeros(layout.free, 1);
-    for v in 0..n {
-        if let Some(r) = layout.get(v) {
-            rhs[(r, 0)] = -defect[v];
-        }
-    }
-    let mut m = trip.build(layout.free)?;
-    let (chol, _) = Cholesky::new_regularized(&mut m)
-        .map_err(|e| Error::Solver(format!("cone BFF Laplacian: {e}")))?;
-    chol.solve_in_place(rhs.as_mut());
-    Ok((0..n)
-        .map(|v| layout.get(v).map_or(0.0, |r| rhs[(r, 0)]))
-        .collect())
+fn scale_factor(p: &Prepared, used: &[bool], defect: &[f64], cones: &[u32]) -> Result<Vec<f64>> {
+    let a = Restricted::new(p, used, cones.iter().map(|&c| c as usize), "cone BFF")?;
+    let b: Vec<f64> = defect.iter().map(|d| -d).collect();
+    let mut u = vec![vec![0.0; p.mesh.num_vertices()]];
+    a.solve(&mut u, std::slice::from_ref(&b));
+    Ok(u.pop().unwrap_or_default())
 }
 
 /// Each cone's defect `Ω̃ = Ω + (A u)` at the cones.
@@ -216,7 +188,7 @@ pub fn bff_cones(
     }
     let max = max_cones.max(3);
     loop {
-        let u = scale_factor(p, &defect, &cones)?;
+        let u = scale_factor(p, &used, &defect, &cones)?;
         let greedy = given.is_empty();
         if greedy && cones.len() < 3 {
             cones.push(next_cone(&u, &cones, &used)?);
@@ -234,14 +206,7 @@ pub fn bff_cones(
             cones.push(next_cone(&u, &cones, &used)?);
             continue;
         }
-        let flipped = cut
-            .triangles
-            .iter()
-            .filter(|t| {
-                let [a, b, c] = t.map(|v| uv[v as usize]);
-                (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) <= 0.0
-            })
-            .count();
+        let flipped = crate::distortion::non_positive_triangles(&cut.triangles, &uv);
         let corner: Vec<[[f64; 2]; 3]> = cut
             .triangles
             .iter()

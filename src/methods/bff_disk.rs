@@ -68,7 +68,7 @@ pub fn bff(p: &Prepared, boundary_scale: Option<&[f64]>) -> Result<Bff> {
 
 /// `A_FF` of the cotangent Laplacian over the vertices not in `fixed`, factorised once, with
 /// the solve `A_FF x_F = b_F − (A x̂)_F` for columns whose fixed values `x̂` are set.
-struct Restricted<'p> {
+pub(super) struct Restricted<'p> {
     p: &'p Prepared,
     used: &'p [bool],
     layout: Layout,
@@ -77,7 +77,7 @@ struct Restricted<'p> {
 }
 
 impl<'p> Restricted<'p> {
-    fn new(
+    pub(super) fn new(
         p: &'p Prepared,
         used: &'p [bool],
         fixed: impl IntoIterator<Item = usize>,
@@ -129,7 +129,7 @@ impl<'p> Restricted<'p> {
     }
 
     /// Overwrites the free entries of each column of `x` (its fixed ones set).
-    fn solve(&self, x: &mut [Vec<f64>], b: &[Vec<f64>]) {
+    pub(super) fn solve(&self, x: &mut [Vec<f64>], b: &[Vec<f64>]) {
         let (p, layout, n) = (self.p, &self.layout, self.p.mesh.num_vertices());
         let mut rhs = Mat::<f64>::zeros(layout.free, x.len());
         let mut ax = vec![0.0; n];

@@ -4,7 +4,8 @@
 //! from the period matrix of the cotangent energy).
 //!
 //! Imports `super::{Prepared, spec, options}`, `mesh` (the cut, topology), `geometry`
-//! (mean-value weights), `solve` and `error`; never `gpu`, `atlas` or the CLI.
+//! (mean-value weights), `distortion` (the flip count), `solve` and `error`; never `gpu`,
+//! `atlas` or the CLI.
 //!
 //! The cut is [`crate::mesh::cut::cut_to_disk`]'s (a system of loops, straightened): a disk
 //! whose boundary pairs every edge `k` with its twin `j`. Runs of pairs `(k, j), (k+1, j−1), …`
@@ -338,15 +339,7 @@ pub fn flat_torus(p: &Prepared, opts: &OrbifoldOptions) -> Result<(Cut, Vec<V2>,
     }
     // The report: flips, each branch's translation and vertices, the seam mismatch.
     let sub = |a: V2, b: V2| [a[0] - b[0], a[1] - b[1]];
-    let flipped = cut
-        .triangles
-        .iter()
-        .filter(|t| {
-            let [a, b, c] = t.map(|v| uv[v as usize]);
-            let (e, f) = (sub(b, a), sub(c, a));
-            e[0] * f[1] - e[1] * f[0] <= 0.0
-        })
-        .count();
+    let flipped = crate::distortion::non_positive_triangles(&cut.triangles, &uv);
     let tau = |b: usize| {
         let [n1, n2] = coef[b];
         [

@@ -5,7 +5,8 @@
 //! A closed genus-1 surface gets the toric case instead ([`super::flat_torus`]).
 //!
 //! Imports `super::{Prepared, spec, options, flat_torus}`, `mesh` (the cut, edge paths, topology),
-//! `geometry` (mean-value weights), `solve` and `error`; never `gpu`, `atlas` or the CLI.
+//! `geometry` (mean-value weights), `distortion` (the seam check, the flip count), `solve` and
+//! `error`; never `gpu`, `atlas` or the CLI.
 //!
 //! The cut: shortest edge paths `c1 → c2 → … → ck` through the cones, each avoiding the earlier
 //! ones and the other cones, so the cut mesh is a disk whose boundary runs from `c1` along one
@@ -407,15 +408,7 @@ pub fn orbifold(p: &Prepared, opts: &OrbifoldOptions) -> Result<OrbifoldMap> {
             "orbifold system is singular (non-finite solution)".into(),
         ));
     }
-    let flipped = cut
-        .triangles
-        .iter()
-        .filter(|t| {
-            let [a, b, c] = t.map(|v| uv[v as usize]);
-            let (e, f) = (sub(b, a), sub(c, a));
-            e[0] * f[1] - e[1] * f[0] <= 0.0
-        })
-        .count();
+    let flipped = crate::distortion::non_positive_triangles(&cut.triangles, &uv);
     let (lo, hi) = uv.iter().fold(
         ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
         |(l, h), x| ([l[0].min(x[0]), l[1].min(x[1])], [h[0].max(x[0]), h[1].max(x[1])]),
