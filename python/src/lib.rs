@@ -192,6 +192,7 @@ struct OrbifoldKw {
     bff_boundary: String,
     corners: Option<Vec<u32>>,
     bff_extension: String,
+    bff_shift: f64,
 }
 
 /// `unfold param`'s arguments (the CLI's own struct, whose `options()` builds the library's).
@@ -244,6 +245,7 @@ fn param_args(
             bff_boundary: value::<BffBoundaryArg>(py, "bff_boundary", &orbifold.bff_boundary)?,
             corners: orbifold.corners.clone().unwrap_or_default(),
             bff_extension: value::<BffExtensionArg>(py, "bff_extension", &orbifold.bff_extension)?,
+            bff_shift: orbifold.bff_shift,
         },
         report: None,
         preview: None,
@@ -259,7 +261,7 @@ fn param_args(
     iterations=100, tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
-    bff_boundary="lengths", corners=None, bff_extension="harmonic",
+    bff_boundary="lengths", corners=None, bff_extension="harmonic", bff_shift=0.0,
     uv_set=0, allow_outside_paths=false,
     max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
@@ -287,6 +289,7 @@ fn param_file(
     bff_boundary: &str,
     corners: Option<Vec<u32>>,
     bff_extension: &str,
+    bff_shift: f64,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -317,6 +320,7 @@ fn param_file(
             bff_boundary: bff_boundary.to_string(),
             corners,
             bff_extension: bff_extension.to_string(),
+            bff_shift,
         },
         ia,
     )?;
@@ -471,7 +475,7 @@ fn atlas<'py>(
     tol=unfold::methods::DEFAULT_TOL, init="lscm", pins=None, backend="auto",
     preconditioner="multigrid", cut="none", injective=false, orbifold="442", cones=None,
     cone_placement="far", orbifold_weights="mean-value", max_cones=8, area_distortion=0.25,
-    bff_boundary="lengths", corners=None, bff_extension="harmonic",
+    bff_boundary="lengths", corners=None, bff_extension="harmonic", bff_shift=0.0,
     max_faces=None, max_memory=None,
     progress=None, report=true, input=None, output=None))]
 #[allow(clippy::too_many_arguments)]
@@ -498,6 +502,7 @@ fn param<'py>(
     bff_boundary: &str,
     corners: Option<Vec<u32>>,
     bff_extension: &str,
+    bff_shift: f64,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -527,6 +532,7 @@ fn param<'py>(
             bff_boundary: bff_boundary.to_string(),
             corners,
             bff_extension: bff_extension.to_string(),
+            bff_shift,
         },
         input_args(max_faces, None, max_memory),
     )?;

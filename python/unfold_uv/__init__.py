@@ -604,6 +604,7 @@ def param(
     area_distortion: float = 0.25,
     bff_boundary: str = "lengths",
     bff_extension: str = "harmonic",
+    bff_shift: float = 0.0,
     corners: Optional[Sequence[int]] = None,
     progress: Optional[Progress] = None,
     report: bool = True,
@@ -644,6 +645,8 @@ def param(
     bff_extension : ``method="bff"`` on a disk: ``"harmonic"`` (both coordinates; the boundary
         exactly as built) or ``"conjugate"`` (``y`` the conjugate harmonic of ``x``, as the BFF
         program does)
+    bff_shift : ``method="bff"`` on a disk: every Laplacian shifted by this times the identity
+        (0; the BFF program's 1e-8 with ``bff_extension="conjugate"`` reproduces its maps)
     progress : ``progress("solve", iteration, max_iterations) -> bool | None`` after each
         iteration of ARAP or SLIM (direct methods do not report); ``False`` raises
         :class:`Cancelled`
@@ -671,6 +674,7 @@ def param(
         area_distortion=area_distortion,
         bff_boundary=bff_boundary,
         bff_extension=bff_extension,
+        bff_shift=bff_shift,
         corners=None if corners is None else [int(c) for c in corners],
         max_faces=max_faces,
         max_memory=max_memory,

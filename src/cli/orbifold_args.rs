@@ -45,6 +45,10 @@ pub struct OrbifoldArgs {
     /// or `x` harmonically and `y` as its conjugate (as the BFF program does).
     #[arg(long, value_enum, default_value_t = BffExtensionArg::Harmonic)]
     pub bff_extension: BffExtensionArg,
+    /// BFF on a disk: shift every Laplacian by this times the identity (the BFF program
+    /// regularises with 1e-8; with it and `--bff-extension conjugate` its maps are reproduced).
+    #[arg(long, default_value_t = 0.0)]
+    pub bff_shift: f64,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum, Default)]
@@ -119,6 +123,7 @@ impl OrbifoldArgs {
                 BffExtensionArg::Harmonic => BffExtension::Harmonic,
                 BffExtensionArg::Conjugate => BffExtension::Conjugate,
             },
+            bff_shift: self.bff_shift,
         }
     }
 }
@@ -136,6 +141,7 @@ impl Default for OrbifoldArgs {
             bff_boundary: BffBoundaryArg::Lengths,
             corners: Vec::new(),
             bff_extension: BffExtensionArg::Harmonic,
+            bff_shift: o.bff_shift,
         }
     }
 }

@@ -67,7 +67,8 @@ impl MethodSpec for BffMethod {
                 )));
             }
         }
-        let b = bff_to(p, target, ctx.opts.orbifold.bff_extension)?;
+        let o = &ctx.opts.orbifold;
+        let b = bff_to(p, target, o.bff_extension, o.bff_shift)?;
         if !matches!(target, BffTarget::Scale(_)) {
             // A circle or polygon far from the disk's own shape crowds vertices together
             // beyond f64 (a maze: the scale factor spans e^±700); say so rather than write

@@ -40,7 +40,7 @@ pub struct ConeBff {
 
 /// `u` with `u_S = 0` solving `A_II u_I = −Ω_I` (one factorisation of `A` without the cones).
 fn scale_factor(p: &Prepared, used: &[bool], defect: &[f64], cones: &[u32]) -> Result<Vec<f64>> {
-    let a = Restricted::new(p, used, cones.iter().map(|&c| c as usize), "cone BFF")?;
+    let a = Restricted::new(p, used, cones.iter().map(|&c| c as usize), 0.0, "cone BFF")?;
     let b: Vec<f64> = defect.iter().map(|d| -d).collect();
     let mut u = vec![vec![0.0; p.mesh.num_vertices()]];
     a.solve(&mut u, std::slice::from_ref(&b));

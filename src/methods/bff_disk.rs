@@ -63,11 +63,17 @@ pub enum BffTarget<'a> {
 /// `boundary_scale` along `p.topo.boundary_loops[0]` (`None`: all 0, boundary lengths kept),
 /// extended harmonically.
 pub fn bff(p: &Prepared, boundary_scale: Option<&[f64]>) -> Result<Bff> {
-    bff_to(p, BffTarget::Scale(boundary_scale), BffExtension::Harmonic)
+    bff_to(
+        p,
+        BffTarget::Scale(boundary_scale),
+        BffExtension::Harmonic,
+        0.0,
+    )
 }
 
-/// `A_FF` of the cotangent Laplacian over the vertices not in `fixed`, factorised once, with
-/// the solve `A_FF x_F = b_F − (A x̂)_F` for columns whose fixed values `x̂` are set.
+/// `A_FF + εI` of the cotangent Laplacian over the vertices not in `fixed` (`ε = shift`, 0 but
+/// to reproduce the BFF program, which regularises by 1e-8), factorised once, with the solve
+/// `(A_FF + εI) x_F = b_F − (A x̂)_F` for columns whose fixed values `x̂` are set.
 pub(super) struct Restricted<'p> {
     p: &'p Prepared,
     used: &'p [bool],
@@ -81,6 +87,7 @@ impl<'p> Restricted<'p> {
         p: &'p Prepared,
         used: &'p [bool],
         fixed: impl IntoIterator<Item = usize>,
+        shift: f64,
         what: &str,
     ) -> Result<Self> {
         let n = p.mesh.num_vertices();
@@ -104,6 +111,11 @@ impl<'p> Restricted<'p> {
         for v in (0..n).filter(|&v| !used[v]) {
             if let Some(r) = layout.get(v) {
                 trip.push(r, r, 1.0);
+            }
+        }
+        if shift > 0.0 {
+            for r in 0..layout.free {
+                trip.push(r, r, shift);
             }
         }
         let mut m = trip.build(layout.free)?;
@@ -160,8 +172,14 @@ impl<'p> Restricted<'p> {
 }
 
 /// The boundary-first flattening of the disk `p` onto `target`, extended inside by
-/// `extension`.
-pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension) -> Result<Bff> {
+/// `extension`; every Laplacian shifted by `shift·I` (0; the BFF program's 1e-8 reproduces its
+/// maps, whose low modes the shift moves by about 1e-5 of the UV diagonal).
+pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension, shift: f64) -> Result<Bff> {
+    if !(shift.is_finite() && shift >= 0.0) {
+        return Err(Error::Invalid(format!(
+            "the BFF Laplacian shift must be finite and >= 0, got {shift}"
+        )));
+    }
     let boundary_scale = match target {
         BffTarget::Scale(s) => s,
         _ => None,
@@ -213,7 +231,7 @@ pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension) -> Resul
         .iter()
         .flatten()
         .for_each(|&v| used[v as usize] = true);
-    let interior = Restricted::new(p, &used, bnd.iter().map(|&v| v as usize), "interior")?;
+    let interior = Restricted::new(p, &used, bnd.iter().map(|&v| v as usize), shift, "interior")?;
     let dirichlet = |x: &mut [Vec<f64>], b: &[Vec<f64>]| interior.solve(x, b);
 
     // Yamabe: the flat metric's scale factors, and the boundary's turning angles k̃.
@@ -232,12 +250,13 @@ pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension) -> Resul
             })
             .collect()
     };
-    // The Neumann problems (a pinned boundary vertex fixes the constant) of the circle and
-    // polygon targets and of the conjugate extension.
+    // The Neumann problems (a pinned boundary vertex fixes the constant, or the shift makes the
+    // matrix regular) of the circle and polygon targets and of the conjugate extension.
     let neumann = if matches!(target, BffTarget::Scale(_)) && extension == BffExtension::Harmonic {
         None
     } else {
-        Some(Restricted::new(p, &used, [bnd[0] as usize], "Neumann")?)
+        let pin = (shift == 0.0).then_some(bnd[0] as usize);
+        Some(Restricted::new(p, &used, pin, shift, "Neumann")?)
     };
     let (u, turning) = match (target, &neumann) {
         (BffTarget::Scale(_), _) | (_, None) => {
@@ -466,7 +485,7 @@ mod tests {
         // flat mesh (the cotangent flux of a linear function through a boundary vertex's dual
         // cell is half the change of its conjugate across the two boundary edges).
         for extension in [BffExtension::Harmonic, BffExtension::Conjugate] {
-            let b = bff_to(&p, BffTarget::Scale(None), extension).unwrap();
+            let b = bff_to(&p, BffTarget::Scale(None), extension, 0.0).unwrap();
             let mut worst = 0.0f64;
             for t in &tris {
                 for k in 0..3 {
@@ -584,7 +603,7 @@ mod tests {
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
         let bnd = p.topo.boundary_loops[0].clone();
         for target in [BffTarget::Circle, BffTarget::Polygon(&bnd)] {
-            let b = bff_to(&p, target, BffExtension::Harmonic).unwrap();
+            let b = bff_to(&p, target, BffExtension::Harmonic, 0.0).unwrap();
             let ratio = |i: usize, j: usize| {
                 let l2 =
                     ((b.uv[i][0] - b.uv[j][0]).powi(2) + (b.uv[i][1] - b.uv[j][1]).powi(2)).sqrt();
@@ -610,7 +629,7 @@ mod tests {
     fn a_hemisphere_onto_a_circle_is_stereographic() {
         let (pos, tris) = hemisphere(24);
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
-        let b = bff_to(&p, BffTarget::Circle, BffExtension::Harmonic).unwrap();
+        let b = bff_to(&p, BffTarget::Circle, BffExtension::Harmonic, 0.0).unwrap();
         let bnd = &p.topo.boundary_loops[0];
         let c = bnd.iter().fold([0.0, 0.0], |a, &v| {
             let q = b.uv[v as usize];
@@ -650,7 +669,13 @@ mod tests {
         let nb = bnd.len();
         let at: Vec<usize> = (0..4).map(|k| k * nb / 4).collect();
         let corners: Vec<u32> = at.iter().map(|&k| bnd[k]).collect();
-        let b = bff_to(&p, BffTarget::Polygon(&corners), BffExtension::Harmonic).unwrap();
+        let b = bff_to(
+            &p,
+            BffTarget::Polygon(&corners),
+            BffExtension::Harmonic,
+            0.0,
+        )
+        .unwrap();
         let q = |k: usize| b.uv[bnd[k % nb] as usize];
         let side = |a: [f64; 2], c: [f64; 2]| [c[0] - a[0], c[1] - a[1]];
         let norm = |d: [f64; 2]| (d[0] * d[0] + d[1] * d[1]).sqrt();
@@ -689,7 +714,8 @@ mod tests {
             bff_to(
                 &p,
                 BffTarget::Polygon(&corners[..2]),
-                BffExtension::Harmonic
+                BffExtension::Harmonic,
+                0.0
             )
             .is_err()
         );
@@ -697,7 +723,8 @@ mod tests {
             bff_to(
                 &p,
                 BffTarget::Polygon(&[0, corners[1], corners[2]]),
-                BffExtension::Harmonic
+                BffExtension::Harmonic,
+                0.0
             )
             .is_err()
         );
@@ -712,5 +739,8 @@ mod tests {
         let p = Prepared::new(Mesh::from_triangles(pos, tris).unwrap());
         let bad = vec![0.0; 3];
         assert!(bff(&p, Some(&bad)).is_err());
+        for shift in [-1.0, f64::NAN] {
+            assert!(bff_to(&p, BffTarget::Scale(None), BffExtension::Harmonic, shift).is_err());
+        }
     }
 }

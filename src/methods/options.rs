@@ -300,6 +300,8 @@ pub struct OrbifoldOptions {
     pub bff_boundary: BffBoundary,
     pub corners: Vec<u32>,
     pub bff_extension: BffExtension,
+    /// BFF on a disk: every Laplacian shifted by this times `I` (0; 1e-8 as the BFF program).
+    pub bff_shift: f64,
 }
 
 impl Default for OrbifoldOptions {
@@ -314,6 +316,7 @@ impl Default for OrbifoldOptions {
             bff_boundary: BffBoundary::Lengths,
             corners: Vec::new(),
             bff_extension: BffExtension::Harmonic,
+            bff_shift: 0.0,
         }
     }
 }
