@@ -24,7 +24,6 @@ use super::spec::{OrbifoldCone, OrbifoldReport};
 use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 use crate::mesh::cut::{Cut, cut_along, shortest_path, shortest_path_from};
-use crate::mesh::topology::NONE;
 
 /// A cone flattening: the cut, one UV per cut vertex, the scale factor per input vertex and
 /// the report (cones with their angles, flips, the seam mismatch).
@@ -162,13 +161,7 @@ pub fn bff_cones(
         )));
     }
     let defect = super::orbifold::angle_defects(&p.mesh);
-    let closed: Vec<bool> = (0..p.topo.twin.len())
-        .map(|h| {
-            let g = p.topo.twin[h];
-            let face = |h: usize| p.mesh.tri_face.get(h / 3).copied();
-            g != NONE && face(h).is_some() && face(h) == face(g as usize)
-        })
-        .collect();
+    let closed = super::orbifold::polygon_diagonals(p);
     let used = {
         let mut u = vec![false; n];
         p.mesh

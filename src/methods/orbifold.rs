@@ -122,6 +122,18 @@ pub struct OrbifoldMap {
     pub report: OrbifoldReport,
 }
 
+/// Per half-edge: whether it is a diagonal inside one of the mesh's polygons (both its sides
+/// in the same input face), which a cut must not follow.
+pub(crate) fn polygon_diagonals(p: &Prepared) -> Vec<bool> {
+    let face = |h: usize| p.mesh.tri_face.get(h / 3).copied();
+    (0..p.topo.twin.len())
+        .map(|h| {
+            let g = p.topo.twin[h];
+            g != NONE && face(h).is_some() && face(h) == face(g as usize)
+        })
+        .collect()
+}
+
 /// Angle defect `2π − Σθ` of every vertex.
 pub(crate) fn angle_defects(mesh: &Mesh) -> Vec<f64> {
     let mut k = vec![std::f64::consts::TAU; mesh.num_vertices()];
@@ -282,13 +294,7 @@ pub fn orbifold(p: &Prepared, opts: &OrbifoldOptions) -> Result<OrbifoldMap> {
     }
     // Polygon diagonals stay uncut: an output with one UV per polygon corner could not hold
     // a seam inside a polygon.
-    let closed: Vec<bool> = (0..p.topo.twin.len())
-        .map(|h| {
-            let g = p.topo.twin[h];
-            let face = |h: usize| p.mesh.tri_face.get(h / 3).copied();
-            g != NONE && face(h).is_some() && face(h) == face(g as usize)
-        })
-        .collect();
+    let closed = polygon_diagonals(p);
     let mut path = vec![cones[0]];
     let mut at = vec![0usize];
     for s in 0..k - 1 {
