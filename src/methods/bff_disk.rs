@@ -216,7 +216,6 @@ pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension, shift: f
     };
 
     // Angle sums, defects and turning angles.
-    // Angle sums, defects and turning angles.
     let mut angle_sum = vec![0.0; n];
     for tri in &p.mesh.triangles {
         let x = tri.map(|v| glam::DVec3::from_array(p.mesh.positions[v as usize]));
@@ -276,7 +275,7 @@ pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension, shift: f
         }
         (BffTarget::Circle | BffTarget::Polygon(_), Some(neumann)) => {
             // Neumann: A u = −Ω inside, (A u)_B = k̃ − k on the boundary; Σ k̃ = 2π makes it
-            // solvable, and the pinned vertex (u = 0) fixes the constant.
+            // solvable; the pinned vertex (u = 0) or the shift fixes the constant.
             let solve = |kt: &[f64]| -> Vec<f64> {
                 let mut g = omega.clone();
                 for (k, &v) in bnd.iter().enumerate() {
@@ -292,7 +291,7 @@ pub fn bff_to(p: &Prepared, target: BffTarget, extension: BffExtension, shift: f
                     (solve(&kt), kt)
                 }
                 _ => {
-                    // k̃ from the lengths of the last u, until u_B settles.
+                    // k̃ from the lengths of the last u, until k̃ settles (see CIRCLE_ITERATIONS).
                     let circle = |u: &[f64]| -> Vec<f64> {
                         let l = lengths(u);
                         let total: f64 = l.iter().sum();
