@@ -509,22 +509,8 @@ mod tests {
     /// `θ` (θ₀ = π/2 at the boundary; `u = ln ½` at the pole).
     #[test]
     fn a_hemisphere_gets_the_stereographic_scale_factor() {
-        let rings = 24;
-        let (pts, tris) = hex_disk(rings);
         let t0 = std::f64::consts::FRAC_PI_2;
-        let pos: Vec<[f64; 3]> = pts
-            .iter()
-            .map(|q| {
-                let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
-                let th = r * t0;
-                let (c, s) = if r > 0.0 {
-                    (q[0] / r, q[1] / r)
-                } else {
-                    (1.0, 0.0)
-                };
-                [th.sin() * c, th.sin() * s, th.cos()]
-            })
-            .collect();
+        let (pos, tris) = hemisphere(24);
         let p = Prepared::new(Mesh::from_triangles(pos.clone(), tris.clone()).unwrap());
         let b = bff(&p, None).unwrap();
         let mut worst = 0.0f64;
