@@ -404,6 +404,28 @@ pub fn diameter_pair(points: &[[f64; 3]], ids: &[u32]) -> Option<(u32, u32, f64)
     best
 }
 
+/// Angle defect `2π − Σθ` of every vertex.
+pub fn angle_defects(mesh: &Mesh) -> Vec<f64> {
+    let mut k = vec![std::f64::consts::TAU; mesh.num_vertices()];
+    for t in &mesh.triangles {
+        let p = t.map(|v| mesh.positions[v as usize]);
+        for c in 0..3 {
+            let (a, b, o) = (p[(c + 1) % 3], p[(c + 2) % 3], p[c]);
+            let u = [a[0] - o[0], a[1] - o[1], a[2] - o[2]];
+            let v = [b[0] - o[0], b[1] - o[1], b[2] - o[2]];
+            let cr = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+            let s = (cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]).sqrt();
+            k[t[c] as usize] -= s.atan2(dot);
+        }
+    }
+    k
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,7 @@
 //! (`super::merge`), then pack ([`super::pack`]) and emit one UV vertex per chart corner
 //! with an `xref` to the input.
 //!
-//! Imports `super::{chart, charts, merge, pack, split}`, `mesh`, `geometry`, `methods` (LSCM, ARAP),
+//! Imports `super::{chart, charts, flatten, merge, pack, split}`, `mesh`, `geometry`,
 //! `limits` and `error`; none of the `atlas` files imports this one, and it never imports `gpu` or the CLI.
 //!
 //! Compact maps come first: a genus-0 chart with holes is flattened as it is, holes kept
@@ -24,23 +24,19 @@ pub use super::chart::{
     AtlasOptions, ChartMethod, MIN_FILL, STRETCH_SHARE, WIDE_ANGLE, stretch_l2,
 };
 
-use super::chart::{FILL_SHARE, Piece, Why, signed_area, valid};
+use super::chart::{Piece, signed_area};
 use super::charts::ChartOptions;
 use super::charts::segment;
+use super::flatten::{Outcome, flatten, single_face};
 use super::merge::{SMALL_SHARE, absorb_small};
 use super::pack::{ChartUv, pack_with};
 pub use super::progress::{AtlasProgress, Stage};
 use super::progress::{Poll, tell};
-use super::split::{bisect, bisect_normals, find_fault};
+use super::split::{bisect, bisect_normals};
 use crate::error::{Error, MeshErrorKind, Result};
 use crate::limits::Job;
-use crate::mesh::cut::CutMethod;
 use crate::mesh::repair::{RepairOptions, RepairReport, needs_repair, repair};
 use crate::mesh::{Mesh, Topology};
-use crate::methods::arap::{Arap, ArapOptions};
-use crate::methods::bff::bff;
-use crate::methods::lscm::lscm;
-use crate::methods::{Iterative, Prepared};
 
 /// What each doubling of the chart count must buy in packing efficiency (`0.2 ln 2 ≈ 0.14`)
 /// for the atlas with more charts to be kept over the compact one.
@@ -220,12 +216,13 @@ fn atlas_in_pool(
         reorient: true,
     };
     if !needs_repair(mesh, &topo, &ropts) {
-        return atlas_of(mesh, topo, &[], opts, progress);
+        return atlas_of(mesh, topo, &[], &[], opts, progress);
     }
     tell(progress, Stage::Repair, 0, 1)?;
     let t_repair = Instant::now();
     let rep = repair(mesh, &topo, &ropts);
     drop(topo);
+    let seam = rep.seam_vertices(mesh);
     if let Some(e) = crate::mesh::validate::non_manifold_edge(&rep.mesh, &rep.topo) {
         return Err(e.into());
     }
@@ -237,7 +234,7 @@ fn atlas_in_pool(
         reoriented,
         report,
     } = rep;
-    let mut at = atlas_of(&wm, wt, &reoriented, opts, progress)?;
+    let mut at = atlas_of(&wm, wt, &reoriented, &seam, opts, progress)?;
     for x in &mut at.xref {
         *x = xref[*x as usize];
     }
@@ -252,7 +249,8 @@ fn atlas_in_pool(
 }
 
 /// The atlas of a mesh without non-manifold edges, `topo` its topology; the triangles in
-/// `reversed` (empty: none) are the input's reversed by the repair.
+/// `reversed` are the input's reversed by the repair, the vertices in `seam` lie on seams it
+/// cut (both empty: none).
 ///
 /// Where a few large charts decide the packing, their shapes matter more than a second
 /// unwrap costs: a mesh of at most [`WIDE_TRIANGLES`] triangles whose atlas has 2 to
@@ -262,10 +260,12 @@ fn atlas_of(
     mesh: &Mesh,
     topo: Topology,
     reversed: &[bool],
+    seam: &[bool],
     opts: &AtlasOptions,
     progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
 ) -> Result<Atlas> {
-    let once = |o: &AtlasOptions, max: usize| atlas_once(mesh, &topo, reversed, o, progress, max);
+    let once =
+        |o: &AtlasOptions, max: usize| atlas_once(mesh, &topo, reversed, seam, o, progress, max);
     let first = once(opts, usize::MAX)?
         .ok_or_else(|| Error::Invalid("internal: an atlas without a chart bound".into()))?;
     let Some(wide) = opts.wide_angle.filter(|&w| w > opts.charts.max_angle) else {
@@ -304,6 +304,7 @@ fn atlas_once(
     mesh: &Mesh,
     topo: &Topology,
     reversed: &[bool],
+    seam: &[bool],
     opts: &AtlasOptions,
     progress: &(dyn Fn(&AtlasProgress) -> bool + Sync),
     max_charts: usize,
@@ -355,6 +356,7 @@ fn atlas_once(
     let tri_area = crate::geometry::Frames::new(mesh).area;
     let faces = Faces {
         mesh,
+        seam,
         first: &face_first,
         area: tri_area.iter().sum(),
         memo: Default::default(),
@@ -536,6 +538,8 @@ fn atlas_once(
 /// The input's faces and the first triangle of each (`first[f]..first[f + 1]`).
 struct Faces<'a> {
     mesh: &'a Mesh,
+    /// Per vertex, whether it lies on a seam the repair cut (empty: none).
+    seam: &'a [bool],
     first: &'a [u32],
     /// The mesh's 3D area.
     area: f64,
@@ -689,7 +693,13 @@ fn unwrap_region(
     };
     let outcome = match memo {
         Some(o) => o,
-        None => flatten(&sub, &topo, opts, faces.area, compact, poll)?,
+        None => {
+            let seam: Vec<bool> = match faces.seam {
+                [] => Vec::new(),
+                s => xref.iter().map(|&v| s[v as usize]).collect(),
+            };
+            flatten(&sub, &topo, &seam, opts, faces.area, compact, poll)?
+        }
     };
     // A map cut short is not an outcome.
     poll.check()?;
@@ -738,415 +748,4 @@ struct Unwrapped {
     splits: usize,
     /// 3D area of the charts with a compact map (see [`flatten`]).
     compact_area: f64,
-}
-
-/// A flattened chart over its cut vertices.
-#[derive(Clone)]
-struct Flat {
-    triangles: Vec<[u32; 3]>,
-    /// Submesh vertex of each UV vertex.
-    xref: Vec<u32>,
-    uv: Vec<[f64; 2]>,
-    stretch: f64,
-    method: ChartMethod,
-}
-
-/// With `--method arap`, the LSCM map of a chart whose ARAP map is not valid is kept only up
-/// to this L2 stretch; beyond it the chart is split.
-const LSCM_FALLBACK_STRETCH: f64 = 1.01;
-
-/// Cuts a connected submesh to a disk and flattens it.
-fn flatten(
-    sub: &Mesh,
-    topo: &Topology,
-    opts: &AtlasOptions,
-    total: f64,
-    compact: bool,
-    poll: &Poll,
-) -> Result<Outcome> {
-    if sub.num_triangles() == 1 {
-        let f = single_face(sub);
-        let frames = crate::geometry::Frames::new(sub);
-        return Ok(
-            match valid(sub, &f.triangles, &f.uv, &frames, None, opts, total) {
-                Ok(_) => Outcome::Flat(f),
-                Err(_) => Outcome::Invalid(None),
-            },
-        );
-    }
-    // A genus-0 chart with holes (an annulus, a disk with holes) is planar as it is: left
-    // uncut it keeps its holes, which the packer fills, where a cut opens it into an arc.
-    // Its map is kept when valid (every triangle positive, every ring winding once and no
-    // boundary edges crossing leave each point of the plane covered 0 or 1 times).
-    let c = &topo.components;
-    if compact
-        && c.len() == 1
-        && c[0].boundary_loops.len() >= 2
-        && c[0].genus == 0.0
-        && topo.non_manifold_vertices.is_empty()
-        && topo.orientation_flips.is_empty()
-    {
-        let p = Prepared::new(sub.clone());
-        let xref: Vec<u32> = (0..sub.num_vertices() as u32).collect();
-        if let Outcome::Flat(f) = map_chart(&p, &xref, opts, total, poll) {
-            return Ok(Outcome::Compact(f));
-        }
-    }
-    // The spanning-tree cut first (its longer seams tend to open rings into shapes that
-    // pack well); where its map is not valid, in compact mode the short cut (Gu et al.) is
-    // tried before splitting, on charts large enough to matter (5% of the area or more).
-    let large = || crate::geometry::Frames::new(sub).area.iter().sum::<f64>() >= FILL_SHARE * total;
-    let methods: &[CutMethod] = if compact && large() {
-        &[CutMethod::Spanning, CutMethod::Short]
-    } else {
-        &[CutMethod::Spanning]
-    };
-    let mut first = None;
-    for &method in methods {
-        poll.check()?;
-        let cut = crate::mesh::cut::cut_to_disk_with(sub, topo, method)?;
-        let cm = Mesh::from_triangles(cut.positions(sub), cut.triangles.clone())?;
-        let p = Prepared::new(cm);
-        if p.topo.components.len() > 1 {
-            // The spanning-tree cut came apart (fans meeting at a vertex): split there. A short
-            // cut that comes apart is not used.
-            if method == CutMethod::Short {
-                break;
-            }
-            return Ok(Outcome::Parts(
-                p.topo.tri_component.clone(),
-                p.topo.components.len(),
-            ));
-        }
-        match map_chart(&p, &cut.xref, opts, total, poll) {
-            Outcome::Flat(f) if method == CutMethod::Short => return Ok(Outcome::Compact(f)),
-            Outcome::Flat(f) => return Ok(Outcome::Flat(f)),
-            o => {
-                if first.is_none() {
-                    first = Some(o);
-                }
-                if cut.seams.is_empty() {
-                    break;
-                }
-            }
-        }
-    }
-    Ok(first.unwrap_or(Outcome::Invalid(None)))
-}
-
-/// The start map of a chart (LSCM, or BFF for a large disk), and ARAP from it when asked,
-/// of a connected chart `p` (vertex `i` over submesh vertex `xref[i]`): the first valid map,
-/// else where the first map failed.
-///
-/// A disk of at least [`BFF_START_VERTICES`] vertices starts from its boundary-first
-/// flattening, whose scalar factorisation costs about an eighth of LSCM's coupled one (the
-/// LSCM factor dominates a large chart's time). ARAP from it keeps the boundary's lengths and
-/// can bring the boundary into contact, so it is tried after all iterations, then halfway,
-/// then BFF itself; where none is valid the chart is split at the fault, which on large charts
-/// costs less than LSCM's start (measurements in BENCHMARKS.md).
-fn map_chart(p: &Prepared, xref: &[u32], opts: &AtlasOptions, total: f64, poll: &Poll) -> Outcome {
-    if !poll.go() {
-        return Outcome::Invalid(None);
-    }
-    if opts.method == ChartMethod::Arap
-        && p.mesh.num_vertices() >= BFF_START_VERTICES
-        && p.topo.boundary_loops.len() == 1
-        && let Ok(b) = bff(p, None)
-    {
-        return from_start(p, xref, opts, total, b.uv, ChartMethod::Bff, poll);
-    }
-    let Ok(l) = lscm(p, None) else {
-        return Outcome::Invalid(None);
-    };
-    from_start(p, xref, opts, total, l.uv, ChartMethod::Lscm, poll)
-}
-
-/// Disks of at least this many vertices start ARAP from BFF ([`map_chart`]).
-const BFF_START_VERTICES: usize = 40_000;
-
-/// [`map_chart`] from the start map `start` (made by `method`): ARAP's maps from it when
-/// asked (after all iterations, and for a BFF start also halfway), then the start map itself.
-fn from_start(
-    p: &Prepared,
-    xref: &[u32],
-    opts: &AtlasOptions,
-    total: f64,
-    start: Vec<[f64; 2]>,
-    method: ChartMethod,
-    poll: &Poll,
-) -> Outcome {
-    let mut candidates = Vec::with_capacity(3);
-    // Cancelled: the caller discards what comes back.
-    if !poll.go() {
-        return Outcome::Invalid(None);
-    }
-    if opts.method == ChartMethod::Arap
-        && let Ok(mut a) = Arap::new(
-            p,
-            &start,
-            ArapOptions {
-                iterations: opts.arap_iterations,
-                tol: 1e-4,
-                fixed_vertex: None,
-                ..Default::default()
-            },
-        )
-    {
-        let half = if method == ChartMethod::Bff {
-            opts.arap_iterations / 2
-        } else {
-            0
-        };
-        let mut early = None;
-        if half > 0 && a.solve(half, |_, _| poll.go()).is_ok() {
-            early = a.uv().ok();
-        }
-        if a.solve(opts.arap_iterations - half, |_, _| poll.go())
-            .is_ok()
-            && let Ok(uv) = a.uv()
-        {
-            // Converged by halfway, the two maps are one: it is checked once.
-            if early.as_ref() == Some(&uv) {
-                early = None;
-            }
-            candidates.push((uv, ChartMethod::Arap));
-        }
-        if let Some(uv) = early {
-            candidates.push((uv, ChartMethod::Arap));
-        }
-    }
-    candidates.push((start, method));
-    let mut fault = None;
-    let mut why = None;
-    for (uv, method) in candidates {
-        if !poll.go() {
-            return Outcome::Invalid(None);
-        }
-        let (uv, stretch) = match valid(
-            &p.mesh,
-            &p.mesh.triangles,
-            &uv,
-            &p.frames,
-            Some(&p.topo),
-            opts,
-            total,
-        ) {
-            Ok(v) => v,
-            Err(w) => {
-                // Located only where the map failed (the first failing map's fault).
-                if why.is_none() {
-                    why = Some(w);
-                }
-                if fault.is_none() && w == Why::Map {
-                    fault = find_fault(p, &uv);
-                }
-                continue;
-            }
-        };
-        // Where ARAP was asked for and failed, a stretched start map is not kept: the two
-        // halves will get ARAP maps instead.
-        if opts.method == ChartMethod::Arap
-            && method != ChartMethod::Arap
-            && stretch > LSCM_FALLBACK_STRETCH
-        {
-            return Outcome::Invalid(None);
-        }
-        let flat = Flat {
-            triangles: p.mesh.triangles.clone(),
-            xref: xref.to_vec(),
-            uv,
-            stretch,
-            method,
-        };
-        return Outcome::Flat(flat);
-    }
-    // A map that is valid but too stretched is split where its normals part.
-    if why == Some(Why::Stretch) && fault.is_none() {
-        return Outcome::Stretched;
-    }
-    Outcome::Invalid(fault)
-}
-
-/// What [`flatten`] made of a region.
-#[derive(Clone)]
-enum Outcome {
-    Flat(Flat),
-    /// A valid map that only `compact` mode makes: holes kept, or the short cut.
-    Compact(Flat),
-    /// No valid map; where known, two cut vertices at the fault (a crossing's two edges, or
-    /// a vertex whose ring winds twice, given twice) for the split to separate.
-    Invalid(Option<[u32; 2]>),
-    /// A valid map over the stretch bounds: the chart is split by its normals.
-    Stretched,
-    /// The cut has several pieces: the piece of each triangle, and their number.
-    Parts(Vec<u32>, usize),
-}
-
-/// A one-face submesh laid out isometrically (first edge along +u).
-fn single_face(sub: &Mesh) -> Flat {
-    let n = sub.num_vertices();
-    let pos = &sub.positions;
-    let sub3 = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let e = sub3(pos[1 % n], pos[0]);
-    let le = dot(e, e).sqrt();
-    let ex = if le > 0.0 {
-        e.map(|x| x / le)
-    } else {
-        [1.0, 0.0, 0.0]
-    };
-    // A polygon's corners projected on the plane of its first triangle.
-    let nrm = {
-        let f = sub3(pos[2 % n], pos[0]);
-        [
-            e[1] * f[2] - e[2] * f[1],
-            e[2] * f[0] - e[0] * f[2],
-            e[0] * f[1] - e[1] * f[0],
-        ]
-    };
-    let ey = [
-        nrm[1] * ex[2] - nrm[2] * ex[1],
-        nrm[2] * ex[0] - nrm[0] * ex[2],
-        nrm[0] * ex[1] - nrm[1] * ex[0],
-    ];
-    let ly = dot(ey, ey).sqrt();
-    let ey = if ly > 0.0 {
-        ey.map(|x| x / ly)
-    } else {
-        [0.0; 3]
-    };
-    let uv = pos
-        .iter()
-        .map(|&p| {
-            let d = sub3(p, pos[0]);
-            [dot(d, ex), dot(d, ey)]
-        })
-        .collect();
-    Flat {
-        triangles: sub.triangles.clone(),
-        xref: (0..n as u32).collect(),
-        uv,
-        stretch: 1.0,
-        method: ChartMethod::Lscm,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A cancellation point that never cancels.
-    fn going() -> Poll<'static> {
-        Poll::new(&|_| true, Stage::Parameterize, 1)
-    }
-
-    #[test]
-    fn a_cancelled_poll_stops_a_chart_before_its_map() {
-        let mesh = annulus(4, 24);
-        let topo = Topology::new(&mesh);
-        let area = crate::geometry::Frames::new(&mesh).area.iter().sum();
-        let stop = Poll::new(&|_| false, Stage::Parameterize, 1);
-        stop.chart_done();
-        let r = flatten(&mesh, &topo, &AtlasOptions::default(), area, false, &stop);
-        assert!(matches!(r, Err(Error::Cancelled)));
-    }
-
-    /// A planar annulus: `rings` + 1 circles from radius 1 to 2, `seg` vertices each.
-    fn annulus(rings: usize, seg: usize) -> Mesh {
-        let mut pos = Vec::new();
-        for i in 0..=rings {
-            let r = 1.0 + i as f64 / rings as f64;
-            for j in 0..seg {
-                let a = std::f64::consts::TAU * j as f64 / seg as f64;
-                pos.push([r * a.cos(), r * a.sin(), 0.0]);
-            }
-        }
-        let id = |i: usize, j: usize| (i * seg + j % seg) as u32;
-        let mut tris = Vec::new();
-        for i in 0..rings {
-            for j in 0..seg {
-                tris.push([id(i, j), id(i, j + 1), id(i + 1, j + 1)]);
-                tris.push([id(i, j), id(i + 1, j + 1), id(i + 1, j)]);
-            }
-        }
-        Mesh::from_triangles(pos, tris).expect("annulus")
-    }
-
-    /// A spherical cap of 40717 vertices (over [`BFF_START_VERTICES`]) maps from its BFF start
-    /// as from LSCM's: both valid ARAP maps whose stretch above 1 agrees to 0.1%.
-    #[test]
-    fn a_large_disk_starts_from_bff_as_well_as_from_lscm() {
-        let (pts, tris) = crate::methods::tests::hex_disk(116);
-        let t0 = std::f64::consts::FRAC_PI_3;
-        let pos: Vec<[f64; 3]> = pts
-            .iter()
-            .map(|q| {
-                let r = q[0].hypot(q[1]);
-                let (c, s) = if r > 0.0 {
-                    (q[0] / r, q[1] / r)
-                } else {
-                    (1.0, 0.0)
-                };
-                let th = r * t0;
-                [th.sin() * c, th.sin() * s, th.cos()]
-            })
-            .collect();
-        let p = Prepared::new(Mesh::from_triangles(pos, tris).unwrap());
-        assert!(p.mesh.num_vertices() >= BFF_START_VERTICES);
-        let opts = AtlasOptions {
-            stretch_share: None,
-            ..Default::default()
-        };
-        let total = p.total_area();
-        let xref: Vec<u32> = (0..p.mesh.num_vertices() as u32).collect();
-        let Outcome::Flat(b) = map_chart(&p, &xref, &opts, total, &going()) else {
-            panic!("no valid map from BFF");
-        };
-        let l = lscm(&p, None).unwrap();
-        let Outcome::Flat(a) =
-            from_start(&p, &xref, &opts, total, l.uv, ChartMethod::Lscm, &going())
-        else {
-            panic!("no valid map from LSCM");
-        };
-        assert_eq!((a.method, b.method), (ChartMethod::Arap, ChartMethod::Arap));
-        assert!(b.stretch > 1.0 && a.stretch > 1.0);
-        assert!(
-            ((b.stretch - 1.0) / (a.stretch - 1.0) - 1.0).abs() < 1e-3,
-            "stretch from BFF {} from LSCM {}",
-            b.stretch,
-            a.stretch
-        );
-    }
-
-    #[test]
-    fn a_planar_annulus_keeps_its_hole_and_its_shape() {
-        let mesh = annulus(4, 32);
-        let topo = Topology::new(&mesh);
-        let opts = AtlasOptions::default();
-        let area: f64 = crate::geometry::Frames::new(&mesh).area.iter().sum();
-        let Ok(Outcome::Compact(f)) = flatten(&mesh, &topo, &opts, area, true, &going()) else {
-            panic!("a planar annulus has a valid map without a cut");
-        };
-        // Every vertex once (no seam), and the map a similarity of the plane (LSCM and ARAP
-        // reproduce a planar mesh; scaled to the 3D area, a rigid motion): every edge keeps
-        // its length, to rounding.
-        assert_eq!(f.uv.len(), mesh.num_vertices());
-        assert_eq!(f.xref, (0..mesh.num_vertices() as u32).collect::<Vec<_>>());
-        for t in &f.triangles {
-            for k in 0..3 {
-                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
-                let (p, q) = (mesh.positions[a], mesh.positions[b]);
-                let l3 = (p[0] - q[0]).hypot(p[1] - q[1]);
-                let l2 = (f.uv[a][0] - f.uv[b][0]).hypot(f.uv[a][1] - f.uv[b][1]);
-                assert!((l2 - l3).abs() < 1e-9 * l3, "edge {a}-{b}: {l2} vs {l3}");
-            }
-        }
-        assert!((f.stretch - 1.0).abs() < 1e-9);
-        // Cut open instead, the ring gets seams (more UV vertices than input vertices).
-        match flatten(&mesh, &topo, &opts, area, false, &going()) {
-            Ok(Outcome::Flat(c)) => assert!(c.uv.len() > mesh.num_vertices()),
-            Ok(Outcome::Invalid(_)) => {}
-            _ => panic!("unexpected outcome cut open"),
-        }
-    }
 }

@@ -10,6 +10,7 @@
 pub mod build;
 pub mod chart;
 pub mod charts;
+mod flatten;
 mod merge;
 pub mod pack;
 pub mod progress;

@@ -152,6 +152,30 @@ pub struct Repaired {
     pub report: RepairReport,
 }
 
+impl Repaired {
+    /// Per working vertex, whether it lies on a seam the repair cut: a boundary edge of `mesh`
+    /// whose input edge (in `input`, the mesh given to [`repair`]) has two or more faces.
+    pub fn seam_vertices(&self, input: &Mesh) -> Vec<bool> {
+        let key = |a: u32, b: u32| if a < b { (a, b) } else { (b, a) };
+        let mut faces = std::collections::HashMap::<(u32, u32), u32>::new();
+        for t in &input.triangles {
+            for k in 0..3 {
+                *faces.entry(key(t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        let mut seam = vec![false; self.mesh.num_vertices()];
+        for (h, _) in self.topo.twin.iter().enumerate().filter(|p| *p.1 == NONE) {
+            let (a, b) = (self.topo.from(h), self.topo.to(h));
+            let input_edge = key(self.xref[a as usize], self.xref[b as usize]);
+            if a != b && faces.get(&input_edge).is_some_and(|&n| n >= 2) {
+                seam[a as usize] = true;
+                seam[b as usize] = true;
+            }
+        }
+        seam
+    }
+}
+
 const NONE: u32 = u32::MAX;
 
 /// A triangle's side of an edge: `(triangle, half-edge k, traverses it low → high)`.
@@ -618,6 +642,14 @@ mod tests {
         assert_eq!(shares(0, 1), 2);
         assert_eq!(shares(0, 2), 0);
         assert_eq!(r.report.vertices_added, 2);
+        // The seam is the unpaired fin's copy of edge 0–1: its two ends and nothing else (the
+        // fins' outer edges were boundary in the input already).
+        let seam = r.seam_vertices(&m);
+        let mut want = vec![false; r.mesh.num_vertices()];
+        for &v in &t[2] {
+            want[v as usize] = r.xref[v as usize] <= 1;
+        }
+        assert_eq!(seam, want);
     }
 
     #[test]

@@ -160,7 +160,7 @@ pub fn bff_cones(
             "cone {c} is not a vertex ({n} vertices)"
         )));
     }
-    let defect = super::orbifold::angle_defects(&p.mesh);
+    let defect = crate::geometry::angle_defects(&p.mesh);
     let closed = super::orbifold::polygon_diagonals(p);
     let used = {
         let mut u = vec![false; n];

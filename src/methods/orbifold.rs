@@ -134,28 +134,6 @@ pub(crate) fn polygon_diagonals(p: &Prepared) -> Vec<bool> {
         .collect()
 }
 
-/// Angle defect `2π − Σθ` of every vertex.
-pub(crate) fn angle_defects(mesh: &Mesh) -> Vec<f64> {
-    let mut k = vec![std::f64::consts::TAU; mesh.num_vertices()];
-    for t in &mesh.triangles {
-        let p = t.map(|v| mesh.positions[v as usize]);
-        for c in 0..3 {
-            let (a, b, o) = (p[(c + 1) % 3], p[(c + 2) % 3], p[c]);
-            let u = [a[0] - o[0], a[1] - o[1], a[2] - o[2]];
-            let v = [b[0] - o[0], b[1] - o[1], b[2] - o[2]];
-            let cr = [
-                u[1] * v[2] - u[2] * v[1],
-                u[2] * v[0] - u[0] * v[2],
-                u[0] * v[1] - u[1] * v[0],
-            ];
-            let dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-            let s = (cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]).sqrt();
-            k[t[c] as usize] -= s.atan2(dot);
-        }
-    }
-    k
-}
-
 fn argmax(v: &[f64], ok: impl Fn(usize) -> bool) -> Option<usize> {
     (0..v.len())
         .filter(|&i| ok(i) && v[i].is_finite())
@@ -178,7 +156,7 @@ fn place_cones(p: &Prepared, kind: Orbifold, placement: ConePlacement) -> Result
     let start = p.mesh.triangles[0][0];
     let d0 = edge_distances(pos, &p.topo, &[start]);
     let first_far = argmax(&d0, |i| used[i]).unwrap_or(0) as u32;
-    let defect = angle_defects(&p.mesh);
+    let defect = crate::geometry::angle_defects(&p.mesh);
     let mut chosen: Vec<u32> = Vec::with_capacity(k);
     match placement {
         ConePlacement::Far => {
