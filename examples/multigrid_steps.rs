@@ -47,6 +47,7 @@ fn main() -> unfold::Result<()> {
             let sys = unfold::backend::ArapSystem::new(&p, &start, fixed)?;
             let a = sys.matrix.as_ref();
             let mg = Multigrid::new(a, opts)?;
+            eprintln!("{path} ×{s}: level sizes {:?}", mg.sizes());
             let n = p.mesh.num_vertices();
             let free: Vec<usize> = (0..n).filter(|&i| i != fixed as usize).collect();
             let mut prev = start.clone();

@@ -411,18 +411,36 @@ fn remove_temporaries(path: &Path, pid: u32) {
 pub struct BatchSummary<'a> {
     pub schema_version: u32,
     pub mode: Mode,
-    #[serde(serialize_with = "lossy")]
-    pub input_dir: &'a Path,
+    /// The folder `unfold batch` read (absent for a list of files: `inputs`).
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "lossy_some")]
+    pub input_dir: Option<&'a Path>,
+    /// The files given one by one (Python's `unfold_uv.ray.run`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<Vec<String>>,
     #[serde(serialize_with = "lossy")]
     pub output_dir: &'a Path,
-    pub options: &'a [String],
+    /// The CLI's extra arguments, or Python's keyword options.
+    pub options: serde_json::Value,
     pub files: usize,
     pub failed: usize,
     pub results: &'a [FileResult],
 }
 
+/// [`lossy`] of an `Option` that `skip_serializing_if` has found `Some`.
+fn lossy_some<S: serde::Serializer>(
+    p: &Option<&Path>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(&p.map(|p| p.to_string_lossy()).unwrap_or_default())
+}
+
+/// The columns of `summary.csv`.
+pub const COLUMNS: [&str; 8] = [
+    "file", "status", "error", "faces", "seconds", "energy", "flips", "output",
+];
+
 /// Faces, energy and flips from a child's JSON report ([`crate::report::Summary`]).
-fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
+pub fn read_report(mode: Mode, path: &Path, res: &mut FileResult) {
     let Ok(text) = std::fs::read_to_string(path) else {
         return;
     };
@@ -468,12 +486,29 @@ fn csv_field(s: &str) -> String {
 }
 
 fn write_summary(opts: &BatchOptions, results: &[FileResult]) -> Result<()> {
+    let failed = results.iter().filter(|r| r.status != Status::Ok).count();
+    write_summary_files(&BatchSummary {
+        schema_version: crate::report::SCHEMA_VERSION,
+        mode: opts.mode,
+        input_dir: Some(&opts.input_dir),
+        inputs: None,
+        output_dir: &opts.output_dir,
+        options: serde_json::json!(opts.options),
+        files: results.len(),
+        failed,
+        results,
+    })
+}
+
+/// `summary.csv` (the [`COLUMNS`] of every result, fields quoted by [`csv_field`]) and
+/// `summary.json` in `summary.output_dir`, each written atomically.
+pub fn write_summary_files(summary: &BatchSummary<'_>) -> Result<()> {
     use std::io::Write;
-    let csv = opts.output_dir.join("summary.csv");
+    let csv = summary.output_dir.join("summary.csv");
     io::atomic_write(&csv, |w| {
         let e = |err: std::io::Error| Error::io(&csv, err);
-        writeln!(w, "file,status,error,faces,seconds,energy,flips,output").map_err(e)?;
-        for r in results {
+        writeln!(w, "{}", COLUMNS.join(",")).map_err(e)?;
+        for r in summary.results {
             let opt = |x: Option<String>| x.unwrap_or_default();
             writeln!(
                 w,
@@ -495,18 +530,7 @@ fn write_summary(opts: &BatchOptions, results: &[FileResult]) -> Result<()> {
         }
         Ok(())
     })?;
-    let failed = results.iter().filter(|r| r.status != Status::Ok).count();
-    let summary = BatchSummary {
-        schema_version: crate::report::SCHEMA_VERSION,
-        mode: opts.mode,
-        input_dir: &opts.input_dir,
-        output_dir: &opts.output_dir,
-        options: &opts.options,
-        files: results.len(),
-        failed,
-        results,
-    };
-    io::write_json(&opts.output_dir.join("summary.json"), &summary)
+    io::write_json(&summary.output_dir.join("summary.json"), summary)
 }
 
 #[cfg(test)]

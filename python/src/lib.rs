@@ -22,6 +22,7 @@ use unfold::report::{AtlasReport, ParamReport, SCHEMA_VERSION};
 use unfold::{Mesh, Topology};
 
 mod arrays;
+mod batch;
 mod errors;
 mod run;
 
@@ -888,6 +889,10 @@ fn _unfold(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(save, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(system_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::batch_output_for, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::batch_report_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::batch_write_summary, m)?)?;
+    m.add("BATCH_COLUMNS", unfold::batch::COLUMNS.to_vec())?;
     m.add("GPU", GPU)?;
     m.add("STRETCH_SHARE", unfold::atlas::build::STRETCH_SHARE)?;
     m.add("MIN_FILL", unfold::atlas::build::MIN_FILL)?;

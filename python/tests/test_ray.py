@@ -48,6 +48,8 @@ def test_run_reports_the_corrupt_file_and_does_the_rest(cluster, shared, tmp_pat
     assert [t["status"] for t in table] == [r["status"] for r in rows]
     s = json.load(open(out / "summary.json"))
     assert s["files"] == len(paths) and s["failed"] == 1
+    assert s["inputs"] == paths and s["options"] == {"resolution": 256} and "input_dir" not in s
+    assert [r["file"] for r in s["results"]] == paths
 
 
 def test_param_mode_and_checks(cluster, shared, tmp_path):

@@ -26,58 +26,24 @@ node's cores) avoid oversubscription on large meshes.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
-import tempfile
 import time
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Sequence, Union
+
+from . import _unfold
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-COLUMNS = ["file", "status", "error", "faces", "seconds", "energy", "flips", "output"]
-
+#: The columns of ``summary.csv``, as ``unfold batch`` writes them.
+COLUMNS: List[str] = list(_unfold.BATCH_COLUMNS)
 
 
 def output_for(input: PathLike, out_dir: PathLike) -> str:
-    """The output of ``input`` in ``out_dir``, named as ``unfold batch`` names it: the file name
-    with control characters, path separators and undecodable bytes as ``_``; an OFF input (no
-    UVs) gets ``.obj`` appended."""
-    name = os.path.basename(os.fspath(input))
-    safe = "".join(
-        "_" if (ord(c) < 32 or 0x7F <= ord(c) < 0xA0 or c in "/\\\ufffd" or 0xDC80 <= ord(c) <= 0xDCFF) else c
-        for c in name
-    )
-    if safe in ("", ".", ".."):
-        safe = "_" + safe
-    if os.path.splitext(name)[1].lower() == ".off":
-        safe += ".obj"
-    return os.path.join(os.fspath(out_dir), safe)
-
-
-def _reported_energy(method: Optional[str]) -> str:
-    from . import methods
-
-    for m in methods():
-        if method == m["name"] or method in m["aliases"]:
-            return str(m["reported_energy"])
-    return "arap"
-
-
-def _summary(mode: str, report: Dict[str, Any], row: Dict[str, Any]) -> None:
-    """Faces, energy and flips from a report, as ``unfold batch`` reads them."""
-    row["faces"] = (report.get("mesh") or {}).get("faces")
-    if mode == "param":
-        m = report.get("metrics") or {}
-        energies = report.get("energies") or []
-        fallback = m.get("conformal") if _reported_energy(report.get("method")) == "conformal" else m.get("arap")
-        row["energy"] = energies[-1] if energies else fallback
-        row["flips"] = m.get("flipped")
-    else:
-        q = report.get("quality") or {}
-        row["energy"] = q.get("arap")
-        row["flips"] = q.get("flipped")
+    """The output of ``input`` in ``out_dir``, named as ``unfold batch`` names it (the same
+    code): the file name with control characters, path separators and undecodable bytes as
+    ``_``; an OFF input (no UVs) gets ``.obj`` appended."""
+    return os.fspath(_unfold.batch_output_for(os.fspath(input), os.fspath(out_dir)))
 
 
 def process(path: str, out_dir: str, mode: str, options: Dict[str, Any]) -> Dict[str, Any]:
@@ -103,8 +69,7 @@ def process(path: str, out_dir: str, mode: str, options: Dict[str, Any]) -> Dict
         run_file = param_file if mode == "param" else atlas_file
         run_file(path, out, report=report, **options)
         row["status"] = "ok"
-        with open(report) as f:
-            _summary(mode, json.load(f), row)
+        row["faces"], row["energy"], row["flips"] = _unfold.batch_report_fields(mode, report)
     except Exception as e:  # every failure is a row, as in `unfold batch`
         row["error"] = " ".join(str(e).split()) or type(e).__name__
     row["seconds"] = time.perf_counter() - t0
@@ -117,68 +82,11 @@ def _task(item: Dict[str, Any]) -> Dict[str, Any]:
     return {"index": item["index"], "row": json.dumps(row)}
 
 
-def _csv_field(s: str) -> str:
-    if s.startswith(("=", "+", "-", "@", "\t", "\r")):
-        s = "'" + s
-        return '"' + s.replace('"', '""') + '"'
-    if any(c in s for c in ',"\n\r'):
-        return '"' + s.replace('"', '""') + '"'
-    return s
-
-
-def _rust_exp(x: float) -> str:
-    """``x`` as Rust's ``{:e}`` writes it (shortest digits, ``1e0``, ``2.5e-10``), as in the
-    batch's CSV."""
-    import numpy as np
-
-    return np.format_float_scientific(float(x), unique=True, trim="-", exp_digits=1).replace("e+", "e")
-
-
-def _atomic_write(path: str, text: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", newline="") as w:
-            w.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_summary(out_dir: str, mode: str, paths: Sequence[str], options: Dict[str, Any], rows: List[Dict[str, Any]]) -> None:
-    """``summary.csv`` and ``summary.json`` as ``unfold batch`` writes them."""
-    buf = io.StringIO()
-    buf.write(",".join(COLUMNS) + "\n")
-    for r in rows:
-        buf.write(
-            ",".join(
-                [
-                    _csv_field(str(r["file"])),
-                    str(r["status"]),
-                    _csv_field(r["error"] or ""),
-                    "" if r["faces"] is None else str(r["faces"]),
-                    f"{r['seconds']:.3f}",
-                    "" if r["energy"] is None else _rust_exp(r["energy"]),
-                    "" if r["flips"] is None else str(r["flips"]),
-                    _csv_field(str(r["output"])),
-                ]
-            )
-            + "\n"
-        )
-    _atomic_write(os.path.join(out_dir, "summary.csv"), buf.getvalue())
-    summary = {
-        "schema_version": 1,
-        "mode": mode,
-        "inputs": list(paths),
-        "output_dir": out_dir,
-        "options": options,
-        "files": len(rows),
-        "failed": sum(r["status"] != "ok" for r in rows),
-        "results": rows,
-    }
-    _atomic_write(os.path.join(out_dir, "summary.json"), json.dumps(summary, indent=2) + "\n")
+    """``summary.csv`` and ``summary.json`` as ``unfold batch`` writes them (the same code:
+    fields quoted against formula injection, each file written atomically); the JSON lists
+    the ``inputs`` and the keyword ``options``."""
+    _unfold.batch_write_summary(out_dir, mode, list(paths), json.dumps(options), rows)
 
 
 def run(
