@@ -259,6 +259,13 @@ pub struct AtlasArgs {
     /// (degrees). Faces of different materials never share a chart in any case.
     #[arg(long, value_name = "DEGREES")]
     pub hard_angle: Option<f64>,
+    /// Halve charts whose 3D area exceeds this (mesh units², as xatlas's maxChartArea).
+    #[arg(long, value_name = "AREA")]
+    pub max_chart_area: Option<f64>,
+    /// Halve charts whose boundary (3D length, holes included) exceeds this (mesh units, as
+    /// xatlas's maxBoundaryLength).
+    #[arg(long, value_name = "LENGTH")]
+    pub max_boundary_length: Option<f64>,
     /// Write a JSON report here (charts, xref, timings, quality).
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -887,6 +894,13 @@ impl AtlasArgs {
                 "--hard-angle must be in (0, 180] degrees, got {h}"
             )));
         }
+        // A size bound is a positive finite number.
+        let positive = |name: &str, v: Option<f64>| match v {
+            Some(x) if !(x > 0.0 && x.is_finite()) => Err(Error::Invalid(format!(
+                "{name} must be a positive number, got {x}"
+            ))),
+            v => Ok(v),
+        };
         let d = crate::atlas::AtlasOptions::default();
         Ok(crate::atlas::AtlasOptions {
             method: match self.method {
@@ -920,6 +934,8 @@ impl AtlasArgs {
             limits: self.input_args.limits(),
             hard_angle: self.hard_angle.map(f64::to_radians),
             min_fill: (self.min_fill > 0.0).then_some(self.min_fill),
+            max_chart_area: positive("--max-chart-area", self.max_chart_area)?,
+            max_boundary_length: positive("--max-boundary-length", self.max_boundary_length)?,
         })
     }
 }

@@ -101,6 +101,12 @@ pub struct AtlasReport {
     pub padding: u32,
     /// The L2-stretch bound of a chart, if any.
     pub max_stretch: Option<f64>,
+    /// The bound on a chart's 3D area, where one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_chart_area: Option<f64>,
+    /// The bound on a chart's boundary length, where one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_boundary_length: Option<f64>,
     /// The normal cone the charts were segmented with.
     pub max_angle_degrees: f64,
     /// Whether that is the wider second cone (`--max-angle` not given; see
@@ -196,6 +202,8 @@ impl AtlasReport {
             resolution: at.width.max(at.height),
             padding: opts.pack.padding,
             max_stretch: opts.max_stretch,
+            max_chart_area: opts.max_chart_area,
+            max_boundary_length: opts.max_boundary_length,
             max_angle_degrees: if at.wide {
                 crate::atlas::build::WIDE_ANGLE
             } else {

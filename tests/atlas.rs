@@ -698,3 +698,58 @@ fn gyroid_decimated_and_patched_meshes_get_valid_atlases() {
         a.repair
     );
 }
+
+/// xatlas's `maxChartArea` and `maxBoundaryLength`: on a unit sheet of 24 × 24 squares, every
+/// chart's 3D area (or its boundary's 3D length: the edges between UV vertices that only one
+/// of its triangles has, seams included) is within the bound, the atlas stays valid, and a
+/// bound gives more charts than none.
+#[test]
+fn chart_area_and_boundary_length_bounds_hold_on_every_chart() {
+    let (p, t) = sheet(24, 0.0);
+    let mesh = Mesh::from_triangles(p, t).expect("sheet");
+    let frames = Frames::new(&mesh);
+    let free = atlas(&mesh, &AtlasOptions::default()).expect("atlas");
+    for (area, length) in [(Some(0.2), None), (None, Some(1.5))] {
+        let opts = AtlasOptions {
+            max_chart_area: area,
+            max_boundary_length: length,
+            ..Default::default()
+        };
+        let a = atlas(&mesh, &opts).expect("atlas");
+        check("sheet", &mesh, &a, &opts);
+        assert!(
+            a.charts.len() > free.charts.len().max(3),
+            "{} charts",
+            a.charts.len()
+        );
+        for c in 0..a.charts.len() as u32 {
+            let tris: Vec<usize> = (0..mesh.num_triangles())
+                .filter(|&t| a.triangle_chart[t] == c)
+                .collect();
+            let chart_area: f64 = tris.iter().map(|&t| frames.area[t]).sum();
+            let mut edges = std::collections::HashMap::<(u32, u32), u32>::new();
+            for &t in &tris {
+                let v = a.triangles[t];
+                for k in 0..3 {
+                    let (a, b) = (v[k], v[(k + 1) % 3]);
+                    *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+                }
+            }
+            let at = |v: u32| mesh.positions[a.xref[v as usize] as usize];
+            let boundary: f64 = edges
+                .iter()
+                .filter(|e| *e.1 == 1)
+                .map(|((u, v), _)| {
+                    let (p, q) = (at(*u), at(*v));
+                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+                })
+                .sum();
+            if let Some(m) = area {
+                assert!(chart_area <= m + 1e-12, "chart {c}: area {chart_area}");
+            }
+            if let Some(m) = length {
+                assert!(boundary <= m + 1e-12, "chart {c}: boundary {boundary}");
+            }
+        }
+    }
+}

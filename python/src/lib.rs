@@ -157,6 +157,7 @@ fn atlas_args(
     iterations: usize,
     fast_pack: bool,
     hard_angle: Option<f64>,
+    (max_chart_area, max_boundary_length): (Option<f64>, Option<f64>),
     input_args: InputArgs,
 ) -> PyResult<AtlasArgs> {
     Ok(AtlasArgs {
@@ -175,6 +176,8 @@ fn atlas_args(
         iterations,
         fast_pack,
         hard_angle,
+        max_chart_area,
+        max_boundary_length,
         report: None,
         preview: None,
         quiet: true,
@@ -338,7 +341,8 @@ fn param_file(
 #[pyo3(signature = (input, output, *, report=None, method="arap", resolution=None, padding=2,
     texels_per_unit=None, max_stretch=None,
     stretch_share=unfold::atlas::build::STRETCH_SHARE, min_fill=unfold::atlas::build::MIN_FILL,
-    max_angle=None, iterations=10, fast_pack=false, hard_angle=None, uv_set=0,
+    max_angle=None, iterations=10, fast_pack=false, hard_angle=None, max_chart_area=None,
+    max_boundary_length=None, uv_set=0,
     allow_outside_paths=false, max_faces=None, max_file_bytes=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
 fn atlas_file(
@@ -357,6 +361,8 @@ fn atlas_file(
     iterations: usize,
     fast_pack: bool,
     hard_angle: Option<f64>,
+    max_chart_area: Option<f64>,
+    max_boundary_length: Option<f64>,
     uv_set: u32,
     allow_outside_paths: bool,
     max_faces: Option<u64>,
@@ -378,6 +384,7 @@ fn atlas_file(
         iterations,
         fast_pack,
         hard_angle,
+        (max_chart_area, max_boundary_length),
         ia,
     )?;
     args.input = input;
@@ -392,8 +399,8 @@ fn atlas_file(
 #[pyo3(signature = (vertices, faces, *, method="arap", resolution=None, padding=2,
     texels_per_unit=None, max_stretch=None,
     stretch_share=unfold::atlas::build::STRETCH_SHARE, min_fill=unfold::atlas::build::MIN_FILL,
-    max_angle=None, iterations=10, fast_pack=false, hard_angle=None, max_faces=None,
-    max_memory=None, progress=None, report=true, input=None, output=None,
+    max_angle=None, iterations=10, fast_pack=false, hard_angle=None, max_chart_area=None,
+    max_boundary_length=None, max_faces=None, max_memory=None, progress=None, report=true, input=None, output=None,
     names=("vertices".to_string(), "faces".to_string())))]
 #[allow(clippy::too_many_arguments)]
 fn atlas<'py>(
@@ -411,6 +418,8 @@ fn atlas<'py>(
     iterations: usize,
     fast_pack: bool,
     hard_angle: Option<f64>,
+    max_chart_area: Option<f64>,
+    max_boundary_length: Option<f64>,
     max_faces: Option<u64>,
     max_memory: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -432,6 +441,7 @@ fn atlas<'py>(
         iterations,
         fast_pack,
         hard_angle,
+        (max_chart_area, max_boundary_length),
         input_args(max_faces, None, max_memory),
     )?;
     let opts = args.options().py(py)?;

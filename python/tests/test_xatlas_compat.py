@@ -1,5 +1,7 @@
 """parametrize, Atlas and export against xatlas-python 0.0.11: one checker for both."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -134,3 +136,31 @@ def test_export_writes_what_xatlas_writes(tmp_path, disk):
     unfold_uv.export(tmp_path / "c.obj", v[vm], ii, uv)
     m = unfold_uv.load(tmp_path / "c.obj")
     np.testing.assert_allclose(m.uv[m.uv_faces], uv[ii], atol=1e-6)
+
+
+def test_chart_size_bounds_are_used_and_other_chart_options_warn(disk):
+    v, f = disk
+    tri = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    co = unfold_uv.ChartOptions()
+    co.max_chart_area = area.sum() / 5
+    a = unfold_uv.Atlas()
+    a.add_mesh(v, f)
+    a.generate(chart_options=co)
+    assert a.chart_count >= 5
+    # Each chart's 3D area, from the faces unfold put in it, within the bound.
+    r = unfold_uv.atlas(v, f, max_chart_area=co.max_chart_area, report=False)
+    per_chart = np.bincount(r.chart, weights=area)
+    assert per_chart.max() <= co.max_chart_area * (1 + 1e-9)
+    # xatlas's own defaults warn of nothing; a cost weight set warns and is ignored.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        unfold_uv.parametrize(v, f, chart_options=xatlas.ChartOptions())
+    co = unfold_uv.ChartOptions()
+    co.roundness_weight = 1.0
+    with pytest.warns(UserWarning, match="roundness_weight"):
+        unfold_uv.parametrize(v, f, chart_options=co)
+    co = unfold_uv.ChartOptions()
+    co.max_chart_area = -1.0
+    with pytest.raises(unfold_uv.InvalidArgument, match="max_chart_area"):
+        unfold_uv.parametrize(v, f, chart_options=co)

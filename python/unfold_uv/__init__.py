@@ -19,6 +19,7 @@ import json
 import os
 import sys
 import tempfile
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -126,9 +127,13 @@ class ChartOptions:
     """xatlas's ``ChartOptions``, attribute for attribute, with its defaults.
 
     unfold segments charts by a normal cone and splits them until every chart is a valid,
-    little-stretched disk; xatlas's cost weights have no counterpart there and are accepted
-    and ignored. (:func:`atlas` takes unfold's own chart options: ``max_angle``,
-    ``max_stretch``, ``stretch_share``, ``min_fill``, ``hard_angle``.)
+    little-stretched disk. Used: ``max_chart_area`` and ``max_boundary_length`` (0: no bound;
+    larger charts are halved) and ``fix_winding`` (always on: every face is positive against
+    its chart). xatlas's cost weights, ``max_cost``, ``max_iterations`` and
+    ``use_input_mesh_uvs`` have no counterpart: set to other than their defaults, they raise
+    a ``UserWarning`` and are ignored. (:func:`atlas` takes unfold's own chart options:
+    ``max_angle``, ``max_stretch``, ``stretch_share``, ``min_fill``, ``hard_angle``,
+    ``max_chart_area``, ``max_boundary_length``.)
     """
 
     __slots__ = (
@@ -203,6 +208,37 @@ class PackOptions:
         return "PackOptions(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self.__slots__) + ")"
 
 
+def _chart_args(chart_options: Any) -> Dict[str, Any]:
+    """unfold's ``max_chart_area`` and ``max_boundary_length`` for xatlas chart options (an
+    unfold_uv or an xatlas ``ChartOptions``); a ``UserWarning`` for each option without a
+    counterpart that differs from xatlas's default."""
+    if chart_options is None:
+        return {}
+    default = ChartOptions()
+    ignored = [
+        k
+        for k in ChartOptions.__slots__
+        if k not in ("max_chart_area", "max_boundary_length", "fix_winding")
+        and hasattr(chart_options, k)
+        # xatlas's own objects hold float32: its defaults compare equal to 1e-6.
+        and not np.isclose(float(getattr(chart_options, k)), float(getattr(default, k)), rtol=1e-6, atol=0.0)
+    ]
+    if ignored:
+        warnings.warn(
+            "unfold_uv: chart_options " + ", ".join(ignored) + " have no counterpart in unfold and are ignored",
+            UserWarning,
+            stacklevel=3,
+        )
+    out: Dict[str, Any] = {}
+    for k in ("max_chart_area", "max_boundary_length"):
+        v = float(getattr(chart_options, k, 0.0))
+        if not (v >= 0 and np.isfinite(v)):
+            raise InvalidArgument(f"chart_options.{k} must be >= 0, got {v}")
+        if v > 0:
+            out[k] = v
+    return out
+
+
 def _pack_args(pack_options: Any) -> Dict[str, Any]:
     """unfold's ``resolution``, ``padding`` and ``texels_per_unit`` for xatlas pack options (an
     unfold_uv or an xatlas ``PackOptions``)."""
@@ -270,13 +306,13 @@ def parametrize(
         _check_rows("normals", normals, n, 3)
     if uvs is not None:
         _check_rows("uvs", uvs, n, 2)
-    _ = chart_options
     r = _unfold.atlas(
         positions,
         indices,
         progress=progress,
         report=False,
         names=("positions", "indices"),
+        **_chart_args(chart_options),
         **_pack_args(pack_options),
     )
     return r["xref"], r["indices"], _xatlas_uv(r["uv"], r["width"], r["height"])
@@ -327,7 +363,7 @@ class Atlas:
         :func:`parametrize`; ``verbose`` prints each report to stderr)."""
         if not self._meshes:
             raise InvalidArgument("Atlas.generate: no mesh added (add_mesh first)")
-        _ = chart_options
+        chart_args = _chart_args(chart_options)
         offsets = np.cumsum([0] + [len(p) for p, _ in self._meshes])
         positions = np.concatenate([p for p, _ in self._meshes])
         indices = np.concatenate([f + o for (_, f), o in zip(self._meshes, offsets)])
@@ -336,7 +372,9 @@ class Atlas:
             def cb(stage: str, done: int, total: int) -> Optional[bool]:
                 _verbose(stage, done, total)
                 return None if progress is None else progress(stage, done, total)
-        r = _unfold.atlas(positions, indices, progress=cb, report=False, **_pack_args(pack_options))
+        r = _unfold.atlas(
+            positions, indices, progress=cb, report=False, **chart_args, **_pack_args(pack_options)
+        )
         uv = _xatlas_uv(r["uv"], r["width"], r["height"])
         xref, tris = r["xref"], r["indices"]
         out = []
@@ -504,6 +542,8 @@ def atlas(
     iterations: int = 10,
     fast_pack: bool = False,
     hard_angle: Optional[float] = None,
+    max_chart_area: Optional[float] = None,
+    max_boundary_length: Optional[float] = None,
     report: bool = True,
     max_faces: Optional[int] = None,
     max_memory: Optional[int] = None,
@@ -523,8 +563,8 @@ def atlas(
         ``"segment"``, ``"parameterize"`` (done = charts flattened), ``"absorb"``, ``"pack"``;
         returning ``False`` raises :class:`Cancelled`
     max_stretch, stretch_share, min_fill, max_angle (degrees), iterations, fast_pack,
-    hard_angle (degrees): as ``unfold atlas --max-stretch ...`` (``stretch_share=inf`` and
-        ``min_fill=0`` turn those splits off)
+    hard_angle (degrees), max_chart_area, max_boundary_length (mesh units): as ``unfold atlas
+        --max-stretch ...`` (``stretch_share=inf`` and ``min_fill=0`` turn those splits off)
     report : also judge the atlas (flips, overlaps, stretch) into ``report``
     max_faces, max_memory : limits (default: from the machine's memory)
     """
@@ -542,6 +582,8 @@ def atlas(
         iterations=iterations,
         fast_pack=fast_pack,
         hard_angle=hard_angle,
+        max_chart_area=max_chart_area,
+        max_boundary_length=max_boundary_length,
         max_faces=max_faces,
         max_memory=max_memory,
         progress=progress,
@@ -880,7 +922,8 @@ def atlas_file(input: PathLike, output: PathLike, *, report: Optional[PathLike] 
     """``unfold atlas INPUT -o OUTPUT [--report REPORT]`` itself (``unfold::cli::atlas_cmd``).
     ``options`` are :func:`atlas`'s (``method``, ``resolution``, ``padding``,
     ``texels_per_unit``, ``max_stretch``, ``stretch_share``, ``min_fill``, ``max_angle``,
-    ``iterations``, ``fast_pack``, ``hard_angle``) and ``uv_set``, ``allow_outside_paths``,
+    ``iterations``, ``fast_pack``, ``hard_angle``, ``max_chart_area``, ``max_boundary_length``)
+    and ``uv_set``, ``allow_outside_paths``,
     ``max_faces``, ``max_file_bytes``, ``max_memory``."""
     _unfold.atlas_file(
         os.fspath(input),

@@ -5,7 +5,8 @@
 //!
 //! A chart is valid when no triangle has a non-positive signed UV area (exact `orient2d`),
 //! every vertex's ring winds once around it, no two of its UV boundary edges cross (so the
-//! disk is embedded), and its L2 stretch is within `max_stretch`.
+//! disk is embedded), its L2 stretch is within `max_stretch`, and it is within the size
+//! bounds (`max_chart_area`, `max_boundary_length`).
 //!
 //! L2 stretch (Sander, Snyder, Gortler and Hoppe 2001), of the map from UV to surface, whose
 //! singular values are `1/s2` and `1/s1` for the surface-to-UV Jacobian's `s1 >= s2`:
@@ -62,6 +63,12 @@ pub struct AtlasOptions {
     /// than [`ChartOptions::max_angle`]) and that atlas kept where it has no more charts and
     /// packs tighter (`None`: one segmentation).
     pub wide_angle: Option<f64>,
+    /// Charts of a larger 3D area are halved before they are flattened (xatlas's
+    /// `maxChartArea`; `None`: no bound).
+    pub max_chart_area: Option<f64>,
+    /// Charts whose boundary (3D lengths, holes included, cut seams not) is longer are halved
+    /// before they are flattened (xatlas's `maxBoundaryLength`; `None`: no bound).
+    pub max_boundary_length: Option<f64>,
 }
 
 impl Default for AtlasOptions {
@@ -77,6 +84,8 @@ impl Default for AtlasOptions {
             limits: Limits::default(),
             hard_angle: None,
             wide_angle: Some(WIDE_ANGLE.to_radians()),
+            max_chart_area: None,
+            max_boundary_length: None,
         }
     }
 }
@@ -119,6 +128,11 @@ pub(super) fn valid(
     opts: &AtlasOptions,
     total: f64,
 ) -> std::result::Result<(Vec<[f64; 2]>, f64), Why> {
+    if let Some(topo) = topo
+        && oversized(mesh, topo, Some(frames), opts)
+    {
+        return Err(Why::Size);
+    }
     let area3: f64 = frames.area.iter().sum();
     let area_uv: f64 = tris.iter().map(|t| signed_area(uv, t)).sum();
     if !(area_uv > 0.0 && area3 > 0.0) {
@@ -163,6 +177,41 @@ pub(super) fn valid(
     Ok((uv, st))
 }
 
+/// Whether a chart of several triangles exceeds [`AtlasOptions::max_chart_area`] (its 3D
+/// area) or [`AtlasOptions::max_boundary_length`] (the 3D length of `topo`'s boundary loops:
+/// a flattened chart's seams included); `frames`, where at hand, gives the areas.
+pub(super) fn oversized(
+    mesh: &Mesh,
+    topo: &Topology,
+    frames: Option<&crate::geometry::Frames>,
+    opts: &AtlasOptions,
+) -> bool {
+    if mesh.num_triangles() < 2 {
+        return false;
+    }
+    let area = || match frames {
+        Some(f) => f.area.iter().sum::<f64>(),
+        None => crate::geometry::Frames::new(mesh).area.iter().sum(),
+    };
+    let boundary = || {
+        let p = &mesh.positions;
+        let d = |a: u32, b: u32| {
+            let (a, b) = (p[a as usize], p[b as usize]);
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+        };
+        topo.boundary_loops
+            .iter()
+            .map(|l| {
+                (0..l.len())
+                    .map(|i| d(l[i], l[(i + 1) % l.len()]))
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+    };
+    opts.max_chart_area.is_some_and(|m| area() > m)
+        || opts.max_boundary_length.is_some_and(|m| boundary() > m)
+}
+
 /// Why [`valid`] refused a map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Why {
@@ -172,6 +221,8 @@ pub(super) enum Why {
     Stretch,
     /// A large chart filling too little of its rectangle.
     Fill,
+    /// Over the size bounds ([`oversized`]).
+    Size,
 }
 
 pub(super) fn signed_area(uv: &[[f64; 2]], t: &[u32; 3]) -> f64 {

@@ -6,7 +6,7 @@
 //! Imports `super::{chart, progress, split}`, `mesh`, `geometry` and `methods`;
 //! `super::build` imports this file, never the reverse.
 
-use super::chart::{AtlasOptions, ChartMethod, FILL_SHARE, Why, valid};
+use super::chart::{AtlasOptions, ChartMethod, FILL_SHARE, Why, oversized, valid};
 use super::progress::Poll;
 use super::split::find_fault;
 use crate::error::Result;
@@ -52,6 +52,10 @@ pub(super) fn flatten(
                 Err(_) => Outcome::Invalid(None),
             },
         );
+    }
+    // Over the size bounds before a cut adds seams to its boundary: halved unsolved.
+    if sub.num_triangles() > 1 && oversized(sub, topo, None, opts) {
+        return Ok(Outcome::Invalid(None));
     }
     // A genus-0 chart with holes (an annulus, a disk with holes) is planar as it is: left
     // uncut it keeps its holes, which the packer fills, where a cut opens it into an arc.
@@ -104,6 +108,8 @@ pub(super) fn flatten(
                 let v = cut.xref[v as usize];
                 Outcome::Invalid(Some([v, v]))
             }
+            // The cut's seams are boundary too.
+            None if oversized(&p.mesh, &p.topo, Some(&p.frames), opts) => Outcome::Invalid(None),
             None => map_chart(&p, &cut.xref, opts, total, poll),
         };
         match outcome {
