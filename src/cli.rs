@@ -262,8 +262,8 @@ pub struct AtlasArgs {
     /// Halve charts whose 3D area exceeds this (mesh units², as xatlas's maxChartArea).
     #[arg(long, value_name = "AREA")]
     pub max_chart_area: Option<f64>,
-    /// Halve charts whose boundary (3D length, holes included) exceeds this (mesh units, as
-    /// xatlas's maxBoundaryLength).
+    /// Halve charts whose boundary (3D length, holes and seams included) exceeds this (mesh
+    /// units, as xatlas's maxBoundaryLength).
     #[arg(long, value_name = "LENGTH")]
     pub max_boundary_length: Option<f64>,
     /// Write a JSON report here (charts, xref, timings, quality).

@@ -63,11 +63,11 @@ pub struct AtlasOptions {
     /// than [`ChartOptions::max_angle`]) and that atlas kept where it has no more charts and
     /// packs tighter (`None`: one segmentation).
     pub wide_angle: Option<f64>,
-    /// Charts of a larger 3D area are halved before they are flattened (xatlas's
-    /// `maxChartArea`; `None`: no bound).
+    /// Charts of a larger 3D area are halved (xatlas's `maxChartArea`; `None`: no bound).
     pub max_chart_area: Option<f64>,
-    /// Charts whose boundary (3D lengths, holes included, cut seams not) is longer are halved
-    /// before they are flattened (xatlas's `maxBoundaryLength`; `None`: no bound).
+    /// Charts whose boundary as flattened (3D lengths, holes and cut seams included) is
+    /// longer are halved (xatlas's `maxBoundaryLength`; `None`: no bound). Both bounds are
+    /// checked before a region is solved where it already exceeds them ([`oversized`]).
     pub max_boundary_length: Option<f64>,
 }
 
